@@ -1,0 +1,83 @@
+"""Command line: ``grdf simulate`` (and, as they land, evaluate / bench / train)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from grdf.errors import ConfigError
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Print one line and exit 2."""
+        print(f"grdf: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from grdf.sim.episode import run_episode, summarise
+    from grdf.sim.reference import ReferenceController
+    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.simulator import Simulator
+
+    overrides = {}
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    cfg = scenario_config(args.scenario, **overrides)
+    sim = Simulator(cfg)
+    log = run_episode(sim, ReferenceController(), seed=args.seed)
+    summary = summarise(log)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"scenario {cfg.scenario}  seed {args.seed}  controller {summary['controller']}")
+        for k, v in summary.items():
+            if k in ("seed", "controller"):
+                continue
+            print(f"  {k:38s} {v:.3f}" if isinstance(v, float) else f"  {k:38s} {v}")
+    if args.png:
+        from grdf.viz.snapshot import snapshot_png
+
+        t = int(np.argmin(np.abs(log.time - (args.png_time if args.png_time is not None
+                                               else log.time[-1] / 2))))
+        frame = {k: v[t] for k, v in log.arrays.items()}
+        aggressive = sim.v.style == 2
+        path = snapshot_png(args.png, cfg.road, frame, log.platoon, aggressive, float(log.time[t]))
+        print(f"snapshot at t = {log.time[t]:.1f} s written to {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``grdf`` argument parser."""
+    p = _Parser(prog="grdf", description="GRDF multi-lane platoon reorganisation")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("simulate", help="run one episode with the reference (keep-lane) controller")
+    s.add_argument("--scenario", default="cut-in", help="cut-in, hard-brake or free")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--duration", type=float, default=None, help="[s] episode length")
+    s.add_argument("--png", default=None, help="write a top-down snapshot to this PNG file")
+    s.add_argument("--png-time", type=float, default=None, help="[s] time of the snapshot")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.set_defaults(func=_cmd_simulate)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``grdf`` command."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ConfigError as exc:
+        print(f"grdf: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""grdf.eval package."""

@@ -1,0 +1,1 @@
+"""grdf.sim package."""

@@ -1,0 +1,102 @@
+"""Collisions between oriented body rectangles: sort-and-sweep broad phase + SAT.
+
+The broad phase sorts bodies by the x of their centre and only pairs bodies whose
+centres are closer than the sum of their half-diagonals along x and y, so the cost
+stays near-linear in the number of vehicles; the narrow phase is the separating-
+axis test on the (at most four) edge normals of the two rectangles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def body_centres(
+    x: np.ndarray, y: np.ndarray, heading: np.ndarray, length: np.ndarray, rear_overhang: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of each body from its rear-axle reference point [m]."""
+    off = 0.5 * length - rear_overhang
+    return x + off * np.cos(heading), y + off * np.sin(heading)
+
+
+def rectangle_corners(
+    cx: np.ndarray, cy: np.ndarray, heading: np.ndarray, length: np.ndarray, width: np.ndarray
+) -> np.ndarray:
+    """Corners of oriented rectangles, shape (N, 4, 2)."""
+    c, s = np.cos(heading), np.sin(heading)
+    hl, hw = 0.5 * length, 0.5 * width
+    sx = np.array([1.0, 1.0, -1.0, -1.0])
+    sy = np.array([1.0, -1.0, -1.0, 1.0])
+    lx = sx[None, :] * hl[:, None]
+    ly = sy[None, :] * hw[:, None]
+    px = cx[:, None] + lx * c[:, None] - ly * s[:, None]
+    py = cy[:, None] + lx * s[:, None] + ly * c[:, None]
+    return np.stack([px, py], axis=-1)
+
+
+def sat_overlap(corners_a: np.ndarray, corners_b: np.ndarray, heading_a: np.ndarray,
+                heading_b: np.ndarray) -> np.ndarray:
+    """Separating-axis test for pairs of rectangles, (P, 4, 2) each -> (P,) bool."""
+    axes = np.stack(
+        [
+            np.stack([np.cos(heading_a), np.sin(heading_a)], -1),
+            np.stack([-np.sin(heading_a), np.cos(heading_a)], -1),
+            np.stack([np.cos(heading_b), np.sin(heading_b)], -1),
+            np.stack([-np.sin(heading_b), np.cos(heading_b)], -1),
+        ],
+        axis=1,
+    )  # (P, 4 axes, 2)
+    pa = np.einsum("pcd,pad->pac", corners_a, axes)  # (P, axes, corners)
+    pb = np.einsum("pcd,pad->pac", corners_b, axes)
+    separated = (pa.max(-1) < pb.min(-1)) | (pb.max(-1) < pa.min(-1))
+    return ~separated.any(-1)
+
+
+def candidate_pairs(cx: np.ndarray, cy: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Broad phase: pairs (i, j) whose centres are within ``reach_i + reach_j`` in x and y.
+
+    Sort by x, then compare each body with its k-th successor for k = 1, 2, ... while any
+    successor is still within reach: the number of sweeps is the largest number of bodies
+    overlapping one x interval, not the number of bodies.
+    """
+    n = cx.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    order = np.argsort(cx, kind="stable")
+    xs, ys, rs = cx[order], cy[order], reach[order]
+    max_reach = 2.0 * float(rs.max())
+    ii, jj = [], []
+    for k in range(1, n):
+        dx = xs[k:] - xs[:-k]
+        close_x = dx < rs[k:] + rs[:-k]
+        if not np.any(dx < max_reach):
+            break
+        close = close_x & (np.abs(ys[k:] - ys[:-k]) < rs[k:] + rs[:-k])
+        sel = np.flatnonzero(close)
+        if sel.size:
+            ii.append(order[sel])
+            jj.append(order[sel + k])
+    if not ii:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty
+    return np.concatenate(ii), np.concatenate(jj)
+
+
+def find_collisions(
+    x: np.ndarray,
+    y: np.ndarray,
+    heading: np.ndarray,
+    length: np.ndarray,
+    width: np.ndarray,
+    rear_overhang: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs (i, j), i != j, of overlapping bodies among the given vehicles."""
+    cx, cy = body_centres(x, y, heading, length, rear_overhang)
+    reach = 0.5 * np.hypot(length, width)
+    i, j = candidate_pairs(cx, cy, reach)
+    if i.size == 0:
+        return i, j
+    corners = rectangle_corners(cx, cy, heading, length, width)
+    hit = sat_overlap(corners[i], corners[j], heading[i], heading[j])
+    return i[hit], j[hit]

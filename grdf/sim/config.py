@@ -1,0 +1,253 @@
+"""Typed, frozen, validated configuration of the simulator and its scenarios.
+
+Every parameter carries its unit in the comment.  Defaults for the "normal" driver
+are highway-env's ``IDMVehicle`` constants, so that grdf's traffic can be compared
+with that simulator (SPEC, "Road, vehicles, traffic").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from grdf.errors import ConfigError, check_range
+
+SCENARIOS = ("cut-in", "hard-brake", "free")
+
+
+@dataclass(frozen=True)
+class RoadConfig:
+    """Straight highway, optionally with an on-ramp joining the rightmost lane."""
+
+    lanes_count: int = 3  # [-] main-road lanes, 2..5
+    lane_width: float = 4.0  # [m] highway-env's default
+    speed_limit: float = 40.0  # [m/s] caps every driver's desired speed (IDM clip)
+    ramp: bool = False  # an acceleration lane to the right of the rightmost lane
+    ramp_start: float = 0.0  # [m] where the ramp lane begins (x)
+    merge_start: float = 250.0  # [m] start of the merge zone (x)
+    merge_length: float = 300.0  # [m] length of the merge zone; its end blocks the ramp
+    road_length: float = 1.0e5  # [m] the highway itself; merge zone must lie on it
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.lanes_count, int) or not 2 <= self.lanes_count <= 5:
+            raise ConfigError("lanes_count", self.lanes_count, "an integer in [2, 5]")
+        check_range("lane_width", self.lane_width, 2.5, 6.0)
+        check_range("speed_limit", self.speed_limit, 0.0, 70.0, low_open=True)
+        check_range("road_length", self.road_length, 100.0, None)
+        if self.ramp:
+            check_range("merge_length", self.merge_length, 20.0, None)
+            check_range("ramp_start", self.ramp_start, 0.0, self.merge_start)
+            check_range("merge_start", self.merge_start, self.ramp_start,
+                        self.road_length - self.merge_length)
+
+    @property
+    def merge_end(self) -> float:
+        """[m] x where the merge zone (and the ramp lane) ends."""
+        return self.merge_start + self.merge_length
+
+    @property
+    def ramp_lane(self) -> int:
+        """Index of the ramp lane (one to the right of the rightmost main lane)."""
+        return self.lanes_count
+
+
+@dataclass(frozen=True)
+class DriverStyle:
+    """IDM + MOBIL parameters of one driving style (means; see ``spread``)."""
+
+    name: str = "normal"
+    comfort_acc_max: float = 3.0  # [m/s^2] IDM a (highway-env COMFORT_ACC_MAX)
+    comfort_acc_min: float = -5.0  # [m/s^2] IDM -b (highway-env COMFORT_ACC_MIN)
+    jam_distance: float = 5.0  # [m] IDM s0, bumper to bumper (highway-env 5 m + length)
+    time_headway: float = 1.5  # [s] IDM T (highway-env TIME_WANTED)
+    delta: float = 4.0  # [-] IDM exponent; drawn in delta_range per vehicle
+    delta_range: tuple[float, float] = (3.5, 4.5)  # [-] highway-env DELTA_RANGE
+    politeness: float = 0.0  # [-] MOBIL p
+    min_acc_gain: float = 0.2  # [m/s^2] MOBIL a_thr
+    max_braking_imposed: float = 2.0  # [m/s^2] MOBIL b_safe
+    lane_change_delay: float = 1.0  # [s] between MOBIL decisions
+    desired_speed_factor: float = 1.0  # [-] desired speed = factor * lane's mean speed draw
+    spread: float = 0.0  # [-] relative std of a, T, s0 between drivers of this style
+
+    def __post_init__(self) -> None:
+        check_range(f"{self.name}.comfort_acc_max", self.comfort_acc_max, 0.0, 10.0, low_open=True)
+        check_range(f"{self.name}.comfort_acc_min", self.comfort_acc_min, -12.0, 0.0, high_open=True)
+        check_range(f"{self.name}.jam_distance", self.jam_distance, 0.0, 20.0)
+        check_range(f"{self.name}.time_headway", self.time_headway, 0.0, 5.0, low_open=True)
+        check_range(f"{self.name}.politeness", self.politeness, 0.0, 1.0)
+        check_range(f"{self.name}.max_braking_imposed", self.max_braking_imposed, 0.0, 12.0)
+        check_range(f"{self.name}.lane_change_delay", self.lane_change_delay, 0.0, 10.0, low_open=True)
+        check_range(f"{self.name}.desired_speed_factor", self.desired_speed_factor, 0.3, 2.0)
+        check_range(f"{self.name}.spread", self.spread, 0.0, 0.5)
+        lo, hi = self.delta_range
+        if not 1.0 <= lo <= hi <= 10.0:
+            raise ConfigError(f"{self.name}.delta_range", self.delta_range, "1 <= low <= high <= 10")
+
+
+# Three documented styles.  "normal" is highway-env's IDMVehicle.  "aggressive" follows
+# closely (T = 0.8 s, s0 = 2 m), accepts any positive gain and imposes up to 7 m/s^2 of
+# braking on its new follower (MOBIL b_safe), judging that follower with its own short
+# headway, which is what lets it squeeze in front of / into a platoon.  "defensive"
+# keeps long gaps and changes lanes only for a large gain.
+NORMAL = DriverStyle()
+AGGRESSIVE = DriverStyle(
+    name="aggressive", comfort_acc_max=4.0, comfort_acc_min=-6.0, jam_distance=1.5,
+    time_headway=0.6, politeness=0.0, min_acc_gain=0.0, max_braking_imposed=9.0,
+    lane_change_delay=0.5, desired_speed_factor=1.15, spread=0.1,
+)
+DEFENSIVE = DriverStyle(
+    name="defensive", comfort_acc_max=2.0, comfort_acc_min=-4.0, jam_distance=7.0,
+    time_headway=2.0, politeness=0.5, min_acc_gain=0.5, max_braking_imposed=1.0,
+    lane_change_delay=2.0, desired_speed_factor=0.9, spread=0.1,
+)
+
+
+@dataclass(frozen=True)
+class LaneTraffic:
+    """Background flow of one main lane: density and speed distribution."""
+
+    density: float = 20.0  # [veh/km]
+    speed_mean: float = 25.0  # [m/s] of the desired speeds drawn for this lane
+    speed_std: float = 2.0  # [m/s]
+    style_weights: tuple[float, float, float] | None = None  # overrides TrafficConfig's
+
+    def __post_init__(self) -> None:
+        check_range("density", self.density, 0.0, 150.0)
+        w = self.style_weights
+        if w is not None and (len(w) != 3 or min(w) < 0 or sum(w) <= 0):
+            raise ConfigError("style_weights", w, "three non-negative weights with a positive sum")
+        check_range("speed_mean", self.speed_mean, 0.0, 45.0)
+        check_range("speed_std", self.speed_std, 0.0, 10.0)
+
+
+@dataclass(frozen=True)
+class TrafficConfig:
+    """Random background traffic around the platoon (HDVs)."""
+
+    lanes: tuple[LaneTraffic, ...] = (LaneTraffic(), LaneTraffic(), LaneTraffic())
+    style_weights: tuple[float, float, float] = (0.2, 0.6, 0.2)  # defensive, normal, aggressive
+    styles: tuple[DriverStyle, DriverStyle, DriverStyle] = (DEFENSIVE, NORMAL, AGGRESSIVE)
+    ramp_flow: float = 0.0  # [veh/s] Poisson arrivals at the ramp start
+    ramp_speed: float = 12.0  # [m/s] entry speed of ramp vehicles
+    ramp_aggressive_share: float = 0.5  # [-] share of aggressive drivers on the ramp
+    window_behind: float = 150.0  # [m] traffic kept behind the platoon's leader
+    window_ahead: float = 300.0  # [m] traffic kept ahead of the platoon's leader
+    spawn_gap: float = 25.0  # [m] free distance needed to spawn at a window edge
+    capacity: int = 160  # [-] vehicle slots (HDVs + CAVs)
+
+    def __post_init__(self) -> None:
+        if len(self.lanes) < 1:
+            raise ConfigError("traffic.lanes", len(self.lanes), "one LaneTraffic per main lane")
+        w = self.style_weights
+        if len(w) != 3 or min(w) < 0 or sum(w) <= 0:
+            raise ConfigError("style_weights", w, "three non-negative weights with a positive sum")
+        check_range("ramp_flow", self.ramp_flow, 0.0, 3.0)
+        check_range("ramp_speed", self.ramp_speed, 0.0, 40.0)
+        check_range("ramp_aggressive_share", self.ramp_aggressive_share, 0.0, 1.0)
+        check_range("window_behind", self.window_behind, 30.0, 2000.0)
+        check_range("window_ahead", self.window_ahead, 50.0, 2000.0)
+        check_range("spawn_gap", self.spawn_gap, 6.0, 200.0)
+        if not isinstance(self.capacity, int) or not 8 <= self.capacity <= 20000:
+            raise ConfigError("capacity", self.capacity, "an integer in [8, 20000]")
+
+
+@dataclass(frozen=True)
+class PlatoonConfig:
+    """The platoon of CAVs: size, start, spacing and vehicle geometry."""
+
+    size: int = 3  # [-] CAVs, 1..8 (the paper uses 3)
+    lane: int = 1  # [-] start lane (middle of three)
+    start_x: float = 100.0  # [m] leader's rear axle at t = 0
+    speed: float = 25.0  # [m/s] start and reference speed
+    spacing: float = 10.0  # [m] between rear axles (5 m bumper gap), d_target
+    length: float = 5.0  # [m]
+    width: float = 2.0  # [m]
+    wheelbase: float = 3.0  # [m] kinematic bicycle
+    rear_overhang: float = 1.0  # [m] rear bumper to rear axle
+    max_accel: float = 3.0  # [m/s^2] actuator limit
+    max_decel: float = 8.0  # [m/s^2] actuator limit (positive number)
+    max_steering: float = 0.5  # [rad] front-wheel angle limit
+    clear_ahead: float = 60.0  # [m] no HDV this close ahead of the leader at t = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.size, int) or not 1 <= self.size <= 8:
+            raise ConfigError("platoon.size", self.size, "an integer in [1, 8]")
+        check_range("platoon.speed", self.speed, 0.0, 45.0)
+        check_range("platoon.spacing", self.spacing, self.length, 100.0, low_open=True)
+        check_range("platoon.length", self.length, 2.0, 20.0)
+        check_range("platoon.width", self.width, 1.0, 3.5)
+        check_range("platoon.wheelbase", self.wheelbase, 1.0, self.length)
+        check_range("platoon.rear_overhang", self.rear_overhang, 0.0, self.length - self.wheelbase)
+        check_range("platoon.max_accel", self.max_accel, 0.0, 10.0, low_open=True)
+        check_range("platoon.max_decel", self.max_decel, 0.0, 12.0, low_open=True)
+        check_range("platoon.max_steering", self.max_steering, 0.0, 1.2, low_open=True)
+        check_range("platoon.start_x", self.start_x, 0.0, None)
+
+
+@dataclass(frozen=True)
+class HardBrakeConfig:
+    """Case 2: the vehicle directly ahead of the leader brakes hard at a random time."""
+
+    enabled: bool = False
+    time_range: tuple[float, float] = (4.0, 10.0)  # [s] when the braking starts
+    decel_range: tuple[float, float] = (5.0, 8.0)  # [m/s^2] deceleration drawn
+    final_speed_range: tuple[float, float] = (0.0, 8.0)  # [m/s] speed it brakes down to
+    gap: float = 30.0  # [m] bumper gap of that vehicle ahead of the leader at t = 0
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi), bounds in (
+            ("hard_brake.time_range", self.time_range, (0.0, 1000.0)),
+            ("hard_brake.decel_range", self.decel_range, (0.5, 12.0)),
+            ("hard_brake.final_speed_range", self.final_speed_range, (0.0, 40.0)),
+        ):
+            if not bounds[0] <= lo <= hi <= bounds[1]:
+                raise ConfigError(name, (lo, hi), f"{bounds[0]:g} <= low <= high <= {bounds[1]:g}")
+        check_range("hard_brake.gap", self.gap, 5.0, 200.0)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything one episode needs."""
+
+    scenario: str = "free"
+    road: RoadConfig = field(default_factory=RoadConfig)
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    platoon: PlatoonConfig = field(default_factory=PlatoonConfig)
+    hard_brake: HardBrakeConfig = field(default_factory=HardBrakeConfig)
+    frequency: float = 15.0  # [Hz] simulation rate (highway-env's default)
+    duration: float = 40.0  # [s] episode length
+    stop_on_platoon_collision: bool = True  # end the episode at the platoon's first crash
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)}")
+        check_range("frequency", self.frequency, 1.0, 200.0)
+        check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
+        if len(self.traffic.lanes) != self.road.lanes_count:
+            raise ConfigError("traffic.lanes", len(self.traffic.lanes),
+                              f"exactly lanes_count={self.road.lanes_count} entries")
+        if not 0 <= self.platoon.lane < self.road.lanes_count:
+            raise ConfigError("platoon.lane", self.platoon.lane,
+                              f"an integer in [0, {self.road.lanes_count - 1}]")
+        if self.traffic.capacity < self.platoon.size + 1:
+            raise ConfigError("capacity", self.traffic.capacity, ">= platoon.size + 1")
+
+    @property
+    def dt(self) -> float:
+        """[s] simulation step."""
+        return 1.0 / self.frequency
+
+    @property
+    def steps(self) -> int:
+        """Number of simulation steps in an episode."""
+        return int(round(self.duration * self.frequency))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved configuration as plain JSON-able data."""
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        """The resolved configuration as JSON text."""
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)

@@ -1,0 +1,59 @@
+"""The interface between the simulator and whatever drives the platoon's CAVs.
+
+Each simulation step the simulator builds a :class:`ControlInput` (a read-only
+snapshot of the road) and asks the platoon's controller for one acceleration and
+one steering angle per CAV.  Anything with an ``act`` method of that signature is a
+controller: the built-in reference controller (:mod:`grdf.sim.reference`), the
+execution layer (:mod:`grdf.control.platoon`) and the baselines.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+
+class ControlInput(NamedTuple):
+    """Snapshot of the road handed to a platoon controller each step.
+
+    Arrays are indexed by vehicle (all vehicles on the road, HDVs and CAVs);
+    ``platoon`` lists the indices of the platoon's CAVs, front (leader) first.
+    Road frame: x along the road [m], y across it [m], lane k has its centre at
+    y = k * lane_width (lane 0 is the leftmost; a left change decreases y).
+    (x, y) is the rear-axle centre; the body spans [x - rear_overhang,
+    x - rear_overhang + length] along the heading.
+    """
+
+    time: float  # [s] simulated time
+    step: int  # [-] step counter
+    dt: float  # [s] simulation step
+    x: np.ndarray  # [m]
+    y: np.ndarray  # [m]
+    heading: np.ndarray  # [rad], 0 = along the road, positive towards +y (right)
+    speed: np.ndarray  # [m/s]
+    accel: np.ndarray  # [m/s^2] last applied longitudinal acceleration
+    steering: np.ndarray  # [rad] last applied front-wheel angle
+    length: np.ndarray  # [m]
+    width: np.ndarray  # [m]
+    lane: np.ndarray  # [-] int, current (closest) lane, ramp lane = lanes_count
+    target_lane: np.ndarray  # [-] int, lane the vehicle is steering to
+    active: np.ndarray  # bool, vehicle slot in use
+    crashed: np.ndarray  # bool
+    platoon: np.ndarray  # int indices of the CAVs, leader first
+    lanes_count: int  # [-] main-road lanes
+    lane_width: float  # [m]
+    rear_overhang: float  # [m] rear bumper to rear axle
+    wheelbase: float  # [m] CAV wheelbase of the kinematic bicycle
+
+
+class PlatoonController(Protocol):
+    """Gives every platoon CAV its acceleration [m/s^2] and steering angle [rad]."""
+
+    name: str
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """Start a new episode."""
+
+    def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """Return (acceleration, steering), each of shape (len(inp.platoon),)."""

@@ -1,0 +1,52 @@
+"""Geometry of the straight highway and its optional on-ramp."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grdf.sim.config import RoadConfig
+
+
+class Road:
+    """Lane centres and extents; lane ``lanes_count`` is the ramp when there is one."""
+
+    def __init__(self, config: RoadConfig) -> None:
+        self.config = config
+        self.lanes_count = config.lanes_count
+        self.lane_width = config.lane_width
+        n = config.lanes_count + (1 if config.ramp else 0)
+        self.n_lanes = n
+        self.lane_y = np.arange(n, dtype=float) * config.lane_width
+        self.lane_x_min = np.full(n, -np.inf)
+        self.lane_x_max = np.full(n, np.inf)
+        if config.ramp:
+            self.lane_x_min[-1] = config.ramp_start
+            self.lane_x_max[-1] = config.merge_end
+
+    @property
+    def has_ramp(self) -> bool:
+        """Whether the road has an on-ramp lane."""
+        return self.config.ramp
+
+    def lane_centre(self, lane: np.ndarray) -> np.ndarray:
+        """y of the centre line of each lane index [m]."""
+        return np.asarray(lane, dtype=float) * self.lane_width
+
+    def closest_lane(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Index of the lane whose centre is nearest, among lanes that exist at x."""
+        dist = np.abs(y[None, :] - self.lane_y[:, None])
+        exists = (x[None, :] >= self.lane_x_min[:, None]) & (x[None, :] <= self.lane_x_max[:, None])
+        dist = np.where(exists, dist, np.inf)
+        return np.argmin(dist, axis=0).astype(np.int64)
+
+    def in_merge_zone(self, x: np.ndarray) -> np.ndarray:
+        """Whether x lies inside the merge zone (always False without a ramp)."""
+        if not self.config.ramp:
+            return np.zeros(np.shape(x), dtype=bool)
+        return (x >= self.config.merge_start) & (x <= self.config.merge_end)
+
+    def on_road(self, y: np.ndarray, width: np.ndarray) -> np.ndarray:
+        """Whether a body of the given width stays within the main carriageway laterally."""
+        lo = -0.5 * self.lane_width + 0.5 * width
+        hi = (self.lanes_count - 0.5) * self.lane_width - 0.5 * width
+        return (y >= lo) & (y <= hi)

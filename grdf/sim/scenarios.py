@@ -1,0 +1,77 @@
+"""The paper's scenarios as typed default configurations.
+
+- ``cut-in`` (Case 1, lateral risk): a three-lane highway with an on-ramp whose steady
+  flow congests the rightmost lane next to the platoon (middle lane); the right lane is
+  dense and 60 % of its drivers are aggressive, so they cut into the middle lane ahead of
+  and into the platoon.
+- ``hard-brake`` (Case 2, longitudinal risk): the vehicle directly ahead of the leader
+  brakes hard at a random time, to a low speed.
+- ``free``: ordinary traffic, no forced emergency.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from grdf.errors import ConfigError
+from grdf.sim.config import (
+    SCENARIOS,
+    HardBrakeConfig,
+    LaneTraffic,
+    RoadConfig,
+    SimConfig,
+    TrafficConfig,
+)
+
+
+def _cut_in() -> SimConfig:
+    road = RoadConfig(lanes_count=3, ramp=True, ramp_start=0.0, merge_start=200.0,
+                      merge_length=400.0)
+    traffic = TrafficConfig(
+        lanes=(
+            LaneTraffic(density=14.0, speed_mean=28.0, speed_std=2.0),
+            LaneTraffic(density=8.0, speed_mean=25.0, speed_std=2.0),
+            # Congested merge lane: dense, drivers wanting ~24 m/s but held to ~10-15 m/s;
+            # 60 % aggressive, so cut-ins into the middle lane are the rule.
+            LaneTraffic(density=50.0, speed_mean=24.0, speed_std=2.0,
+                        style_weights=(0.08, 0.32, 0.6)),
+        ),
+        ramp_flow=0.8,
+        ramp_speed=15.0,
+        ramp_aggressive_share=0.6,
+    )
+    return SimConfig(scenario="cut-in", road=road, traffic=traffic)
+
+
+def _hard_brake() -> SimConfig:
+    traffic = TrafficConfig(
+        lanes=(
+            LaneTraffic(density=12.0, speed_mean=27.0, speed_std=2.0),
+            LaneTraffic(density=10.0, speed_mean=25.0, speed_std=2.0),
+            LaneTraffic(density=16.0, speed_mean=23.0, speed_std=2.0),
+        ),
+    )
+    return SimConfig(scenario="hard-brake", traffic=traffic,
+                     hard_brake=HardBrakeConfig(enabled=True))
+
+
+def _free() -> SimConfig:
+    return SimConfig(scenario="free")
+
+
+_BUILDERS = {"cut-in": _cut_in, "hard-brake": _hard_brake, "free": _free}
+
+
+def scenario_config(name: str, **overrides: Any) -> SimConfig:
+    """Default configuration of a scenario, with top-level fields replaced by ``overrides``."""
+    if name not in _BUILDERS:
+        raise ConfigError("scenario", name, f"one of {', '.join(SCENARIOS)}")
+    cfg = _BUILDERS[name]()
+    if overrides:
+        allowed = {f.name for f in dataclasses.fields(SimConfig)}
+        bad = sorted(set(overrides) - allowed)
+        if bad:
+            raise ConfigError(bad[0], overrides[bad[0]], f"a field of SimConfig: {sorted(allowed)}")
+        cfg = dataclasses.replace(cfg, **overrides)
+    return cfg

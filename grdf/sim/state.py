@@ -1,0 +1,116 @@
+"""Vehicle state as arrays over vehicle slots (struct of arrays)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from grdf.sim.config import DriverStyle
+from grdf.sim.idm import IDMParams
+
+HDV = 0
+CAV = 1
+
+
+@dataclass
+class VehicleArrays:
+    """All vehicles of the simulation; slot ``i`` is in use when ``active[i]``."""
+
+    active: np.ndarray
+    kind: np.ndarray  # HDV or CAV
+    vid: np.ndarray  # unique id of the vehicle occupying the slot
+    x: np.ndarray  # [m] rear-axle centre
+    y: np.ndarray  # [m]
+    heading: np.ndarray  # [rad]
+    speed: np.ndarray  # [m/s]
+    accel: np.ndarray  # [m/s^2] applied this step
+    steering: np.ndarray  # [rad] applied this step
+    length: np.ndarray  # [m]
+    width: np.ndarray  # [m]
+    rear_overhang: np.ndarray  # [m]
+    wheelbase: np.ndarray  # [m]
+    lane: np.ndarray  # closest lane
+    target_lane: np.ndarray  # lane steered to
+    crashed: np.ndarray
+    ramp: np.ndarray  # vehicle entered from the ramp and has not merged yet
+    timer: np.ndarray  # [s] MOBIL decision timer
+    style: np.ndarray  # index into TrafficConfig.styles (-1 for CAVs)
+    target_speed: np.ndarray  # [m/s] IDM v0
+    comfort_acc_max: np.ndarray  # [m/s^2]
+    comfort_acc_min: np.ndarray  # [m/s^2]
+    jam_distance: np.ndarray  # [m]
+    time_headway: np.ndarray  # [s]
+    delta: np.ndarray  # [-]
+    politeness: np.ndarray  # [-]
+    min_acc_gain: np.ndarray  # [m/s^2]
+    max_braking_imposed: np.ndarray  # [m/s^2]
+    lane_change_delay: np.ndarray  # [s]
+    forced_decel: np.ndarray  # [m/s^2] > 0 while a scripted hard brake is active
+    forced_speed: np.ndarray  # [m/s] speed the hard brake ends at
+
+    @classmethod
+    def empty(cls, capacity: int) -> VehicleArrays:
+        """``capacity`` inactive slots."""
+        kw = {}
+        for f in fields(cls):
+            if f.name in ("active", "crashed", "ramp"):
+                kw[f.name] = np.zeros(capacity, dtype=bool)
+            elif f.name in ("kind", "vid", "lane", "target_lane", "style"):
+                kw[f.name] = np.zeros(capacity, dtype=np.int64)
+            else:
+                kw[f.name] = np.zeros(capacity, dtype=float)
+        return cls(**kw)
+
+    @property
+    def capacity(self) -> int:
+        """Number of slots."""
+        return int(self.active.shape[0])
+
+    def idm(self, idx: np.ndarray | slice = slice(None)) -> IDMParams:
+        """IDM parameters of the given slots."""
+        return IDMParams(
+            self.comfort_acc_max[idx], self.comfort_acc_min[idx], self.jam_distance[idx],
+            self.time_headway[idx], self.delta[idx],
+        )
+
+    def free_slots(self, n: int) -> np.ndarray:
+        """Up to ``n`` inactive slot indices (lowest first)."""
+        return np.flatnonzero(~self.active)[:n]
+
+    def copy(self) -> VehicleArrays:
+        """Deep copy."""
+        return VehicleArrays(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+
+def draw_drivers(
+    rng: np.random.Generator,
+    n: int,
+    styles: tuple[DriverStyle, ...],
+    weights: np.ndarray,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Draw ``n`` drivers: a style index each and its per-vehicle IDM/MOBIL parameters.
+
+    Within a style, a, |b|, s0 and T are scaled by ``1 + spread * z`` with z ~ N(0, 1)
+    clipped to [-2, 2] and delta is uniform in the style's ``delta_range`` (highway-env's
+    ``randomize_behavior``).  The draw order is fixed, so a seed fixes the result.
+    """
+    w = np.asarray(weights, dtype=float)
+    style = rng.choice(len(styles), size=n, p=w / w.sum())
+    z = np.clip(rng.standard_normal((4, n)), -2.0, 2.0)
+    u = rng.random(n)
+    out: dict[str, np.ndarray] = {}
+    get = np.vectorize(lambda k, attr: getattr(styles[k], attr), otypes=[float])
+    spread = get(style, "spread")
+    scale = np.clip(1.0 + spread * z, 0.5, 1.5)
+    out["comfort_acc_max"] = get(style, "comfort_acc_max") * scale[0]
+    out["comfort_acc_min"] = get(style, "comfort_acc_min") * scale[1]
+    out["jam_distance"] = get(style, "jam_distance") * scale[2]
+    out["time_headway"] = get(style, "time_headway") * scale[3]
+    lo = np.array([styles[k].delta_range[0] for k in style])
+    hi = np.array([styles[k].delta_range[1] for k in style])
+    out["delta"] = lo + (hi - lo) * u
+    for attr in ("politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+                 "desired_speed_factor"):
+        out[attr] = get(style, attr)
+    return style.astype(np.int64), out

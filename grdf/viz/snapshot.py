@@ -1,0 +1,99 @@
+"""Top-down pictures of the road: lanes, ramp, HDVs, platoon highlighted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon, Rectangle
+
+from grdf.sim.collision import body_centres, rectangle_corners
+from grdf.sim.config import RoadConfig
+
+PLATOON_COLOUR = "#1f77b4"
+HDV_COLOUR = "#9e9e9e"
+AGGRESSIVE_COLOUR = "#d62728"
+CRASH_COLOUR = "#000000"
+
+
+def draw_road(ax, road: RoadConfig, x_lo: float, x_hi: float) -> None:
+    """Lane markings, the carriageway and the ramp on a matplotlib Axes (y down = right)."""
+    w = road.lane_width
+    n = road.lanes_count
+    ax.add_patch(Rectangle((x_lo, -0.5 * w), x_hi - x_lo, n * w, color="#f2f2f2", zorder=0))
+    for k in range(n + 1):
+        yb = (k - 0.5) * w
+        style = "-" if k in (0, n) else "--"
+        ax.plot([x_lo, x_hi], [yb, yb], style, color="#606060", lw=0.8, zorder=1)
+    if road.ramp:
+        a, b = max(road.ramp_start, x_lo), min(road.merge_end, x_hi)
+        if b > a:
+            ax.add_patch(Rectangle((a, (n - 0.5) * w), b - a, w, color="#e6e0d0", zorder=0))
+            ax.plot([a, b], [(n + 0.5) * w] * 2, "-", color="#606060", lw=0.8, zorder=1)
+            ms, me = max(road.merge_start, x_lo), min(road.merge_end, x_hi)
+            if ms < me:
+                ax.plot([ms, me], [(n - 0.5) * w] * 2, ":", color="#b08020", lw=1.5, zorder=2)
+            if x_lo <= road.merge_end <= x_hi:
+                ax.plot([road.merge_end] * 2, [(n - 0.5) * w, (n + 0.5) * w], "-",
+                        color="#b08020", lw=2.5, zorder=2)
+
+
+def draw_vehicles(ax, x, y, heading, length, width, rear_overhang, colours, labels=None) -> None:
+    """Oriented body rectangles, one colour each."""
+    cx, cy = body_centres(x, y, heading, length, rear_overhang)
+    corners = rectangle_corners(cx, cy, heading, length, width)
+    for k in range(corners.shape[0]):
+        ax.add_patch(Polygon(corners[k], closed=True, facecolor=colours[k], edgecolor="k",
+                             lw=0.4, zorder=3))
+        if labels is not None and labels[k]:
+            ax.text(cx[k], cy[k], labels[k], ha="center", va="center", fontsize=5, color="w",
+                    zorder=4)
+
+
+def snapshot_png(
+    path: str | Path,
+    road: RoadConfig,
+    arrays: dict[str, np.ndarray],
+    platoon: np.ndarray,
+    aggressive: np.ndarray | None = None,
+    time: float | None = None,
+    x_range: tuple[float, float] | None = None,
+    rear_overhang: float = 1.0,
+) -> Path:
+    """Write a top-down snapshot of one time step (arrays over vehicle slots) as PNG."""
+    act = np.asarray(arrays["active"], dtype=bool)
+    x = np.asarray(arrays["x"])
+    if x_range is None:
+        xc = float(x[platoon[0]])
+        x_range = (xc - 120.0, xc + 180.0)
+    lo, hi = x_range
+    sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
+    is_pl = np.isin(sel, platoon)
+    colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
+    if aggressive is not None:
+        colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
+    crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
+    colours = np.where(crashed, CRASH_COLOUR, colours)
+    labels = [str(int(np.flatnonzero(platoon == i)[0])) if i in platoon else "" for i in sel]
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    fig = Figure(figsize=(12, 0.45 * n_lanes + 1.0), dpi=150)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_road(ax, road, lo, hi)
+    draw_vehicles(ax, x[sel], np.asarray(arrays["y"])[sel], np.asarray(arrays["heading"])[sel],
+                  np.full(sel.size, 5.0), np.full(sel.size, 2.0), np.full(sel.size, rear_overhang),
+                  colours, labels)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_yticks([])
+    title = "platoon (blue), HDVs (grey), aggressive HDVs (red), crashed (black)"
+    if time is not None:
+        title = f"t = {time:.1f} s — " + title
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
