@@ -1,0 +1,51 @@
+"""grdf.game package: platoon configurations, coalition detection (Eq. 20), LLPF communication."""
+
+from grdf.game.coalitions import X_LIM, Y_LIM, detect_subplatoons, lane_of, same_subplatoon_links
+from grdf.game.communication import (
+    MESSAGE_FIELDS,
+    ChannelParams,
+    CommunicationChannel,
+    Message,
+    llpf_adjacency,
+)
+from grdf.game.configurations import (
+    MAX_PLATOON_SIZE,
+    MIN_PLATOON_SIZE,
+    Partition,
+    all_configurations,
+    configuration_from_index,
+    configuration_name,
+    cut_mask,
+    index_from_configuration,
+    n_configurations,
+    parse_configuration,
+    subplatoon_leaders,
+    subplatoon_of,
+    validate_partition,
+)
+
+__all__ = [
+    "MAX_PLATOON_SIZE",
+    "MESSAGE_FIELDS",
+    "MIN_PLATOON_SIZE",
+    "X_LIM",
+    "Y_LIM",
+    "ChannelParams",
+    "CommunicationChannel",
+    "Message",
+    "Partition",
+    "all_configurations",
+    "configuration_from_index",
+    "configuration_name",
+    "cut_mask",
+    "detect_subplatoons",
+    "index_from_configuration",
+    "lane_of",
+    "llpf_adjacency",
+    "n_configurations",
+    "parse_configuration",
+    "same_subplatoon_links",
+    "subplatoon_leaders",
+    "subplatoon_of",
+    "validate_partition",
+]

@@ -1,0 +1,118 @@
+"""Physical sub-platoon (coalition) detection, Eq. 20.
+
+Consecutive platoon members i and i+1 (in platoon order, vehicle 0 at the front) belong to the
+same physical sub-platoon iff
+
+* they are in the same lane,
+* |x_i - x_{i+1}| < x_lim (30 m) and |y_i - y_{i+1}| < y_lim (1.5 m)  (Eq. 20), and
+* no other vehicle is in that lane strictly between them longitudinally ("no other vehicle is
+  between them", Section V).  "Other" means background vehicles/obstacles and also any platoon
+  member other than i and i+1 (e.g. a member that overtook), since it physically splits the pair.
+
+Lanes: if lane arrays are not given they are derived from y as ``floor(y / lane_width + 0.5)``
+(nearest lane centre, ties rounded up - no banker's rounding).  Positions are reference points
+(rear axles).  The result is a contiguous partition in the format of
+:mod:`grdf.game.configurations`, directly comparable with the upper layer's action.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from grdf.errors import ConfigError, check_range
+from grdf.game.configurations import MAX_PLATOON_SIZE, Partition
+
+__all__ = ["X_LIM", "Y_LIM", "detect_subplatoons", "lane_of", "same_subplatoon_links"]
+
+X_LIM = 30.0  # [m] Eq. 20 longitudinal limit between consecutive members
+Y_LIM = 1.5  # [m] Eq. 20 lateral limit between consecutive members
+
+
+def lane_of(y: ArrayLike, lane_width: float = 4.0) -> NDArray[np.int64]:
+    """Lane index of lateral positions: nearest lane centre k * lane_width (ties round up)."""
+    check_range("lane_width", lane_width, 0.0, None, low_open=True)
+    return np.floor(np.asarray(y, dtype=np.float64) / lane_width + 0.5).astype(np.int64)
+
+
+def _vec(name: str, value: ArrayLike | None, n: int | None = None) -> NDArray[np.float64]:
+    """1-D float array (empty for None) with optional length check."""
+    arr = np.zeros(0) if value is None else np.asarray(value, dtype=np.float64).reshape(-1)
+    if n is not None and arr.shape[0] != n:
+        raise ConfigError(name, arr.shape, f"length {n}")
+    return arr
+
+
+def same_subplatoon_links(
+    platoon_x: ArrayLike,
+    platoon_y: ArrayLike,
+    platoon_lane: ArrayLike | None = None,
+    other_x: ArrayLike | None = None,
+    other_y: ArrayLike | None = None,
+    other_lane: ArrayLike | None = None,
+    x_lim: float = X_LIM,
+    y_lim: float = Y_LIM,
+    lane_width: float = 4.0,
+) -> NDArray[np.bool_]:
+    """(n-1,) bool: True at k iff members k and k+1 are in the same physical sub-platoon (Eq. 20)."""
+    check_range("x_lim", x_lim, 0.0, None, low_open=True)
+    check_range("y_lim", y_lim, 0.0, None, low_open=True)
+    px = _vec("platoon_x", platoon_x)
+    n = px.shape[0]
+    if not 1 <= n <= MAX_PLATOON_SIZE:
+        raise ConfigError("platoon_x", n, f"1..{MAX_PLATOON_SIZE} platoon vehicles")
+    py = _vec("platoon_y", platoon_y, n)
+    pl = lane_of(py, lane_width) if platoon_lane is None else np.asarray(platoon_lane).reshape(-1)
+    if pl.shape[0] != n:
+        raise ConfigError("platoon_lane", pl.shape, f"length {n}")
+    ox = _vec("other_x", other_x)
+    oy = _vec("other_y", other_y, ox.shape[0])
+    ol = lane_of(oy, lane_width) if other_lane is None else np.asarray(other_lane).reshape(-1)
+    if ol.shape[0] != ox.shape[0]:
+        raise ConfigError("other_lane", ol.shape, f"length {ox.shape[0]}")
+    if n == 1:
+        return np.zeros(0, dtype=bool)
+
+    # Eq. 20 on consecutive pairs (k, k+1)
+    same_lane = pl[:-1] == pl[1:]
+    close_x = np.abs(px[:-1] - px[1:]) < x_lim
+    close_y = np.abs(py[:-1] - py[1:]) < y_lim
+    lo = np.minimum(px[:-1], px[1:])[:, None]  # (n-1, 1)
+    hi = np.maximum(px[:-1], px[1:])[:, None]
+    lane_k = pl[:-1][:, None]
+
+    # blockers: background vehicles, plus platoon members other than the pair itself
+    bx = np.concatenate([ox, px])
+    bl = np.concatenate([ol, pl])
+    inside = (bx[None, :] > lo) & (bx[None, :] < hi) & (bl[None, :] == lane_k)  # (n-1, M+n)
+    k = np.arange(n - 1)[:, None]
+    member = np.arange(n)[None, :]
+    is_pair = (member == k) | (member == k + 1)
+    inside[:, ox.shape[0] :] &= ~is_pair
+    blocked = inside.any(axis=1)
+    return same_lane & close_x & close_y & ~blocked
+
+
+def detect_subplatoons(
+    platoon_x: ArrayLike,
+    platoon_y: ArrayLike,
+    platoon_lane: ArrayLike | None = None,
+    other_x: ArrayLike | None = None,
+    other_y: ArrayLike | None = None,
+    other_lane: ArrayLike | None = None,
+    x_lim: float = X_LIM,
+    y_lim: float = Y_LIM,
+    lane_width: float = 4.0,
+) -> Partition:
+    """Physical sub-platoons (Eq. 20) as a contiguous partition, e.g. ``((0,), (1, 2))``.
+
+    ``platoon_*`` (n,) in platoon order; ``other_*`` (M,) background vehicles and obstacles
+    (None = none).  Lane arrays default to lanes derived from y with ``lane_width``.
+    """
+    links = same_subplatoon_links(
+        platoon_x, platoon_y, platoon_lane, other_x, other_y, other_lane, x_lim, y_lim, lane_width
+    )
+    n = links.shape[0] + 1
+    cuts = np.flatnonzero(~links) + 1  # a new group starts after every broken link
+    bounds = np.concatenate([[0], cuts, [n]])
+    return tuple(tuple(range(int(a), int(b))) for a, b in zip(bounds[:-1], bounds[1:], strict=True))

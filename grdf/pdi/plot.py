@@ -1,0 +1,87 @@
+"""Figure of the PDI node graph and its shortest path (the paper's PDI calculation figure)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+
+from grdf.pdi.graph import NODE_FREE, NODE_OTHER, NODE_PLATOON, PDIGraph
+from grdf.pdi.solve import PDIResult
+
+__all__ = ["plot_pdi"]
+
+_STYLE = {
+    NODE_FREE: dict(c="white", edgecolors="grey", marker="o", s=28, label="free node"),
+    NODE_PLATOON: dict(c="tab:blue", edgecolors="navy", marker="s", s=60, label="platoon vehicle"),
+    NODE_OTHER: dict(
+        c="tab:red", edgecolors="darkred", marker="X", s=70, label="infeasible (other)"
+    ),
+}
+
+
+def plot_pdi(
+    path_png: str | Path,
+    graph: PDIGraph,
+    result: PDIResult | None = None,
+    title: str | None = None,
+    show_weights: bool = False,
+) -> Path:
+    """Write a PNG of lanes, nodes (free / platoon / infeasible), faint edges and the bold PDI path."""
+    w = graph.lane_width
+    x0 = float(graph.node_x.min()) - 5.0
+    x1 = float(graph.node_x.max()) + 5.0
+    fig = Figure(
+        figsize=(max(6.0, min(16.0, (x1 - x0) / 8.0)), 1.5 + 0.9 * graph.lanes_count), dpi=120
+    )
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    for k in range(graph.lanes_count + 1):
+        yk = (k - 0.5) * w
+        ax.axhline(yk, color="black", lw=1.0, ls="-" if k in (0, graph.lanes_count) else "--")
+
+    xy = np.column_stack([graph.node_x, graph.node_y])
+    once = graph.edge_i < graph.edge_j  # draw each undirected pair once
+    segs = np.stack([xy[graph.edge_i[once]], xy[graph.edge_j[once]]], axis=1)
+    ax.add_collection(
+        LineCollection(list(segs), colors="grey", linewidths=0.6, alpha=0.5, zorder=1)
+    )
+    if show_weights:
+        mid = segs.mean(axis=1)
+        for (mx, my), wt in zip(mid, graph.edge_w[once], strict=True):
+            ax.text(mx, my, f"{wt:.1f}", fontsize=5, color="grey", ha="center", va="center")
+
+    for kind, style in _STYLE.items():
+        sel = graph.node_kind == kind
+        if np.any(sel):
+            ax.scatter(graph.node_x[sel], graph.node_y[sel], zorder=3, linewidths=1.0, **style)  # type: ignore[arg-type]
+    for v, node in enumerate(graph.platoon_nodes.tolist()):
+        ax.annotate(
+            str(v), xy[node], textcoords="offset points", xytext=(0, 7), ha="center", fontsize=8
+        )
+
+    label = "PDI"
+    if result is not None and len(result.path) > 1:
+        p = xy[np.asarray(result.path)]
+        ax.plot(p[:, 0], p[:, 1], color="tab:orange", lw=3.0, zorder=2, label="shortest path")
+    if result is not None:
+        label = (
+            f"PDI = {result.value:.3f}"
+            if np.isfinite(result.value)
+            else f"PDI = inf ({result.reason})"
+        )
+        label += f"  [{result.solver}]"
+    ax.set_xlim(x0, x1)
+    ax.set_ylim((graph.lanes_count - 0.5) * w, -0.5 * w)  # lane 0 (leftmost) on top
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or label)
+    ax.legend(loc="upper left", fontsize=7, ncol=4, bbox_to_anchor=(0.0, -0.25), frameon=False)
+    fig.tight_layout()
+    out = Path(path_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png")
+    return out

@@ -1,0 +1,106 @@
+"""Heat map of the driving risk field over the road (the paper's risk-field figure)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from numpy.typing import ArrayLike
+
+from grdf.errors import ConfigError, check_range
+from grdf.risk.field import RiskFieldParams, field_at, field_normaliser
+
+__all__ = ["plot_risk_field"]
+
+
+def plot_risk_field(
+    path: str | Path,
+    obj_pos: ArrayLike,
+    obj_vel: ArrayLike,
+    obj_length: float | ArrayLike,
+    obj_width: float | ArrayLike,
+    platoon_mask: ArrayLike,
+    lanes_count: int,
+    lane_width: float,
+    x_range: tuple[float, float],
+    ego_vel: ArrayLike,
+    params: RiskFieldParams | None = None,
+    resolution: float = 0.5,
+    include_platoon_sources: bool = True,
+    log_scale: bool = True,
+    title: str | None = None,
+) -> Path:
+    """Write a PNG heat map of the summed, normalised risk field with lanes and vehicles; return the path.
+
+    ``obj_pos`` (N, 2) are reference points (rear axles); each body is drawn from
+    ``x - rear_overhang`` over ``obj_length`` and centred on ``y``.  The field source sits at
+    the body centre ``x + length/2 - rear_overhang``.  ``platoon_mask`` (N,) marks platoon
+    vehicles (highlighted; excluded as field sources when ``include_platoon_sources`` is
+    False).  ``ego_vel`` (2,) is the observer velocity (e.g. the leader's).  The colour shows
+    the field divided by the r_ris normaliser (log10 when ``log_scale``).  ``resolution`` [m] is
+    the grid step.
+    """
+    prm = RiskFieldParams() if params is None else params
+    pos = np.asarray(obj_pos, dtype=np.float64).reshape(-1, 2)
+    vel = np.asarray(obj_vel, dtype=np.float64).reshape(-1, 2)
+    n = pos.shape[0]
+    if vel.shape[0] != n:
+        raise ConfigError("obj_vel", vel.shape, f"shape ({n}, 2) like obj_pos")
+    length = np.broadcast_to(np.asarray(obj_length, dtype=np.float64), (n,))
+    width = np.broadcast_to(np.asarray(obj_width, dtype=np.float64), (n,))
+    mask = np.broadcast_to(np.asarray(platoon_mask, dtype=bool), (n,))
+    check_range("lanes_count", lanes_count, 1, 8)
+    check_range("lane_width", lane_width, 0.0, None, low_open=True)
+    check_range("resolution", resolution, 0.0, None, low_open=True)
+    x0, x1 = float(x_range[0]), float(x_range[1])
+    if not x1 > x0:
+        raise ConfigError("x_range", x_range, "x_range[1] > x_range[0]")
+
+    y0 = -0.5 * lane_width
+    y1 = (lanes_count - 0.5) * lane_width
+    xs = np.arange(x0, x1 + 0.5 * resolution, resolution)
+    ys = np.arange(y0, y1 + 0.5 * resolution, resolution)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    src = np.ones(n, dtype=bool) if include_platoon_sources else ~mask
+    offset = 0.5 * length - prm.rear_overhang
+    e = field_at(pts, pos[src], vel[src], ego_vel, prm, reduce="sum", obj_centre_offset=offset[src])
+    z = (e / field_normaliser(prm)).reshape(gy.shape)
+    label = "risk field E / E(d_min, v_max)"
+    if log_scale:
+        z = np.log10(np.maximum(z, 1e-6))
+        label = "log10 " + label
+
+    fig = Figure(figsize=(max(6.0, min(16.0, (x1 - x0) / 12.0)), 1.2 + 0.8 * lanes_count), dpi=120)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="inferno")
+    fig.colorbar(mesh, ax=ax, label=label, pad=0.01)
+    for k in range(lanes_count + 1):
+        yk = (k - 0.5) * lane_width
+        style = "-" if k in (0, lanes_count) else "--"
+        ax.axhline(yk, color="white", lw=1.0, ls=style, alpha=0.8)
+    for i in range(n):  # drawing only: one patch per vehicle
+        rect = Rectangle(
+            (pos[i, 0] - prm.rear_overhang, pos[i, 1] - 0.5 * width[i]),
+            length[i],
+            width[i],
+            facecolor="tab:cyan" if mask[i] else "lightgrey",
+            edgecolor="blue" if mask[i] else "black",
+            lw=1.5 if mask[i] else 0.8,
+            zorder=3,
+        )
+        ax.add_patch(rect)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y1, y0)  # lane 0 (leftmost) on top
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or "Driving risk field (platoon highlighted)")
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, format="png")
+    return out

@@ -1,0 +1,115 @@
+"""Tests of the LLPF topology and the noisy, delayed channel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grdf.errors import ConfigError
+from grdf.game import (
+    MESSAGE_FIELDS,
+    ChannelParams,
+    CommunicationChannel,
+    Message,
+    llpf_adjacency,
+    parse_configuration,
+)
+
+
+def _m(rows: list[str]) -> np.ndarray:
+    return np.array([[c == "1" for c in r] for r in rows])
+
+
+N3 = {
+    "(0,1,2)": ["011", "001", "000"],
+    "(0)(1,2)": ["010", "101", "000"],
+    "(0,1)(2)": ["011", "000", "100"],
+    "(0)(1)(2)": ["011", "101", "110"],
+}
+
+N5 = {
+    "(0,1,2,3,4)": ["01111", "00100", "00010", "00001", "00000"],
+    "(0,1)(2,3,4)": ["01100", "00000", "10011", "00001", "00000"],
+    "(0)(1,2)(3)(4)": ["01011", "10111", "00000", "11001", "11010"],
+    "(0)(1)(2)(3)(4)": ["01111", "10111", "11011", "11101", "11110"],
+    "(0,1,2)(3,4)": ["01110", "00100", "00000", "10001", "00000"],
+}
+
+
+@pytest.mark.parametrize("name,rows", list(N3.items()) + list(N5.items()))
+def test_llpf_adjacency(name: str, rows: list[str]) -> None:
+    np.testing.assert_array_equal(llpf_adjacency(parse_configuration(name)), _m(rows))
+
+
+def test_bidirectional_followers_option() -> None:
+    e = llpf_adjacency(((0, 1, 2),), bidirectional_followers=True)
+    np.testing.assert_array_equal(e, _m(["011", "101", "110"]))
+
+
+def test_message_round_trip() -> None:
+    msg = Message(1.0, 100.0, 4.0, 25.0, 0.1, -0.5, 0.0)
+    assert Message._fields == MESSAGE_FIELDS
+    assert Message.from_array(msg.to_array()) == msg
+
+
+def _states(step: int, n: int) -> np.ndarray:
+    return np.arange(n * 7, dtype=float).reshape(n, 7) + 1000.0 * step
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_delay_returns_message_sent_d_steps_earlier(delay: int) -> None:
+    ch = CommunicationChannel(3, np.random.default_rng(0), ChannelParams(delay_steps=delay))
+    adj = ch.adjacency
+    for step in range(10):
+        ch.send(step, _states(step, 3))
+        got = ch.receive(step)
+        if step < delay:
+            assert np.isnan(got).all()
+            continue
+        want = _states(step - delay, 3)
+        for j in range(3):  # receiver
+            for i in range(3):  # sender
+                if adj[i, j]:
+                    np.testing.assert_array_equal(got[j, i], want[i])
+                else:
+                    assert np.isnan(got[j, i]).all()
+
+
+def test_noise_std_within_10_percent_and_deterministic() -> None:
+    std = (0.0, 0.5, 0.2, 0.3, 0.05, 1.0, 0.1)
+    params = ChannelParams(noise_std=std)
+    ch = CommunicationChannel(2, np.random.default_rng(42), params)
+    truth = np.array(
+        [[1.0, 100.0, 4.0, 25.0, 0.0, 0.0, 0.0], [1.0, 90.0, 4.0, 25.0, 0.0, 0.0, 0.0]]
+    )
+    samples = []
+    for step in range(3000):
+        ch.send(step, truth)
+        samples.append(ch.receive(step)[1, 0] - truth[0])  # leader -> follower link
+    est = np.std(np.array(samples), axis=0)
+    assert est[0] == 0.0
+    np.testing.assert_allclose(est[1:], std[1:], rtol=0.10)
+    # same seed, same calls -> same messages
+    a = CommunicationChannel(2, np.random.default_rng(7), params)
+    b = CommunicationChannel(2, np.random.default_rng(7), params)
+    for step in range(5):
+        a.send(step, truth)
+        b.send(step, truth)
+        np.testing.assert_array_equal(a.receive(step), b.receive(step))
+
+
+def test_configuration_change_and_errors() -> None:
+    ch = CommunicationChannel(3, np.random.default_rng(0))
+    ch.set_configuration(((0,), (1, 2)))
+    ch.send(0, _states(0, 3))
+    got = ch.receive(0)
+    assert not np.isnan(got[0, 1]).any()  # sub-leader 1 -> leader 0 now exists
+    assert np.isnan(got[2, 0]).all()  # leader 0 no longer talks to 2 directly
+    with pytest.raises(ConfigError, match="states"):
+        ch.send(1, np.zeros((2, 7)))
+    with pytest.raises(ConfigError, match="noise_std"):
+        ChannelParams(noise_std=(0.1,) * 6)
+    with pytest.raises(ConfigError, match="delay_steps"):
+        ChannelParams(delay_steps=-1)
+    ch.reset()
+    assert np.isnan(ch.receive(0)).all()

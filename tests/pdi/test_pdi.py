@@ -1,0 +1,228 @@
+"""Tests of the Platoon Disposition Index (node graph, Dijkstra, 0-1 programme, figure)."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from grdf.errors import ConfigError
+from grdf.pdi import (
+    NODE_FREE,
+    NODE_OTHER,
+    PDIGraph,
+    PDIParams,
+    build_pdi_graph,
+    compute_pdi,
+    pdi_dijkstra,
+    pdi_milp,
+    plot_pdi,
+)
+
+P = PDIParams()
+K_L, D = P.k_l, P.length_scale
+
+
+def _nx_value(g: PDIGraph) -> float:
+    """Reference PDI with networkx on the same graph (sum of the legs)."""
+    G = nx.DiGraph()
+    G.add_nodes_from(range(g.n_nodes))
+    G.add_weighted_edges_from(
+        zip(g.edge_i.tolist(), g.edge_j.tolist(), g.edge_w.tolist(), strict=True)
+    )
+    w = g.waypoints.tolist()
+    total = 0.0
+    for a, b in zip(w[:-1], w[1:], strict=True):
+        try:
+            total += nx.shortest_path_length(G, a, b, weight="weight")
+        except nx.NetworkXNoPath:
+            return float("inf")
+    return total
+
+
+def _path_cost(g: PDIGraph, path: tuple[int, ...]) -> float:
+    w = {
+        (i, j): x
+        for i, j, x in zip(g.edge_i.tolist(), g.edge_j.tolist(), g.edge_w.tolist(), strict=True)
+    }
+    return sum(w[(a, b)] for a, b in zip(path[:-1], path[1:], strict=True))
+
+
+def test_line_platoon_example() -> None:
+    r = compute_pdi([100.0, 90.0, 80.0], [4.0] * 3, None, None, 3)
+    assert r.value == pytest.approx(2.0, abs=1e-12)
+    g = build_pdi_graph([100.0, 90.0, 80.0], [4.0] * 3, None, None, 3)
+    assert r.path == tuple(g.platoon_nodes.tolist()) and r.reason == ""
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(2, 8),
+    lanes=st.integers(1, 5),
+    seed=st.integers(0, 2**32 - 1),
+    literal=st.booleans(),
+)
+def test_straight_line_platoon_is_length_over_d(
+    n: int, lanes: int, seed: int, literal: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    lane = int(rng.integers(0, lanes))
+    px = 200.0 - np.concatenate([[0.0], np.cumsum(rng.uniform(5.0, 30.0, n - 1))])
+    py = np.full(n, lane * 4.0)
+    # background traffic only in other lanes or outside the platoon's stretch
+    m = 20
+    ox = rng.uniform(px[-1] - 60, px[0] + 60, m)
+    ol = rng.integers(0, lanes, m)
+    outside = (ox > px[0] + 1.0) | (ox < px[-1] - 1.0)
+    sel = (ol != lane) | outside
+    params = PDIParams(through_members=not literal)
+    g = build_pdi_graph(px, py, ox[sel], ol[sel] * 4.0, lanes, 4.0, params)
+    want = (px[0] - px[-1]) / D
+    for r in (pdi_dijkstra(g), pdi_dijkstra(g, "scipy"), pdi_milp(g)):
+        assert r.value == pytest.approx(want, abs=1e-9), r
+
+
+def test_intruder_between_members_adds_about_2_kl() -> None:
+    base = compute_pdi([100.0, 90.0, 80.0], [4.0] * 3, None, None, 3).value
+    for method in ("dijkstra", "milp"):
+        r = compute_pdi([100.0, 90.0, 80.0], [4.0] * 3, [85.0], [4.0], 3, method=method)
+        extra = r.value - base
+        assert 1.5 * K_L <= extra <= 2.5 * K_L + 3.0 / D * 10, extra
+        assert extra == pytest.approx(20.298, abs=1e-3)  # 2 lane changes + detour
+
+
+def test_member_in_next_lane_adds_about_2_kl() -> None:
+    base = compute_pdi([100.0, 90.0, 80.0], [4.0] * 3, None, None, 3).value
+    for method in ("dijkstra", "milp"):
+        r = compute_pdi([100.0, 90.0, 80.0], [4.0, 0.0, 4.0], None, None, 3, method=method)
+        extra = r.value - base
+        assert 1.5 * K_L <= extra <= 2.5 * K_L + 3.0, extra
+        assert extra == pytest.approx(20.8, abs=1e-9)  # 2 * (k_l + sqrt(10^2 + 4^2)/D) - 2*10/D
+    # the paper-literal start->end path ignores a middle member that left the line
+    lit = compute_pdi(
+        [100.0, 90.0, 80.0], [4.0, 0.0, 4.0], None, None, 3, params=PDIParams(through_members=False)
+    )
+    assert lit.value == pytest.approx(base)
+
+
+def test_rear_member_in_next_lane_adds_about_1_kl() -> None:
+    r = compute_pdi([100.0, 90.0, 80.0], [4.0, 4.0, 0.0], None, None, 3)
+    assert K_L <= r.value - 2.0 <= K_L + 1.0
+
+
+def test_unreachable_is_inf_with_reason() -> None:
+    # one lane, intruder between the members
+    g = build_pdi_graph([100.0, 80.0], [0.0, 0.0], [90.0], [0.0], 1)
+    # two lanes, both blocked at x = 90 (a wall)
+    g2 = build_pdi_graph([100.0, 80.0], [0.0, 0.0], [90.0, 90.0], [0.0, 4.0], 2)
+    for graph in (g, g2):
+        for r in (pdi_dijkstra(graph), pdi_dijkstra(graph, "scipy"), pdi_milp(graph)):
+            assert r.value == float("inf") and r.reason != "" and r.path == ()
+    r = compute_pdi([100.0, 90.0, 80.0], [0.0] * 3, [85.0], [0.0], 1)
+    assert r.value == float("inf") and "unreachable" in r.reason
+
+
+def test_graph_structure() -> None:
+    g = build_pdi_graph([100.0, 90.0, 80.0], [4.0] * 3, [85.0, 130.0, 95.0], [4.0, 4.0, 8.0], 3)
+    assert g.start == g.platoon_nodes[0] and g.end == g.platoon_nodes[-1]
+    np.testing.assert_array_equal(g.node_vehicle[g.platoon_nodes], [0, 1, 2])
+    np.testing.assert_array_equal(g.node_x[g.platoon_nodes], [100.0, 90.0, 80.0])
+    assert g.node_kind[g.node_vehicle == -1].tolist() == [NODE_FREE] * int(
+        (g.node_vehicle == -1).sum()
+    )
+    infeasible = np.flatnonzero(g.node_kind == NODE_OTHER)
+    assert infeasible.size == 2  # the vehicle at x=130 is outside [70, 110]
+    assert not np.isin(g.edge_i, infeasible).any() and not np.isin(g.edge_j, infeasible).any()
+    # edges directed both ways, weights of Eq. 27, csr agrees with the edge list
+    pairs = set(zip(g.edge_i.tolist(), g.edge_j.tolist(), strict=True))
+    assert all((j, i) in pairs for i, j in pairs)
+    d = np.hypot(g.node_x[g.edge_i] - g.node_x[g.edge_j], g.node_y[g.edge_i] - g.node_y[g.edge_j])
+    np.testing.assert_allclose(
+        g.edge_w, d / D + K_L * np.abs(g.node_lane[g.edge_i] - g.node_lane[g.edge_j])
+    )
+    np.testing.assert_allclose(g.csr[g.edge_i, g.edge_j], g.edge_w)
+    assert g.csr.nnz == g.n_edges
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    n=st.integers(1, 8),
+    lanes=st.integers(1, 5),
+    m=st.integers(0, 30),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_node_spacing_rule(n: int, lanes: int, m: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    px = 100.0 - np.concatenate([[0.0], np.cumsum(rng.uniform(0.0, 45.0, n - 1))])
+    py = rng.integers(0, lanes, n) * 4.0
+    g = build_pdi_graph(
+        px, py, rng.uniform(px[-1] - 30, px[0] + 30, m), rng.integers(0, lanes, m) * 4.0, lanes
+    )
+    for lane in range(lanes):
+        sel = g.node_lane == lane
+        xs = np.sort(g.node_x[sel])
+        assert xs[0] == pytest.approx(px.min() - P.margin) and xs[-1] == pytest.approx(
+            px.max() + P.margin
+        )
+        gaps = np.diff(xs)
+        assert np.all(gaps < P.d_n_max)
+        if not np.any(g.node_kind[sel] != NODE_FREE):  # empty lane: all gaps in [d_min, d_max)
+            assert np.all(gaps >= P.d_n_min - 1e-9)
+
+
+def _random_layout(rng: np.random.Generator, n: int, lanes: int, m: int) -> tuple[np.ndarray, ...]:
+    px = 150.0 - np.concatenate([[0.0], np.cumsum(rng.uniform(4.0, 35.0, n - 1))])
+    py = rng.integers(0, lanes, n) * 4.0 + rng.normal(0.0, 0.5, n)
+    ox = rng.uniform(px.min() - 40.0, px.max() + 40.0, m)
+    oy = rng.integers(0, lanes, m) * 4.0 + rng.normal(0.0, 0.5, m)
+    return px, py, ox, oy
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(2, 6),
+    lanes=st.integers(1, 4),
+    m=st.integers(0, 25),
+    seed=st.integers(0, 2**32 - 1),
+    literal=st.booleans(),
+)
+def test_dijkstra_milp_networkx_agree(n: int, lanes: int, m: int, seed: int, literal: bool) -> None:
+    rng = np.random.default_rng(seed)
+    px, py, ox, oy = _random_layout(rng, n, lanes, m)
+    g = build_pdi_graph(px, py, ox, oy, lanes, 4.0, PDIParams(through_members=not literal))
+    rd, rs, rm = pdi_dijkstra(g), pdi_dijkstra(g, "scipy"), pdi_milp(g)
+    ref = _nx_value(g)
+    if np.isinf(ref):
+        assert all(np.isinf(r.value) and r.reason for r in (rd, rs, rm))
+        return
+    for r in (rd, rs, rm):
+        assert r.reason == ""
+        assert r.value == pytest.approx(ref, abs=1e-9)
+        assert r.path[0] == g.start and r.path[-1] == g.end
+        assert _path_cost(g, r.path) == pytest.approx(r.value, abs=1e-9)
+        assert set(g.waypoints.tolist()) <= set(r.path)
+
+
+def test_single_vehicle_and_errors() -> None:
+    assert compute_pdi([50.0], [0.0], None, None, 3).value == 0.0
+    assert compute_pdi([50.0], [0.0], None, None, 3, method="milp").value == 0.0
+    with pytest.raises(ConfigError, match="method"):
+        compute_pdi([50.0], [0.0], None, None, 3, method="astar")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="d_n_max"):
+        PDIParams(d_n_min=12.0, d_n_max=20.0)
+    with pytest.raises(ConfigError, match="lanes_count"):
+        build_pdi_graph([50.0], [0.0], None, None, 0)
+    with pytest.raises(ConfigError, match="platoon_y"):
+        build_pdi_graph([50.0, 40.0], [0.0], None, None, 3)
+
+
+def test_plot_pdi_writes_png(tmp_path) -> None:
+    g = build_pdi_graph([100.0, 90.0, 80.0], [4.0] * 3, [85.0, 95.0], [4.0, 0.0], 3)
+    r = pdi_dijkstra(g)
+    out = plot_pdi(tmp_path / "pdi.png", g, r, show_weights=True)
+    assert out.exists() and out.stat().st_size > 5000
+    g1 = build_pdi_graph([100.0, 80.0], [0.0, 0.0], [90.0], [0.0], 1)
+    out1 = plot_pdi(tmp_path / "pdi_inf.png", g1, pdi_dijkstra(g1))
+    assert out1.exists() and out1.stat().st_size > 5000
