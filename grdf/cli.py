@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -54,6 +55,42 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from grdf.eval.report import format_table, plot_distributions, summarise_records
+    from grdf.eval.runner import check_methods, evaluate
+    from grdf.sim.scenarios import scenario_config
+
+    methods = [m.strip() for m in args.method.split(",") if m.strip()]
+    check_methods(methods)
+    overrides = {} if args.duration is None else {"duration": args.duration}
+    cfg = scenario_config(args.scenario, **overrides)
+    out = Path(args.out)
+    records = evaluate(cfg, methods, args.episodes, args.seed, args.workers, out,
+                       progress=not args.quiet)
+    summary = summarise_records(records, methods, cfg.scenario)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    table = format_table(summary, methods)
+    (out / "table.md").write_text(table + "\n")
+    plots = plot_distributions(records, methods, out, cfg.scenario)
+    print(f"scenario {cfg.scenario}: mean ± 95 % CI over episodes (paper value where it has one)")
+    print(table)
+    print(f"results in {out}: episodes.jsonl, summary.json, table.md, config.json, "
+          + ", ".join(p.name for p in plots))
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} is not allowed: an integer >= 1")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``grdf`` argument parser."""
     p = _Parser(prog="grdf", description="GRDF multi-lane platoon reorganisation")
@@ -66,6 +103,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--png-time", type=float, default=None, help="[s] time of the snapshot")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(func=_cmd_simulate)
+    e = sub.add_parser("evaluate", help="compare methods over many seeded episodes")
+    e.add_argument("--scenario", default="cut-in", help="cut-in, hard-brake or free")
+    e.add_argument("--method", default="keep-lane",
+                   help="comma-separated method names (see grdf.baselines.registry)")
+    e.add_argument("--episodes", type=_positive_int, default=10)
+    e.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    e.add_argument("--workers", type=_positive_int, default=max(1, min(2, os.cpu_count() or 1)))
+    e.add_argument("--out", default="runs/eval", help="output directory (resumes if present)")
+    e.add_argument("--duration", type=float, default=None, help="[s] episode length")
+    e.add_argument("--quiet", action="store_true", help="no progress bar")
+    e.set_defaults(func=_cmd_evaluate)
     return p
 
 
