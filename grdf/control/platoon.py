@@ -1,0 +1,329 @@
+"""The execution layer as a platoon controller (paper Section III.B).
+
+:class:`ExecutionController` turns the decision layer's per-CAV decisions
+(target lane, reference vehicle) into accelerations and steering angles:
+
+* every ``plan_every`` simulation steps (and at once when decisions change) it
+  runs the lattice planner (:mod:`grdf.planning.lattice`) for each CAV, with
+  the active vehicles within ``perception_range`` as its surroundings;
+* every step, longitudinally: the LQR (:mod:`grdf.control.lqr`) follows the
+  reference vehicle at d_target with the communicated acceleration fed
+  forward, or, without a reference, tracks the planned speed profile; the
+  command is capped by the planner's acceleration (plus ``planner_accel_margin``;
+  without margin when the plan is an emergency stop), so a CAV brakes for any
+  vehicle the planner reacts to (vehicles ahead in its current or target lane,
+  cut-ins); then the actuator limits apply;
+* laterally: PID steering (:mod:`grdf.control.pid`) onto the planned path.
+
+Defaults, until :meth:`ExecutionController.set_decisions` is called: each CAV
+keeps its current lane and follows its platoon predecessor; the leader keeps
+``default_speed`` (25 m/s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from grdf.control.lqr import (
+    LQRParams,
+    apply_actuator_limits,
+    follow_accel_unlimited,
+    follow_gain,
+    track_gain,
+    track_speed_unlimited,
+    update_speed_integral,
+)
+from grdf.control.pid import PIDParams, pid_steering
+from grdf.errors import ConfigError, check_range
+from grdf.planning.lattice import (
+    Decision,
+    FollowTarget,
+    FrenetState,
+    LatticeParams,
+    PlanResult,
+    Surroundings,
+    plan,
+)
+from grdf.sim.interface import ControlInput
+
+
+@dataclass(frozen=True)
+class ExecutionParams:
+    """Rates, ranges and set points of the execution layer."""
+
+    plan_every: int = 3  # [steps] replanning period (5 Hz at the 15 Hz simulation step)
+    perception_range: float = 120.0  # [m] surroundings given to each CAV's planner
+    d_target: float = 10.0  # [m] desired distance between rear axles (5 m bumper gap)
+    default_speed: float = 25.0  # [m/s] reference speed of a CAV that follows nobody
+    planner_accel_margin: float = 0.5  # [m/s^2] slack of the planner's acceleration cap
+    # Replanning starts laterally from the previous plan at the current time (Werling 2010:
+    # keeps consecutive plans consistent; starting from the measured lateral acceleration
+    # would feed the PID's corrections back into the plan), unless the vehicle has drifted
+    # from it by more than these:
+    # Feed-forward of the reference vehicle's acceleration: "command" = the acceleration the
+    # controller commands to a CAV reference in this very step (the CACC message carries the
+    # desired acceleration; the platoon is processed front to back; zero latency), "measured"
+    # = the reference's last applied acceleration from the snapshot (one step old).  HDV
+    # references always use the measured one.  With "measured" the one-step delay makes the
+    # constant-spacing platoon very slightly string-unstable (~1-4 % per vehicle).
+    feedforward: str = "command"
+    lateral_reset: float = 0.5  # [m] lateral offset from the previous plan
+    lateral_speed_reset: float = 1.0  # [m/s] lateral speed difference
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.plan_every, int) or self.plan_every < 1:
+            raise ConfigError("plan_every", self.plan_every, "an integer >= 1")
+        check_range("perception_range", self.perception_range, 0.0, None, low_open=True)
+        check_range("d_target", self.d_target, 0.0, None, low_open=True)
+        check_range("default_speed", self.default_speed, 0.0, None)
+        check_range("planner_accel_margin", self.planner_accel_margin, 0.0, None)
+        if self.feedforward not in ("command", "measured"):
+            raise ConfigError("feedforward", self.feedforward, "'command' or 'measured'")
+        check_range("lateral_reset", self.lateral_reset, 0.0, None)
+        check_range("lateral_speed_reset", self.lateral_speed_reset, 0.0, None)
+
+
+def frenet_states(inp: ControlInput, idx: np.ndarray) -> np.ndarray:
+    """Road-frame states (n, 6) = (s, s', s'', d, d', d'') of vehicles idx (bicycle model)."""
+    psi, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
+    yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # psi' of the kinematic bicycle
+    c, s = np.cos(psi), np.sin(psi)
+    return np.stack(
+        [inp.x[idx], v * c, a * c - v * s * yaw_rate, inp.y[idx], v * s, a * s + v * c * yaw_rate],
+        axis=1,
+    )
+
+
+def surroundings(inp: ControlInput, ego: int, perception_range: float) -> Surroundings:
+    """Active vehicles within perception_range of vehicle ego (excluding it)."""
+    mask = inp.active & (np.abs(inp.x - inp.x[ego]) <= perception_range)
+    mask[ego] = False
+    i = np.flatnonzero(mask)
+    c, s = np.cos(inp.heading[i]), np.sin(inp.heading[i])
+    v = inp.speed[i]
+    return Surroundings(
+        inp.x[i], inp.y[i], v * c, v * s, inp.accel[i] * c, inp.length[i], inp.width[i]
+    )
+
+
+def _interp(values: np.ndarray, t: np.ndarray, tau: float) -> np.ndarray:
+    """Linear interpolation of rows (n, K) sampled at t (K,) at time tau (held at the ends)."""
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    u = min(max(tau / dt, 0.0), t.size - 1.0)
+    k0 = min(int(u), t.size - 2) if t.size > 1 else 0
+    w = u - k0
+    if t.size == 1:
+        return values[:, 0]
+    return values[:, k0] * (1.0 - w) + values[:, k0 + 1] * w
+
+
+class ExecutionController:
+    """Lattice planning + LQR following + PID steering for every platoon CAV."""
+
+    name = "execution"
+
+    def __init__(
+        self,
+        params: ExecutionParams | None = None,
+        lattice: LatticeParams | None = None,
+        lqr: LQRParams | None = None,
+        pid: PIDParams | None = None,
+    ) -> None:
+        self.params = params if params is not None else ExecutionParams()
+        self.lattice = lattice if lattice is not None else LatticeParams()
+        self.lqr = lqr if lqr is not None else LQRParams()
+        self.pid = pid if pid is not None else PIDParams()
+        self._n = -1
+        self._plans: list[PlanResult] = []
+        self._plan_t: np.ndarray = np.zeros(1)
+        self._plan_arr: dict[str, np.ndarray] = {}
+        self._emergency: np.ndarray = np.zeros(0, dtype=bool)
+        self._follow_ok: np.ndarray = np.zeros(0, dtype=bool)
+        self._dirty = True
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """Start a new episode: default decisions, adopt the simulator's dt and geometry."""
+        del rng  # the execution layer is deterministic
+        plat = np.asarray(inp.platoon, dtype=int)
+        n = plat.size
+        self.lqr = replace(self.lqr, dt=float(inp.dt))
+        self.pid = replace(self.pid, dt=float(inp.dt), wheelbase=float(inp.wheelbase))
+        if n:
+            self.lattice = replace(
+                self.lattice,
+                lane_width=float(inp.lane_width),
+                rear_overhang=float(inp.rear_overhang),
+                ego_length=float(inp.length[plat[0]]),
+                ego_width=float(inp.width[plat[0]]),
+            )
+        self._k_follow = follow_gain(self.lqr)
+        self._k_track = track_gain(self.lqr)
+        self._n = n
+        self._targets = np.asarray(inp.lane[plat], dtype=int).copy()
+        self._reference = np.concatenate([[-1], plat[:-1]]).astype(int) if n else plat.copy()
+        self._ref_speed = np.full(n, np.nan)
+        if n:
+            self._ref_speed[0] = self.params.default_speed
+        self._pid_int = np.zeros(n)
+        self._speed_int = np.zeros(n)
+        self._plans = []
+        self._plan_step = int(inp.step)
+        self._dirty = True
+
+    def set_decisions(
+        self,
+        target_lanes: npt.ArrayLike,
+        reference: npt.ArrayLike,
+        reference_speed: npt.ArrayLike | None = None,
+    ) -> None:
+        """Set per-CAV target lanes and reference vehicles (-1 = follow nothing, keep speed).
+
+        ``reference_speed`` [m/s] (per CAV or one value; NaN = automatic) is the
+        speed a CAV aims at; automatic means the reference vehicle's speed when
+        following and ``default_speed`` otherwise.
+        """
+        lanes = np.asarray(target_lanes, dtype=int).reshape(-1)
+        ref = np.asarray(reference, dtype=int).reshape(-1)
+        if self._n >= 0 and (lanes.size != self._n or ref.size != self._n):
+            raise ConfigError("target_lanes/reference", (lanes.size, ref.size),
+                              f"{self._n} entries, one per platoon CAV")  # fmt: skip
+        self._targets = lanes.copy()
+        self._reference = ref.copy()
+        if reference_speed is not None:
+            rs = np.broadcast_to(np.asarray(reference_speed, dtype=float), lanes.shape)
+            self._ref_speed = rs.copy()
+        elif not hasattr(self, "_ref_speed") or self._ref_speed.size != lanes.size:
+            self._ref_speed = np.full(lanes.size, np.nan)
+        self._dirty = True
+
+    @property
+    def plans(self) -> tuple[PlanResult, ...]:
+        """The latest plan of each CAV (platoon order)."""
+        return tuple(self._plans)
+
+    # ------------------------------------------------------------------ planning
+    def _decision(self, inp: ControlInput, i: int, vid: int) -> Decision:
+        """The planner's decision for the i-th CAV (vehicle index vid)."""
+        ref = int(self._reference[i])
+        following = 0 <= ref < inp.x.size and ref != vid and bool(inp.active[ref])
+        follow = None
+        ref_speed = float(self._ref_speed[i])
+        if following:
+            c = np.cos(inp.heading[ref])
+            v_ref = float(inp.speed[ref] * c)
+            follow = FollowTarget(
+                float(inp.x[ref]), v_ref, float(inp.accel[ref] * c), self.params.d_target
+            )
+            if not np.isfinite(ref_speed):
+                ref_speed = v_ref
+        if not np.isfinite(ref_speed):
+            ref_speed = self.params.default_speed
+        target_d = float(self._targets[i]) * float(inp.lane_width)
+        return Decision(target_d, ref_speed, follow)
+
+    def _replan(self, inp: ControlInput) -> None:
+        """Run the lattice planner for every CAV (loop over at most ~8 vehicles)."""
+        plat = np.asarray(inp.platoon, dtype=int)
+        states = frenet_states(inp, plat)
+        if self._plans and len(self._plans) == plat.size:
+            tau = (inp.step - self._plan_step) * float(inp.dt)
+            lat_prev = np.stack([_interp(self._plan_arr[k], self._plan_t, tau)
+                                 for k in ("d", "d_d", "d_dd")], axis=1)  # fmt: skip
+            close = (np.abs(lat_prev[:, 0] - states[:, 3]) <= self.params.lateral_reset) & (
+                np.abs(lat_prev[:, 1] - states[:, 4]) <= self.params.lateral_speed_reset
+            )
+            states[close, 3:] = lat_prev[close]
+        self._plans = []
+        for i, vid in enumerate(plat.tolist()):
+            others = surroundings(inp, vid, self.params.perception_range)
+            state = FrenetState(*(float(v) for v in states[i]))
+            self._plans.append(plan(state, self._decision(inp, i, vid), others, self.lattice))
+        self._plan_t = self._plans[0].t
+        names = ("s_d", "s_dd", "d", "d_d", "d_dd")
+        self._plan_arr = {k: np.stack([getattr(p, k) for p in self._plans]) for k in names}
+        self._emergency = np.array([p.emergency for p in self._plans])
+        self._follow_ok = np.array([p.follow_feasible for p in self._plans])
+        self._plan_step = int(inp.step)
+        self._dirty = False
+
+    # ------------------------------------------------------------------ control
+    def _longitudinal(
+        self,
+        plat: np.ndarray,
+        r: np.ndarray,
+        valid: np.ndarray,
+        gap_err: np.ndarray,
+        rel_v: np.ndarray,
+        a_ff: np.ndarray,
+        a_track: np.ndarray,
+        cap: np.ndarray,
+        inp: ControlInput,
+    ) -> np.ndarray:
+        """LQR accelerations, capped and limited; front to back for command feed-forward."""
+        a_prev = inp.accel[plat]
+        if self.params.feedforward == "measured":
+            a_lqr = np.where(valid, follow_accel_unlimited(gap_err, rel_v, a_ff, self._k_follow),
+                             a_track)  # fmt: skip
+            return apply_actuator_limits(np.minimum(a_lqr, cap), a_prev, self.lqr)
+        pos = {int(v): i for i, v in enumerate(plat.tolist())}
+        accel = np.zeros(plat.size)
+        for i in range(plat.size):  # loop over the (few) CAVs, front to back
+            j = pos.get(int(r[i]), -1)
+            ff = accel[j] if (valid[i] and 0 <= j < i) else a_ff[i]
+            a_i = follow_accel_unlimited(gap_err[i], rel_v[i], ff, self._k_follow)
+            a_i = a_i if valid[i] else a_track[i]
+            accel[i] = apply_actuator_limits(np.minimum(a_i, cap[i]), a_prev[i], self.lqr)
+        return accel
+
+    def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """Acceleration [m/s^2] and steering [rad] for each platoon CAV."""
+        plat = np.asarray(inp.platoon, dtype=int)
+        if plat.size == 0:
+            return np.zeros(0), np.zeros(0)
+        if plat.size != self._n:
+            self.reset(inp, np.random.default_rng(0))
+        if self._dirty or not self._plans or inp.step - self._plan_step >= self.params.plan_every:
+            self._replan(inp)
+        tau = (inp.step - self._plan_step) * float(inp.dt)
+        pa, t = self._plan_arr, self._plan_t
+        v_plan = _interp(pa["s_d"], t, tau)
+        a_plan = _interp(pa["s_dd"], t, tau)
+
+        # longitudinal: LQR following or speed tracking, capped by the plan
+        psi, speed = inp.heading[plat], inp.speed[plat]
+        vx = speed * np.cos(psi)
+        ref = self._reference
+        valid = (ref >= 0) & (ref < inp.x.size) & (ref != plat)
+        r = np.where(valid, ref, plat)
+        valid &= inp.active[r]
+        c_r = np.cos(inp.heading[r])
+        gap_err = inp.x[r] - inp.x[plat] - self.params.d_target
+        rel_v = inp.speed[r] * c_r - vx
+        a_ff = inp.accel[r] * c_r
+        v_err = v_plan - vx
+        a_track = track_speed_unlimited(v_err, self._speed_int, a_plan, self._k_track)
+        # the plan caps the command when it is an emergency stop, when the CAV tracks it
+        # (no reference), or when following the reference is not among its feasible
+        # candidates (e.g. a vehicle cut in between): it then brakes for what the planner saw
+        capped = ~(valid & self._follow_ok)
+        cap = np.where(self._emergency, a_plan, a_plan + self.params.planner_accel_margin)
+        cap = np.where(capped | self._emergency, cap, np.inf)
+        accel = self._longitudinal(plat, r, valid, gap_err, rel_v, a_ff, a_track, cap, inp)
+        self._speed_int = np.where(
+            valid, 0.0, update_speed_integral(self._speed_int, v_err, accel != a_track, self.lqr)
+        )
+
+        # lateral: PID onto the planned path at the look-ahead point
+        tau_la = tau + self.pid.lookahead_time
+        d_la = _interp(pa["d"], t, tau_la)
+        heading_ref = np.arctan2(_interp(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
+        cmd = pid_steering(
+            inp.y[plat], psi, speed, inp.accel[plat], inp.steering[plat], d_la, heading_ref,
+            _interp(pa["d_dd"], t, tau), self._pid_int, self.pid,
+        )  # fmt: skip
+        self._pid_int = cmd.integral
+        return accel, cmd.steering

@@ -1,0 +1,91 @@
+"""LQR longitudinal control: gains, closed-loop stability, limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grdf.control import (
+    LQRParams,
+    apply_actuator_limits,
+    follow_accel,
+    follow_gain,
+    follow_model,
+    lqr_gain,
+    track_gain,
+    track_model,
+)
+from grdf.errors import ConfigError
+
+
+def test_follow_gain_stabilises() -> None:
+    p = LQRParams()
+    A, B = follow_model(p.dt)
+    K = follow_gain(p)
+    eig = np.linalg.eigvals(A - B @ K[None, :])
+    assert np.all(np.abs(eig) < 1.0)
+    # accelerate when too far behind or when the predecessor is faster
+    assert K[0] < 0.0 and K[1] < 0.0
+    # continuous-time equivalent: omega_n ~ 1 rad/s, damping ~ 1 (see lqr.py docstring)
+    assert -K[0] == pytest.approx(0.94, abs=0.05)
+    assert -K[1] == pytest.approx(1.90, abs=0.1)
+
+
+def test_track_gain_stabilises() -> None:
+    p = LQRParams()
+    A, B = track_model(p.dt)
+    K = track_gain(p)
+    assert np.all(np.abs(np.linalg.eigvals(A - B @ K[None, :])) < 1.0)
+
+
+def test_lqr_gain_matches_scalar_riccati() -> None:
+    # x+ = x + u, cost x^2 + u^2: P = (1 + sqrt 5) / 2, K = P / (1 + P)
+    K = lqr_gain(np.array([[1.0]]), np.array([[1.0]]), np.array([[1.0]]), np.array([[1.0]]))
+    P = (1.0 + np.sqrt(5.0)) / 2.0
+    assert K[0, 0] == pytest.approx(P / (1.0 + P), rel=1e-10)
+
+
+def test_follow_accel_vectorised_and_feedforward() -> None:
+    p = LQRParams(max_jerk=1e6)
+    zero = np.zeros(3)
+    a_pred = np.array([-1.0, 0.0, 1.0])
+    # no error: pure feed-forward of the predecessor acceleration
+    np.testing.assert_allclose(follow_accel(zero, zero, a_pred, a_pred, p), a_pred)
+    # too far behind: accelerate; too close: brake
+    a = follow_accel(np.array([2.0, 0.0, -2.0]), zero, zero, zero, p)
+    assert a[0] > 0.0 and a[1] == 0.0 and a[2] < 0.0
+
+
+def test_actuator_limits() -> None:
+    p = LQRParams()
+    step = p.max_jerk * p.dt
+    a = apply_actuator_limits(np.array([10.0, -10.0, 0.2]), np.array([0.0, -5.9, 0.0]), p)
+    np.testing.assert_allclose(a, [step, -p.max_decel, 0.2])
+
+
+def test_closed_loop_spacing_converges_within_limits() -> None:
+    """A follower starting 3 m too far behind closes the gap, jerk/accel within limits."""
+    p = LQRParams()
+    K = follow_gain(p)
+    x = np.array([0.0, -13.0])
+    v = np.array([20.0, 20.0])
+    a = np.zeros(2)
+    hist = []
+    for _ in range(int(20 / p.dt)):
+        a_new = follow_accel(x[:1] - x[1:] - 10.0, v[:1] - v[1:], a[:1], a[1:], p, K)
+        jerk = (a_new - a[1:]) / p.dt
+        assert np.all(np.abs(jerk) <= p.max_jerk + 1e-9)
+        a = np.r_[0.0, a_new]
+        x = x + v * p.dt + 0.5 * a * p.dt**2
+        v = v + a * p.dt
+        hist.append(x[0] - x[1] - 10.0)
+    e = np.array(hist)
+    assert abs(e[-1]) < 0.01
+    assert np.all(a <= p.max_accel) and e.min() > -0.3  # barely overshoots
+
+
+@pytest.mark.parametrize("kw", [{"dt": 0.0}, {"q_gap": 0.0}, {"r_follow": -1.0},
+                                {"max_jerk": 0.0}])  # fmt: skip
+def test_bad_params_raise(kw: dict) -> None:
+    with pytest.raises(ConfigError):
+        LQRParams(**kw)
