@@ -1,7 +1,7 @@
 """Collisions between oriented body rectangles: sort-and-sweep broad phase + SAT.
 
 The broad phase sorts bodies by the x of their centre and only pairs bodies whose
-centres are closer than the sum of their half-diagonals along x and y, so the cost
+axis-aligned bounding boxes overlap, so the cost
 stays near-linear in the number of vehicles; the narrow phase is the separating-
 axis test on the (at most four) edge normals of the two rectangles.
 """
@@ -52,33 +52,34 @@ def sat_overlap(corners_a: np.ndarray, corners_b: np.ndarray, heading_a: np.ndar
     return ~separated.any(-1)
 
 
-def candidate_pairs(cx: np.ndarray, cy: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Broad phase: pairs (i, j) whose centres are within ``reach_i + reach_j`` in x and y.
+def candidate_pairs(
+    cx: np.ndarray, cy: np.ndarray, rx: np.ndarray, ry: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Broad phase: pairs (i, j) whose axis-aligned bounding boxes (half extents rx, ry
+    around the centres) overlap.
 
     Sort by x, then compare each body with its k-th successor for k = 1, 2, ... while any
     successor is still within reach: the number of sweeps is the largest number of bodies
     overlapping one x interval, not the number of bodies.
     """
     n = cx.shape[0]
+    empty = np.zeros(0, dtype=np.int64)
     if n < 2:
-        empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     order = np.argsort(cx, kind="stable")
-    xs, ys, rs = cx[order], cy[order], reach[order]
-    max_reach = 2.0 * float(rs.max())
+    xs, ys, rxs, rys = cx[order], cy[order], rx[order], ry[order]
+    max_reach = 2.0 * float(rxs.max())
     ii, jj = [], []
     for k in range(1, n):
         dx = xs[k:] - xs[:-k]
-        close_x = dx < rs[k:] + rs[:-k]
         if not np.any(dx < max_reach):
             break
-        close = close_x & (np.abs(ys[k:] - ys[:-k]) < rs[k:] + rs[:-k])
+        close = (dx < rxs[k:] + rxs[:-k]) & (np.abs(ys[k:] - ys[:-k]) < rys[k:] + rys[:-k])
         sel = np.flatnonzero(close)
         if sel.size:
             ii.append(order[sel])
             jj.append(order[sel + k])
     if not ii:
-        empty = np.zeros(0, dtype=np.int64)
         return empty, empty
     return np.concatenate(ii), np.concatenate(jj)
 
@@ -93,10 +94,13 @@ def find_collisions(
 ) -> tuple[np.ndarray, np.ndarray]:
     """All pairs (i, j), i != j, of overlapping bodies among the given vehicles."""
     cx, cy = body_centres(x, y, heading, length, rear_overhang)
-    reach = 0.5 * np.hypot(length, width)
-    i, j = candidate_pairs(cx, cy, reach)
+    c, s = np.abs(np.cos(heading)), np.abs(np.sin(heading))
+    rx = 0.5 * (length * c + width * s) + 1e-9
+    ry = 0.5 * (length * s + width * c) + 1e-9
+    i, j = candidate_pairs(cx, cy, rx, ry)
     if i.size == 0:
         return i, j
-    corners = rectangle_corners(cx, cy, heading, length, width)
-    hit = sat_overlap(corners[i], corners[j], heading[i], heading[j])
+    ci = rectangle_corners(cx[i], cy[i], heading[i], length[i], width[i])
+    cj = rectangle_corners(cx[j], cy[j], heading[j], length[j], width[j])
+    hit = sat_overlap(ci, cj, heading[i], heading[j])
     return i[hit], j[hit]

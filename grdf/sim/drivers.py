@@ -7,6 +7,8 @@ grdf's traffic can be cross-checked against that simulator (tests/sim).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from grdf.sim.idm import IDMParams, idm_acceleration
@@ -21,11 +23,6 @@ MAX_STEERING_ANGLE = np.pi / 3  # [rad] highway-env
 RAMP_OBSTACLE_LENGTH = 2.0  # [m] highway-env RoadObject.LENGTH of the merge obstacle
 
 
-def _take(a: np.ndarray, idx: np.ndarray, fill: float = 0.0) -> np.ndarray:
-    """a[idx] with ``fill`` where idx is NONE."""
-    return np.where(idx != NONE, a[np.maximum(idx, 0)], fill)
-
-
 def pair_acceleration(
     v: VehicleArrays, ego: np.ndarray, front: np.ndarray, params: IDMParams
 ) -> np.ndarray:
@@ -33,6 +30,7 @@ def pair_acceleration(
 
     Mirrors ``IDMVehicle.acceleration(ego_vehicle, front_vehicle)`` where the *calling*
     vehicle's constants are ``params``: 0 where ego is NONE, free road where front is NONE.
+    ``ego`` and ``front`` may be (k, n) stacks of queries with ``params`` of shape (n,).
     """
     has_ego = ego != NONE
     has_front = front != NONE
@@ -57,46 +55,78 @@ def ramp_obstacle_acceleration(
     )
 
 
-def mobil_decisions(
-    v: VehicleArrays, road: Road, occ: LaneOccupancy, deciders: np.ndarray
+class DriverTable(NamedTuple):
+    """Neighbours and the nine IDM accelerations MOBIL needs, for every vehicle slot.
+
+    ``front``/``rear`` are (3, C): rows current lane, left lane, right lane.  ``acc`` is
+    (9, C), all judged with the *slot's own* IDM constants (highway-env's MOBIL uses the
+    deciding vehicle's constants): rows self_a, old_following_a, old_following_pred_a,
+    then for left and right new_following_a, new_following_pred_a, self_pred_a.
+    ``self_a`` is also the slot's IDM on its own lane, ``self_pred_a`` its IDM on the
+    side lane, which is what a vehicle changing lane brakes for.
+    """
+
+    front: np.ndarray
+    rear: np.ndarray
+    acc: np.ndarray
+
+
+def driver_table(v: VehicleArrays, occ: LaneOccupancy, idx: np.ndarray | None = None) -> DriverTable:
+    """One neighbour query (3 lanes per vehicle) and one batched IDM evaluation."""
+    me = np.arange(v.capacity) if idx is None else idx
+    lane = v.lane[me]
+    n = me.size
+    q_lane = np.concatenate([lane, lane - 1, lane + 1])
+    front, rear = neighbours_in_lane(occ, q_lane, np.concatenate([me, me, me]), v.x)
+    front, rear = front.reshape(3, n), rear.reshape(3, n)
+    cf, cr = front[0], rear[0]
+    egos = np.stack([me, cr, cr, rear[1], rear[1], me, rear[2], rear[2], me])
+    fronts = np.stack([cf, me, cf, front[1], me, front[1], front[2], me, front[2]])
+    acc = pair_acceleration(v, egos, fronts, v.idm(me))
+    return DriverTable(front, rear, acc)
+
+
+def mobil_from_table(
+    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray
 ) -> np.ndarray:
-    """New target lane of each vehicle in ``deciders`` by MOBIL (its own lane if none).
+    """MOBIL's new target lane for the vehicles ``me`` whose table columns are given.
 
     highway-env checks the left then the right side lane and keeps the last that
     passes, so "right" wins when both pass; ramp vehicles (a planned route) need only
     the two safety criteria and may only move left, inside the merge zone.
     """
-    new_target = v.lane[deciders].copy()
-    if deciders.size == 0:
-        return new_target
-    lane = v.lane[deciders]
-    params = v.idm(deciders)
+    lane = v.lane[me]
+    acc = table.acc
     on_ramp = road.has_ramp & (lane == road.lanes_count)
-    cur_front, cur_rear = neighbours_in_lane(occ, lane, deciders, v.x)
-    for side in (-1, +1):
+    in_merge = road.in_merge_zone(v.x[me])
+    self_a, old_following_a, old_following_pred_a = acc[0], acc[1], acc[2]
+    b_safe = v.max_braking_imposed[me]
+    politeness = v.politeness[me]
+    new_target = lane.copy()
+    for s, side in enumerate((-1, +1)):
         cand = lane + side
         allowed = (cand >= 0) & (cand < road.lanes_count)
-        allowed &= np.where(on_ramp, (side == -1) & road.in_merge_zone(v.x[deciders]), True)
-        if not allowed.any():
-            continue
-        new_front, new_rear = neighbours_in_lane(occ, np.where(allowed, cand, -1), deciders, v.x)
+        allowed &= np.where(on_ramp, (side == -1) & in_merge, True)
+        new_following_a, new_following_pred_a, self_pred_a = acc[3 + 3 * s: 6 + 3 * s]
         # Safety: the new follower must not brake harder than b_safe.
-        new_following_a = pair_acceleration(v, new_rear, new_front, params)
-        new_following_pred_a = pair_acceleration(v, new_rear, deciders, params)
-        ok = allowed & (new_following_pred_a >= -v.max_braking_imposed[deciders])
-        self_pred_a = pair_acceleration(v, deciders, new_front, params)
+        ok = allowed & (new_following_pred_a >= -b_safe)
         # Route (ramp) vehicles: own braking must be safe too, no incentive needed.
-        ok_route = ok & (self_pred_a >= -v.max_braking_imposed[deciders])
+        ok_route = ok & (self_pred_a >= -b_safe)
         # Others: MOBIL incentive with politeness p.
-        self_a = pair_acceleration(v, deciders, cur_front, params)
-        old_following_a = pair_acceleration(v, cur_rear, deciders, params)
-        old_following_pred_a = pair_acceleration(v, cur_rear, cur_front, params)
-        gain = (self_pred_a - self_a + v.politeness[deciders] * (
-            new_following_pred_a - new_following_a + old_following_pred_a - old_following_a))
-        ok_incentive = ok & (gain >= v.min_acc_gain[deciders])
-        passed = np.where(on_ramp, ok_route, ok_incentive)
-        new_target = np.where(passed, cand, new_target)
+        gain = self_pred_a - self_a + politeness * (
+            new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+        ok_incentive = ok & (gain >= v.min_acc_gain[me])
+        new_target = np.where(np.where(on_ramp, ok_route, ok_incentive), cand, new_target)
     return new_target
+
+
+def mobil_decisions(
+    v: VehicleArrays, road: Road, occ: LaneOccupancy, deciders: np.ndarray
+) -> np.ndarray:
+    """New target lane of each vehicle in ``deciders`` by MOBIL (its own lane if none)."""
+    if deciders.size == 0:
+        return v.lane[deciders].copy()
+    return mobil_from_table(v, road, driver_table(v, occ, deciders), deciders)
 
 
 def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndarray:
@@ -124,25 +154,22 @@ def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndar
     return abort
 
 
-def idm_command(
-    v: VehicleArrays, road: Road, occ: LaneOccupancy, idx: np.ndarray
+def idm_from_table(
+    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray
 ) -> np.ndarray:
-    """Longitudinal command of HDVs ``idx``: IDM on the current lane, and on the target
-    lane while changing (the smaller), the ramp obstacle on the ramp, clipped to ACC_MAX."""
-    params = v.idm(idx)
-    front, _ = neighbours_in_lane(occ, v.lane[idx], idx, v.x)
-    acc = pair_acceleration(v, idx, front, params)
-    changing = v.target_lane[idx] != v.lane[idx]
-    if changing.any():
-        tfront, _ = neighbours_in_lane(occ, np.where(changing, v.target_lane[idx], -1), idx, v.x)
-        acc_t = pair_acceleration(v, idx, tfront, params)
-        acc = np.where(changing, np.minimum(acc, acc_t), acc)
+    """Longitudinal command of the vehicles ``me``: IDM on the current lane and, while
+    changing, on the target lane (the smaller); the ramp obstacle on the ramp; clipped
+    to ACC_MAX (highway-env's ``IDMVehicle.act``)."""
+    lane, target = v.lane[me], v.target_lane[me]
+    acc = table.acc
+    acc_cmd = np.where(target == lane - 1, np.minimum(acc[0], acc[5]), acc[0])
+    acc_cmd = np.where(target == lane + 1, np.minimum(acc_cmd, acc[8]), acc_cmd)
     if road.has_ramp:
-        on_ramp = v.lane[idx] == road.lanes_count
+        on_ramp = lane == road.lanes_count
         if on_ramp.any():
-            acc_o = ramp_obstacle_acceleration(v, idx, road.config.merge_end, params)
-            acc = np.where(on_ramp, np.minimum(acc, acc_o), acc)
-    return np.clip(acc, -ACC_MAX, ACC_MAX)
+            acc_o = ramp_obstacle_acceleration(v, me, road.config.merge_end, v.idm(me))
+            acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
+    return np.clip(acc_cmd, -ACC_MAX, ACC_MAX)
 
 
 def steering_cascade(

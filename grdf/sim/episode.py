@@ -11,7 +11,8 @@ import numpy as np
 from grdf.sim.interface import PlatoonController
 from grdf.sim.simulator import Event, Simulator
 
-RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lane", "crashed")
+RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lane", "target_lane",
+            "crashed")
 
 
 @dataclass

@@ -65,9 +65,12 @@ def idm_acceleration(
     where ``has_front``); ``distance`` is between reference points along the lane.
     """
     speed = np.asarray(speed, dtype=float)
+    # |not_zero(x)| == max(|x|, eps): the target speed enters as |.| and the distance
+    # squared, so the cheaper form gives highway-env's values exactly.
     free = p.comfort_acc_max * (
-        1.0 - np.power(np.maximum(speed, 0.0) / np.abs(not_zero(target_speed)), p.delta)
+        1.0 - np.power(np.maximum(speed, 0.0) / np.maximum(np.abs(target_speed), NOT_ZERO_EPS),
+                       p.delta)
     )
     d_star = desired_gap(speed, dv, length_ego, length_front, p)
-    inter = p.comfort_acc_max * np.power(d_star / not_zero(distance), 2)
+    inter = p.comfort_acc_max * np.square(d_star / np.maximum(np.abs(distance), NOT_ZERO_EPS))
     return free - np.where(has_front, inter, 0.0)

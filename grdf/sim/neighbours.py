@@ -3,6 +3,9 @@
 A vehicle is *on* a lane when its reference point is within half a lane width plus
 ``margin`` of the lane's centre line (highway-env's ``on_lane(margin=1)``), so a car in
 the middle of a lane change counts in both lanes, as in highway-env.
+
+All (lane, vehicle) memberships are sorted once by the composite key
+``lane * LANE_KEY + x``; a query for any lane is then one ``searchsorted`` over all lanes.
 """
 
 from __future__ import annotations
@@ -12,13 +15,15 @@ from typing import NamedTuple
 import numpy as np
 
 NONE = -1  # index meaning "no vehicle"
+LANE_KEY = 1.0e7  # [m] separates lanes in the composite sort key (|x| must stay below 5e6 m)
 
 
 class LaneOccupancy(NamedTuple):
-    """Per lane: occupant indices sorted by x, and their sorted x."""
+    """Sorted (lane, x) memberships of the vehicles."""
 
-    order: tuple[np.ndarray, ...]  # per lane, int indices sorted by x
-    xs: tuple[np.ndarray, ...]  # per lane, x of those indices
+    keys: np.ndarray  # sorted composite keys lane * LANE_KEY + x
+    vehicle: np.ndarray  # vehicle index of each key
+    lane: np.ndarray  # lane of each key
     member: np.ndarray  # (lanes, N) bool: vehicle is on lane
 
 
@@ -32,20 +37,17 @@ def lane_occupancy(
     lane_x_max: np.ndarray,
     margin: float = 1.0,
 ) -> LaneOccupancy:
-    """Sort the vehicles on each lane by x (one ``argsort`` per lane)."""
+    """Sort every (lane, vehicle) membership by lane, then x (one ``argsort``)."""
     member = (
         active[None, :]
         & (np.abs(y[None, :] - lane_y[:, None]) <= 0.5 * lane_width + margin)
         & (x[None, :] >= lane_x_min[:, None])
         & (x[None, :] <= lane_x_max[:, None])
     )
-    orders, xss = [], []
-    for k in range(lane_y.shape[0]):
-        idx = np.flatnonzero(member[k])
-        o = idx[np.argsort(x[idx], kind="stable")]
-        orders.append(o)
-        xss.append(x[o])
-    return LaneOccupancy(tuple(orders), tuple(xss), member)
+    lane, veh = np.nonzero(member)
+    keys = lane * LANE_KEY + x[veh]
+    order = np.argsort(keys, kind="stable")
+    return LaneOccupancy(keys[order], veh[order], lane[order], member)
 
 
 def neighbours_in_lane(
@@ -55,26 +57,26 @@ def neighbours_in_lane(
 
     Front: the nearest other vehicle with x >= x_query; rear: nearest with x < x_query
     (highway-env's ``Road.neighbour_vehicles`` rule).  ``NONE`` where there is none or
-    the lane index is out of range.
+    the lane index is out of range (e.g. -1).
     """
-    front = np.full(query.shape, NONE, dtype=np.int64)
-    rear = np.full(query.shape, NONE, dtype=np.int64)
-    n_lanes = len(occ.order)
-    for k in range(n_lanes):
-        sel = np.flatnonzero(lane == k)
-        if sel.size == 0 or occ.order[k].size == 0:
-            continue
-        q = query[sel]
-        xq = x[q]
-        xs = occ.xs[k]
-        is_member = occ.member[k, q]
-        # A member finds itself at x == xq: skip it by searching strictly to the right.
-        pos_f = np.where(
-            is_member, np.searchsorted(xs, xq, side="right"), np.searchsorted(xs, xq, side="left")
-        )
-        pos_r = np.searchsorted(xs, xq, side="left") - 1
-        ok_f = pos_f < xs.size
-        ok_r = pos_r >= 0
-        front[sel[ok_f]] = occ.order[k][pos_f[ok_f]]
-        rear[sel[ok_r]] = occ.order[k][pos_r[ok_r]]
-    return front, rear
+    n_lanes = occ.member.shape[0]
+    valid = (lane >= 0) & (lane < n_lanes)
+    ln = np.where(valid, lane, 0)
+    qkey = ln * LANE_KEY + x[query]
+    is_member = valid & occ.member[ln, query]
+    # A member finds its own key: skip it by searching strictly to the right.
+    left = np.searchsorted(occ.keys, qkey, side="left")
+    right = np.searchsorted(occ.keys, qkey, side="right")
+    pos_f = np.where(is_member, right, left)
+    pos_r = left - 1
+    m = occ.keys.size
+    if m == 0:
+        none = np.full(query.shape, NONE, dtype=np.int64)
+        return none, none.copy()
+    pf = np.minimum(pos_f, m - 1)
+    pr = np.maximum(pos_r, 0)
+    ok_f = valid & (pos_f < m) & (occ.lane[pf] == ln)
+    ok_r = valid & (pos_r >= 0) & (occ.lane[pr] == ln)
+    front = np.where(ok_f, occ.vehicle[pf], NONE)
+    rear = np.where(ok_r, occ.vehicle[pr], NONE)
+    return front.astype(np.int64), rear.astype(np.int64)

@@ -33,11 +33,19 @@ class Road:
         return np.asarray(lane, dtype=float) * self.lane_width
 
     def closest_lane(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Index of the lane whose centre is nearest, among lanes that exist at x."""
-        dist = np.abs(y[None, :] - self.lane_y[:, None])
-        exists = (x[None, :] >= self.lane_x_min[:, None]) & (x[None, :] <= self.lane_x_max[:, None])
-        dist = np.where(exists, dist, np.inf)
-        return np.argmin(dist, axis=0).astype(np.int64)
+        """Index of the lane whose centre is nearest, among lanes that exist at x.
+
+        Ties (exactly on a lane line) go to the lower index.  The ramp lane exists only
+        on [ramp_start, merge_end]; elsewhere its side of the road belongs to the
+        rightmost main lane.
+        """
+        lane = np.ceil(y / self.lane_width - 0.5).astype(np.int64)
+        top = self.lanes_count - 1
+        if self.has_ramp:
+            on_ramp_x = (x >= self.config.ramp_start) & (x <= self.config.merge_end)
+            top_arr = np.where(on_ramp_x, self.lanes_count, top)
+            return np.clip(lane, 0, top_arr)
+        return np.clip(lane, 0, top)
 
     def in_merge_zone(self, x: np.ndarray) -> np.ndarray:
         """Whether x lies inside the merge zone (always False without a ramp)."""

@@ -10,8 +10,9 @@ from grdf.sim.collision import find_collisions
 from grdf.sim.config import SimConfig
 from grdf.sim.drivers import (
     abort_conflicting_changes,
-    idm_command,
-    mobil_decisions,
+    driver_table,
+    idm_from_table,
+    mobil_from_table,
     steering_cascade,
 )
 from grdf.sim.interface import ControlInput
@@ -168,6 +169,7 @@ class Simulator:
         # Clear the platoon's lane between the leader and a bit beyond the braking car.
         clear = lane_m & (v.x > p.start_x) & (v.x < x0 + 30.0)
         v.active[clear] = False
+        v.speed[clear] = 0.0
         self._next_vid = place_hdvs(
             v, rng, cfg, self.road, np.array([x0]), np.array([p.lane]), np.array([p.speed]),
             np.array([p.speed]), np.zeros(1, dtype=bool), self._next_vid)
@@ -197,7 +199,6 @@ class Simulator:
     def _update_lanes(self) -> None:
         v = self.v
         v.lane = self.road.closest_lane(v.x, v.y)
-        v.lane[~v.active] = 0
 
     def step(
         self,
@@ -212,39 +213,39 @@ class Simulator:
         self._trigger_hard_brake(events)
         occ = lane_occupancy(v.x, v.y, v.active, road.lane_y, road.lane_width,
                              road.lane_x_min, road.lane_x_max)
-        hdv = np.flatnonzero(v.active & (v.kind == HDV) & ~v.crashed)
-        # --- lateral decisions (MOBIL), every lane_change_delay per vehicle
-        scripted = v.forced_decel[hdv] != 0.0
-        changing = hdv[(v.target_lane[hdv] != v.lane[hdv]) & ~scripted]
-        if changing.size:
-            abort = abort_conflicting_changes(v, changing)
-            v.target_lane[changing[abort]] = v.lane[changing[abort]]
-        due = (v.timer[hdv] > v.lane_change_delay[hdv]) & (v.target_lane[hdv] == v.lane[hdv])
-        deciders = hdv[due & ~scripted]
-        v.timer[deciders] = 0.0
-        deciders = deciders[np.abs(v.speed[deciders]) >= 1.0]
-        v.target_lane[deciders] = mobil_decisions(v, road, occ, deciders)
-        # --- HDV commands
-        acc = idm_command(v, road, occ, hdv)
-        forced = v.forced_decel[hdv] > 0
+        is_hdv = v.active & (v.kind == HDV) & ~v.crashed
+        scripted = v.forced_decel != 0.0
+        # --- abort conflicting lane changes (highway-env's rule)
+        changing = np.flatnonzero(is_hdv & (v.target_lane != v.lane) & ~scripted)
+        if changing.size > 1:
+            abort = changing[abort_conflicting_changes(v, changing)]
+            v.target_lane[abort] = v.lane[abort]
+        # --- one neighbour table and one IDM batch for every slot, then MOBIL
+        table = driver_table(v, occ)
+        due = is_hdv & ~scripted & (v.timer > v.lane_change_delay) & (v.target_lane == v.lane)
+        v.timer = np.where(due, 0.0, v.timer)
+        due &= np.abs(v.speed) >= 1.0
+        if due.any():
+            v.target_lane = np.where(due, mobil_from_table(v, road, table, np.arange(v.capacity)),
+                                     v.target_lane)
+        # --- HDV commands (CAV slots are overwritten below)
+        acc = idm_from_table(v, road, table, np.arange(v.capacity))
+        forced = scripted & (v.forced_decel > 0)
         if forced.any():
-            f = hdv[forced]
-            braking = v.speed[f] > v.forced_speed[f] + 1e-9
-            acc[forced] = np.where(braking, -v.forced_decel[f], np.minimum(acc[forced], 0.0))
-        steer = steering_cascade(v.y[hdv], v.heading[hdv], v.speed[hdv],
-                                 road.lane_centre(v.target_lane[hdv]), v.wheelbase[hdv])
-        v.accel[hdv] = acc
-        v.steering[hdv] = steer
+            braking = v.speed > v.forced_speed + 1e-9
+            acc = np.where(forced, np.where(braking, -v.forced_decel, np.minimum(acc, 0.0)), acc)
+        v.accel = acc
+        v.steering = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
+                                      v.wheelbase)
         # --- CAV commands
         pl = self.platoon
         v.accel[pl] = np.clip(np.asarray(cav_accel, dtype=float), -p.max_decel, p.max_accel)
         v.steering[pl] = np.clip(np.asarray(cav_steering, dtype=float), -p.max_steering, p.max_steering)
         if cav_target_lane is not None:
             v.target_lane[pl] = np.asarray(cav_target_lane, dtype=np.int64)
-        # --- crashed vehicles stop (highway-env: a = -v, no steering)
-        cr = v.active & v.crashed
-        v.accel[cr] = -v.speed[cr]
-        v.steering[cr] = 0.0
+        # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
+        v.accel = np.where(v.crashed, -v.speed, np.where(v.active, v.accel, 0.0))
+        v.steering = np.where(v.crashed | ~v.active, 0.0, v.steering)
         self._integrate(dt)
         self.time = (self.step_count + 1) * dt
         self.step_count += 1
@@ -258,19 +259,17 @@ class Simulator:
 
     def _integrate(self, dt: float) -> None:
         """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order."""
+        # Inactive slots have zero speed and acceleration, so updating every slot is harmless.
         v = self.v
-        a = v.active
-        acc = v.accel
-        acc = np.where(v.speed > MAX_SPEED, np.minimum(acc, MAX_SPEED - v.speed), acc)
-        # No reversing: a stopped car stays stopped (highway-env would back up slowly).
-        acc = np.maximum(acc, -v.speed / dt)
-        v.accel = np.where(a, acc, 0.0)
         spd, hdg = v.speed, v.heading
-        v.x = np.where(a, v.x + spd * np.cos(hdg) * dt, v.x)
-        v.y = np.where(a, v.y + spd * np.sin(hdg) * dt, v.y)
-        v.heading = np.where(a, hdg + spd * np.tan(v.steering) / v.wheelbase.clip(1e-3) * dt, hdg)
-        v.speed = np.where(a, np.maximum(spd + v.accel * dt, 0.0), spd)
-        v.timer = np.where(a, v.timer + dt, v.timer)
+        acc = np.where(spd > MAX_SPEED, np.minimum(v.accel, MAX_SPEED - spd), v.accel)
+        # No reversing: a stopped car stays stopped (highway-env would back up slowly).
+        v.accel = np.maximum(acc, -spd / dt)
+        v.x = v.x + spd * np.cos(hdg) * dt
+        v.y = v.y + spd * np.sin(hdg) * dt
+        v.heading = hdg + spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
+        v.speed = np.maximum(spd + v.accel * dt, 0.0)
+        v.timer = v.timer + dt
 
     def _trigger_hard_brake(self, events: list[Event]) -> None:
         if self._brake is None:
@@ -346,6 +345,8 @@ class Simulator:
         if self._brake is not None:
             out[self._brake[0]] = False
         v.active[out] = False
+        v.speed[out] = 0.0
+        v.accel[out] = 0.0
         hdv_main = v.active & (v.kind == HDV) & (v.lane < road.lanes_count)
         counts = np.bincount(v.lane[hdv_main], minlength=road.lanes_count)
         span_km = (tr.window_behind + tr.window_ahead) / 1000.0
@@ -378,4 +379,3 @@ class Simulator:
                         self._next_vid, np.array([tr.ramp_aggressive_share]))
                     self._ramp_pending -= 1
             self._ramp_pending = min(self._ramp_pending, 5)
-        self._update_lanes()

@@ -11,6 +11,12 @@ from grdf.sim.idm import IDMParams
 
 HDV = 0
 CAV = 1
+# Harmless values for unused slots, so whole-array updates never divide by zero.
+EMPTY_SLOT_DEFAULTS = {
+    "length": 5.0, "width": 2.0, "wheelbase": 3.0, "rear_overhang": 1.0,
+    "comfort_acc_max": 3.0, "comfort_acc_min": -5.0, "jam_distance": 5.0,
+    "time_headway": 1.5, "delta": 4.0, "lane_change_delay": 1.0,
+}
 
 
 @dataclass
@@ -59,7 +65,7 @@ class VehicleArrays:
             elif f.name in ("kind", "vid", "lane", "target_lane", "style"):
                 kw[f.name] = np.zeros(capacity, dtype=np.int64)
             else:
-                kw[f.name] = np.zeros(capacity, dtype=float)
+                kw[f.name] = np.full(capacity, EMPTY_SLOT_DEFAULTS.get(f.name, 0.0))
         return cls(**kw)
 
     @property

@@ -98,10 +98,21 @@ def test_reference_controller_keeps_lane_and_spacing() -> None:
 
 
 def test_hdv_lane_changes_come_from_mobil(cut_in_log) -> None:
-    s = summarise(cut_in_log)
-    assert s["hdv_lane_changes"] > 5
-    # lateral motion is continuous: no teleporting between lanes within one step
-    y = cut_in_log.arrays["y"]
-    vid = cut_in_log.arrays["vid"]
-    same = (vid[1:] == vid[:-1]) & cut_in_log.arrays["active"][1:] & cut_in_log.arrays["active"][:-1]
-    assert np.abs(np.diff(y, axis=0))[same].max() < 0.5
+    """Every HDV lane change was decided (target lane set) before the car got there, and
+    lateral motion is continuous (|dy| per step <= v dt)."""
+    a = cut_in_log.arrays
+    changes = [e for e in cut_in_log.events if e.kind == "lane_change"]
+    assert len(changes) > 5
+    for e in changes:
+        t = int(round(e.time * 15.0))
+        slots = np.flatnonzero((a["vid"][t] == e.vid) & a["active"][t])
+        if slots.size == 0:  # left the traffic window in the same step
+            continue
+        slot = slots[0]
+        new_lane = int(e.detail.split()[-1])
+        assert a["target_lane"][t - 1, slot] == new_lane  # steering there already
+        assert a["lane"][t - 1, slot] != new_lane
+    vid = a["vid"]
+    same = (vid[1:] == vid[:-1]) & a["active"][1:] & a["active"][:-1]
+    dy = np.abs(np.diff(a["y"], axis=0))
+    assert np.all(dy[same] <= a["speed"][:-1][same] / 15.0 + 1e-9)

@@ -1,0 +1,353 @@
+"""Cross-check of grdf's traffic model against highway-env's ``IDMVehicle``.
+
+grdf reimplements highway-env's IDM (``IDMVehicle.acceleration``), MOBIL
+(``change_lane_policy`` / ``mobil``), neighbour rule (``Road.neighbour_vehicles`` with
+``on_lane(margin=1)``) and steering cascade vectorised with NumPy.  These tests build
+the same states in both simulators and compare:
+
+- IDM: accelerations on random pairs agree to 1e-9 (relative 1e-12 for the huge values
+  at distances below ``not_zero``'s eps);
+- MOBIL: lane-change decisions on random multi-vehicle states on a 3-lane road agree
+  for every vehicle;
+- trajectories: short runs of a few IDM/MOBIL vehicles through grdf's real
+  ``Simulator.step`` and highway-env's ``road.act(); road.step(dt)`` agree to rounding
+  when nobody changes lane, and within a measured tolerance during lane changes, where
+  the two bicycle models differ by design (grdf: rear-axle reference, no slip angle;
+  highway-env: centre reference with slip angle).
+
+Reference points: highway-env's position is the body centre, grdf's the rear axle, which
+for grdf's 5 m cars with a 1 m rear overhang lies ``length/2 - rear_overhang = 1.5 m``
+behind the centre.  Where only *decisions* are compared, every car is shifted by the same
+-1.5 m in x (distances unchanged, decision inputs identical); trajectories are compared
+on the body centre.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("highway_env")
+
+from highway_env.road.road import Road as HERoad  # noqa: E402
+from highway_env.road.road import RoadNetwork  # noqa: E402
+from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
+
+from grdf.sim.config import (  # noqa: E402
+    LaneTraffic,
+    PlatoonConfig,
+    RoadConfig,
+    SimConfig,
+    TrafficConfig,
+)
+from grdf.sim.drivers import mobil_decisions, pair_acceleration  # noqa: E402
+from grdf.sim.idm import NOT_ZERO_EPS, IDMParams, idm_acceleration  # noqa: E402
+from grdf.sim.neighbours import lane_occupancy  # noqa: E402
+from grdf.sim.road import Road  # noqa: E402
+from grdf.sim.simulator import Simulator  # noqa: E402
+from grdf.sim.state import HDV, VehicleArrays  # noqa: E402
+
+LANE_WIDTH = 4.0  # [m] highway-env StraightLane.DEFAULT_WIDTH, grdf RoadConfig default
+CENTRE_TO_REAR_AXLE = 1.5  # [m] length/2 - rear_overhang of grdf's 5 m HDVs
+FREQ = 15.0  # [Hz]
+
+# highway-env IDMVehicle "normal" constants.
+A_MAX, A_MIN, S0, T_HEADWAY = 3.0, -5.0, 5.0, 1.5
+POLITENESS, MIN_GAIN, MAX_BRAKING = 0.0, 0.2, 2.0
+
+
+def he_road() -> HERoad:
+    """highway-env straight 3-lane road; the speed limit is high enough never to clip."""
+    return HERoad(network=RoadNetwork.straight_road_network(3, speed_limit=100.0))
+
+
+def he_vehicle(road: HERoad, x: float, y: float, heading: float, speed: float,
+               target_speed: float, delta: float) -> IDMVehicle:
+    """An IDMVehicle at the given centre position, registered on ``road``."""
+    v = IDMVehicle(road, [x, y], heading=heading, speed=speed, target_speed=target_speed)
+    v.DELTA = delta
+    road.vehicles.append(v)
+    return v
+
+
+def fill_hdv_slots(v: VehicleArrays, slots: np.ndarray, hvs: list[IDMVehicle],
+                   physical_rear_axle: bool = False) -> None:
+    """Write highway-env vehicles into grdf slots as HDVs with highway-env's constants.
+
+    The rear axle is the centre shifted by -1.5 m in x (the same shift for all cars, so
+    distances are unchanged), or with ``physical_rear_axle`` by -1.5 m along the heading.
+    """
+    cx = np.array([h.position[0] for h in hvs])
+    cy = np.array([h.position[1] for h in hvs])
+    hdg = np.array([h.heading for h in hvs])
+    if physical_rear_axle:
+        x, y = cx - CENTRE_TO_REAR_AXLE * np.cos(hdg), cy - CENTRE_TO_REAR_AXLE * np.sin(hdg)
+    else:
+        x, y = cx - CENTRE_TO_REAR_AXLE, cy
+    v.active[slots] = True
+    v.kind[slots] = HDV
+    v.vid[slots] = 1000 + np.arange(slots.size)
+    v.x[slots], v.y[slots], v.heading[slots] = x, y, hdg
+    v.speed[slots] = [h.speed for h in hvs]
+    v.target_speed[slots] = [h.target_speed for h in hvs]
+    v.accel[slots] = 0.0
+    v.steering[slots] = 0.0
+    v.length[slots], v.width[slots] = 5.0, 2.0
+    v.wheelbase[slots], v.rear_overhang[slots] = 3.0, 1.0
+    v.crashed[slots] = False
+    v.ramp[slots] = False
+    v.style[slots] = 1
+    v.comfort_acc_max[slots], v.comfort_acc_min[slots] = A_MAX, A_MIN
+    v.jam_distance[slots], v.time_headway[slots] = S0, T_HEADWAY
+    v.delta[slots] = [h.DELTA for h in hvs]
+    v.politeness[slots], v.min_acc_gain[slots] = POLITENESS, MIN_GAIN
+    v.max_braking_imposed[slots] = MAX_BRAKING
+    v.lane_change_delay[slots] = IDMVehicle.LANE_CHANGE_DELAY
+    v.timer[slots] = [h.timer for h in hvs]
+    v.forced_decel[slots] = 0.0
+    v.forced_speed[slots] = 0.0
+
+
+# ---------------------------------------------------------------------------- IDM
+def test_idm_acceleration_matches_highway_env() -> None:
+    rng = np.random.default_rng(20240611)
+    road = he_road()
+    n = 400
+    rows = []  # (speed, target, distance, dv, has_front, delta, a_highway_env)
+    pairs = []  # (ego, front or None) for the pair_acceleration check
+    for i in range(n):
+        lane = int(rng.integers(3))
+        xe = rng.uniform(20.0, 400.0)
+        if i % 10 == 0:
+            d = 0.0 if i % 30 == 0 else rng.uniform(-NOT_ZERO_EPS, NOT_ZERO_EPS)  # below eps
+        else:
+            d = rng.uniform(1.0, 150.0)
+        he_e, he_f = rng.uniform(-0.1, 0.1, 2)
+        ve, vf = rng.uniform(0.0, 40.0, 2)
+        v0 = rng.uniform(10.0, 40.0)
+        delta = rng.uniform(3.5, 4.5)
+        ego = IDMVehicle(road, [xe, LANE_WIDTH * lane], heading=he_e, speed=ve, target_speed=v0)
+        ego.DELTA = delta
+        front = None
+        if i % 10 != 5:  # every tenth draw has no front vehicle
+            front = IDMVehicle(road, [xe + d, LANE_WIDTH * lane + rng.uniform(-0.5, 0.5)],
+                               heading=he_f, speed=vf, target_speed=vf)
+        a_he = ego.acceleration(ego_vehicle=ego, front_vehicle=front)
+        if front is None:
+            rows.append((ve, v0, 1.0, 0.0, False, delta, a_he))
+        else:
+            rows.append((ve, v0, ego.lane_distance_to(front),
+                         ve - vf * np.cos(he_f - he_e), True, delta, a_he))
+        pairs.append((ego, front))
+    ve, v0, dist, dv, has_front, delta, a_he = (np.array(c) for c in zip(*rows))
+    has_front = has_front.astype(bool)
+    assert has_front.sum() >= 0.85 * n and (np.abs(dist[has_front]) <= NOT_ZERO_EPS).sum() >= 30
+    p = IDMParams(np.full(n, A_MAX), np.full(n, A_MIN), np.full(n, S0), np.full(n, T_HEADWAY),
+                  delta)
+    five = np.full(n, 5.0)
+    a_grdf = idm_acceleration(ve, v0, dist, dv, has_front, five, five, p)
+    np.testing.assert_allclose(a_grdf, a_he, rtol=1e-12, atol=1e-9)
+
+    # The same through pair_acceleration on VehicleArrays (ego slot 2k, front slot 2k+1).
+    va = VehicleArrays.empty(2 * n)
+    slots = np.arange(2 * n)
+    hvs = [h for e, f in pairs for h in (e, f if f is not None else e)]
+    fill_hdv_slots(va, slots, hvs)
+    ego_idx = slots[0::2]
+    front_idx = np.where(has_front, slots[1::2], -1)
+    a_pair = pair_acceleration(va, ego_idx, front_idx, va.idm(ego_idx))
+    np.testing.assert_allclose(a_pair, a_he, rtol=1e-12, atol=1e-9)
+
+
+# -------------------------------------------------------------------------- MOBIL
+def _mobil_states(seed: int, n_states: int, lateral: float, heading: float,
+                  physical_rear_axle: bool) -> tuple[int, list[tuple]]:
+    """Compare MOBIL decisions on random states; returns (#decisions, disagreements)."""
+    rng = np.random.default_rng(seed)
+    groad = Road(RoadConfig(lanes_count=3))
+    total, bad, changes = 0, [], {-1: 0, 0: 0, 1: 0}
+    for s in range(n_states):
+        n = int(rng.integers(5, 13))
+        lane = rng.integers(0, 3, n)
+        x = rng.uniform(10.0, 210.0, n)
+        y = LANE_WIDTH * lane + rng.uniform(-lateral, lateral, n)
+        hdg = rng.uniform(-heading, heading, n)
+        speed = rng.uniform(15.0, 35.0, n)
+        v0 = rng.uniform(15.0, 35.0, n)
+        delta = rng.uniform(3.5, 4.5, n)
+        road = he_road()
+        hvs = [he_vehicle(road, x[i], y[i], hdg[i], speed[i], v0[i], delta[i]) for i in range(n)]
+        dec_he = []
+        for h in hvs:
+            h.target_lane_index = h.lane_index
+            h.timer = 2.0 * IDMVehicle.LANE_CHANGE_DELAY
+            h.change_lane_policy()
+            dec_he.append(h.target_lane_index[2])
+        he_lane = np.array([h.lane_index[2] for h in hvs])
+        va = VehicleArrays.empty(n)
+        fill_hdv_slots(va, np.arange(n), hvs, physical_rear_axle)
+        va.lane[:] = groad.closest_lane(va.x, va.y)
+        va.target_lane[:] = va.lane
+        occ = lane_occupancy(va.x, va.y, va.active, groad.lane_y, groad.lane_width,
+                             groad.lane_x_min, groad.lane_x_max)
+        dec_grdf = mobil_decisions(va, groad, occ, np.arange(n))
+        dec_he = np.array(dec_he)
+        total += n
+        for i in range(n):
+            changes[int(np.sign(dec_he[i] - he_lane[i]))] += 1
+            if dec_he[i] != dec_grdf[i] or he_lane[i] != va.lane[i]:
+                bad.append((s, i, int(he_lane[i]), int(dec_he[i]), int(va.lane[i]),
+                            int(dec_grdf[i]), x[i], y[i], hdg[i]))
+    assert changes[-1] > 0.05 * total and changes[1] > 0.05 * total, changes
+    return total, bad
+
+
+def test_mobil_decisions_match_highway_env() -> None:
+    # Near lane centres (|y - centre| < 0.5 m), |heading| < 0.05 rad; 300 states, 2601
+    # decisions (267 left, 386 right, 1948 stay).  Measured: all agree.
+    total, bad = _mobil_states(7, 300, lateral=0.5, heading=0.05, physical_rear_axle=False)
+    assert total > 2000
+    assert not bad, f"{len(bad)}/{total} disagreements (state, vehicle, he lane, he target, " \
+                    f"grdf lane, grdf target, x, y, heading): {bad[:10]}"
+
+
+def test_mobil_decisions_match_mid_lane_change() -> None:
+    # Up to 2 m off the centre, |heading| < 0.1 rad: vehicles between lanes count in both
+    # (on_lane margin=1).  Measured: all 1227 decisions agree.
+    total, bad = _mobil_states(8, 150, lateral=2.0, heading=0.1, physical_rear_axle=False)
+    assert not bad, f"{len(bad)}/{total} disagreements: {bad[:10]}"
+
+
+def test_mobil_decisions_with_physical_rear_axle() -> None:
+    # As above, but grdf's reference point is the physical rear axle, 1.5 m behind the
+    # centre *along the heading*: its y differs from highway-env's by 1.5 sin(heading)
+    # (up to 0.15 m) and its x by 1.5 (1 - cos heading) (< 1 cm).  A car whose reference
+    # point is near a lane-set boundary (1 m off centre: on_lane(margin=1) of the
+    # neighbouring lane; 2 m: closest lane) can then be in a different lane or lane set,
+    # which changes its own decision or a neighbour's.  These are the by-design
+    # reference-point differences (the exact-input tests above agree on every decision).
+    # Measured: near lane centres 0 of 1705 decisions differ; mid lane change
+    # (|y - centre| < 2 m, |heading| < 0.1 rad) 16 of 1656 target lanes differ (1.0%;
+    # 1.0-2.1% over seeds 10-12), every one with a car near such a boundary.
+    total, bad = _mobil_states(9, 200, lateral=0.5, heading=0.05, physical_rear_axle=True)
+    assert not bad, f"{len(bad)}/{total} disagreements: {bad[:10]}"
+    total, bad = _mobil_states(10, 200, lateral=2.0, heading=0.1, physical_rear_axle=True)
+    target_differs = [b for b in bad if b[3] != b[5]]
+    assert len(target_differs) <= 0.02 * total, f"{len(target_differs)}/{total}: {bad[:10]}"
+
+
+# -------------------------------------------------------------------- trajectories
+Spec = tuple[float, int, float, float, float]  # centre x [m], lane, speed, target speed, delta
+
+
+def _grdf_sim_with(road: HERoad, duration: float) -> tuple[Simulator, np.ndarray]:
+    """grdf Simulator holding exactly highway-env's vehicles as HDVs (no platoon)."""
+    cfg = SimConfig(
+        traffic=TrafficConfig(lanes=(LaneTraffic(density=0.0),) * 3, window_behind=100.0,
+                              window_ahead=2000.0, capacity=8),
+        platoon=PlatoonConfig(size=1, lane=0, start_x=0.0, speed=0.0),
+        frequency=FREQ, duration=duration,
+    )
+    sim = Simulator(cfg)
+    sim.reset(0)
+    v = sim.v
+    # The simulator always places a platoon: park its single CAV at x = 0 and deactivate
+    # it, so grdf steps exactly highway-env's vehicles.  x = 0 keeps the traffic window
+    # [-100, 2000] m around the (inactive) leader; density 0 means no spawning.
+    v.active[sim.platoon] = False
+    slots = np.arange(1, 1 + len(road.vehicles))
+    fill_hdv_slots(v, slots, road.vehicles, physical_rear_axle=True)
+    v.lane[slots] = sim.road.closest_lane(v.x[slots], v.y[slots])
+    v.target_lane[slots] = v.lane[slots]
+    sim._prev_lane = v.lane.copy()  # no spurious "lane_change" events on the first step
+    return sim, slots
+
+
+def _run_both(specs: list[Spec], duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """(steps+1, n, 5) arrays [centre x, centre y, heading, speed, lane] of both runs."""
+    road = he_road()
+    for x, lane, speed, v0, delta in specs:
+        he_vehicle(road, x, LANE_WIDTH * lane, 0.0, speed, v0, delta)
+    sim, slots = _grdf_sim_with(road, duration)
+    v, dt, zero = sim.v, sim.dt, np.zeros(1)
+    he_hist, g_hist = [], []
+
+    def record() -> None:
+        he_hist.append([(h.position[0], h.position[1], h.heading, h.speed, h.lane_index[2])
+                        for h in road.vehicles])
+        h = v.heading[slots]
+        g_hist.append(np.stack([v.x[slots] + CENTRE_TO_REAR_AXLE * np.cos(h),
+                                v.y[slots] + CENTRE_TO_REAR_AXLE * np.sin(h), h,
+                                v.speed[slots], v.lane[slots]], axis=1))
+
+    record()
+    for _ in range(sim.config.steps):
+        road.act()
+        road.step(dt)
+        sim.step(zero, zero)
+        record()
+    assert v.active[slots].all() and not v.crashed[slots].any()
+    assert not any(h.crashed for h in road.vehicles)
+    return np.array(he_hist), np.array(g_hist)
+
+
+def _lane_switch_steps(lanes: np.ndarray) -> list[list[int]]:
+    return [np.flatnonzero(np.diff(lanes[:, i]) != 0).tolist() for i in range(lanes.shape[1])]
+
+
+def test_trajectories_without_lane_change_agree() -> None:
+    # One car per lane, plus a slower car far (280 m) behind the lane-1 car: IDM
+    # accelerations, free-road and (weak) following, no MOBIL incentive anywhere.
+    # Measured: max |dx| 2.3e-13 m, |dy| = 0, |dv| = 0.
+    specs = [(420.0, 0, 25.0, 25.0, 4.0), (400.0, 1, 22.0, 28.0, 3.7),
+             (470.0, 2, 30.0, 30.0, 4.3), (120.0, 1, 20.0, 24.0, 4.1)]
+    he, g = _run_both(specs, duration=25.0)
+    assert (he[..., 4] == he[0, :, 4]).all() and (g[..., 4] == g[0, :, 4]).all()
+    np.testing.assert_allclose(g[..., 0], he[..., 0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(g[..., 1], he[..., 1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(g[..., 3], he[..., 3], rtol=0, atol=1e-9)
+    assert he[-1, 1, 3] > 27.0  # the lane-1 car really accelerated towards 28 m/s
+
+
+# A slower leader ahead makes the follower overtake.  Measured deviations (centre, 25 s):
+#   overtake_slow_leader: follower 28 -> 30 m/s behind a 15 m/s leader; changes right,
+#       passes and returns:            max |dx| 1.18 m, |dy| 0.26 m, |dv| 0.30 m/s
+#   overtake_gentle: 24 -> 27 m/s behind a 22 m/s leader:  |dx| 0.19 m, |dy| 0.26 m
+#   overtake_left: from lane 2 into lane 1 ahead of a car there:
+#                                      |dx| 0.61 m, |dy| 0.25 m, |dv| 0.20 m/s
+# Lateral paths differ from the first steering step (reference point and slip angle:
+# |dy| <= 0.26 m, |d heading| <= 0.03 rad).  grdf's rear axle crosses the lane boundary
+# (closest lane, and the on_lane margin of the old lane) one step after highway-env's
+# centre, so for one step the car still brakes for its old leader (-6 m/s^2, the IDM
+# clip, in the harsh case) or is seen one step later by its new follower; that one
+# step's speed difference (up to 0.3 m/s) is what accumulates into the x offset.
+# Until the first step where the two disagree on a car's lane, |dx| < 0.022 m.
+LANE_CHANGE_CASES = {
+    "overtake_slow_leader": [(250.0, 1, 15.0, 15.0, 4.0), (180.0, 1, 28.0, 30.0, 3.8),
+                             (100.0, 0, 25.0, 25.0, 4.2), (400.0, 2, 26.0, 26.0, 3.6)],
+    "overtake_gentle": [(250.0, 1, 22.0, 22.0, 4.0), (150.0, 1, 24.0, 27.0, 3.8),
+                        (60.0, 0, 25.0, 25.0, 4.2), (400.0, 2, 26.0, 26.0, 3.6)],
+    "overtake_left": [(250.0, 2, 18.0, 18.0, 4.0), (170.0, 2, 27.0, 29.0, 4.4),
+                      (100.0, 1, 26.0, 26.0, 3.9)],
+}
+X_TOL, Y_TOL, V_TOL, HEADING_TOL = 1.5, 0.3, 0.35, 0.035  # [m], [m], [m/s], [rad]
+X_TOL_BEFORE_SWITCH = 0.03  # [m]
+
+
+@pytest.mark.parametrize("case", sorted(LANE_CHANGE_CASES))
+def test_trajectories_with_lane_change_agree(case: str) -> None:
+    he, g = _run_both(LANE_CHANGE_CASES[case], duration=25.0)
+    he_sw, g_sw = _lane_switch_steps(he[..., 4]), _lane_switch_steps(g[..., 4])
+    assert he_sw[1], "the follower should change lane"
+    # Same lane changes, grdf's at most one step later (rear axle behind the centre).
+    assert [len(s) for s in he_sw] == [len(s) for s in g_sw], (he_sw, g_sw)
+    for a, b in zip(he_sw, g_sw):
+        assert all(0 <= sb - sa <= 1 for sa, sb in zip(a, b)), (he_sw, g_sw)
+    assert (he[-1, :, 4] == g[-1, :, 4]).all()
+    d = np.abs(g - he)
+    assert d[..., 0].max() < X_TOL
+    assert d[..., 1].max() < Y_TOL
+    assert d[..., 2].max() < HEADING_TOL
+    assert d[..., 3].max() < V_TOL
+    first = int(np.flatnonzero((he[..., 4] != g[..., 4]).any(axis=1))[0])
+    assert d[: first + 1, :, 0].max() < X_TOL_BEFORE_SWITCH
