@@ -81,6 +81,17 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
+    import importlib
+
+    names = ["sim", "planner", "pdi"] if args.which == "all" else [args.which]
+    for name in names:
+        mod = importlib.import_module(f"grdf.bench.{name}")
+        print(f"== grdf bench {name} ==")
+        mod.main(rest)
+    return 0
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -114,13 +125,23 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--duration", type=float, default=None, help="[s] episode length")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(func=_cmd_evaluate)
+    b = sub.add_parser("bench", help="speed benchmarks, as ratios against a peer in the same run",
+                       description="Extra arguments are passed to the benchmark (see --help of "
+                       "benchmarks/*.py).")
+    b.add_argument("which", nargs="?", default="all", choices=["all", "sim", "planner", "pdi"])
+    b.set_defaults(func=_cmd_bench)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``grdf`` command."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, rest = parser.parse_known_args(argv)
+    if rest and args.command != "bench":
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     try:
+        if args.command == "bench":
+            return _cmd_bench(args, rest)
         return int(args.func(args))
     except ConfigError as exc:
         print(f"grdf: error: {exc}", file=sys.stderr)

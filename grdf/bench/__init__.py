@@ -1,0 +1,1 @@
+"""Benchmarks behind ``grdf bench`` and the scripts under ``benchmarks/``."""

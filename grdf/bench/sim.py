@@ -1,0 +1,379 @@
+"""Speed of grdf's vectorised simulator against highway-env on the same traffic.
+
+Part 1: a 3-lane road with N HDVs (IDM/MOBIL with highway-env's "normal" constants,
+15 Hz, no rendering) from the same seeded placements in
+
+- highway-env, stepped by hand: ``road.act(); road.step(dt)`` over ``IDMVehicle``s;
+- highway-env's ``gymnasium.make("highway-v0")`` (its own placements: one ego + N-1
+  IDM vehicles, ``policy_frequency`` 1 so 15 simulation steps per ``env.step``);
+- grdf's ``Simulator.step`` holding exactly those HDVs (its platoon slot deactivated);
+- grdf's ``Simulator`` with its own background traffic (density calibrated to about N
+  vehicles) and a 3-CAV platoon driven by the ``ReferenceController``.
+
+It prints vehicle-steps per second of each and grdf's speed-up.
+
+Part 2: grdf's step time with its own traffic at about 30, 120 and 500 vehicles (a
+long window and a large capacity; the actual active counts are printed) and the
+ratio of per-vehicle step time at the largest vs the smallest count.
+
+``--profile`` adds a cProfile listing and a per-phase breakdown of grdf's step.
+
+    python benchmarks/sim_vs_highway_env.py [--steps 300] [--counts 30 60]
+                                            [--scaling 30 120 500] [--no-gym] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import cProfile
+import io
+import pstats
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from grdf.sim.config import LaneTraffic, PlatoonConfig, SimConfig, TrafficConfig
+from grdf.sim.reference import ReferenceController
+from grdf.sim.simulator import Simulator
+from grdf.sim.state import HDV
+
+FREQ = 15.0  # [Hz] highway-env's default simulation frequency
+LANES = 3
+LANE_WIDTH = 4.0  # [m]
+CENTRE_TO_REAR_AXLE = 1.5  # [m] grdf HDVs: length/2 - rear_overhang
+
+
+@dataclass
+class Placement:
+    """Initial HDVs: centre x [m], lane, speed [m/s], desired speed [m/s], IDM delta."""
+
+    x: np.ndarray
+    lane: np.ndarray
+    speed: np.ndarray
+    target_speed: np.ndarray
+    delta: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.x.size)
+
+
+def seeded_placement(n: int, seed: int) -> Placement:
+    """``n`` HDVs spread over the 3 lanes, 20-40 m apart within a lane, seeded."""
+    rng = np.random.default_rng(seed)
+    lane = np.arange(n) % LANES
+    x = np.empty(n)
+    for k in range(LANES):
+        sel = np.flatnonzero(lane == k)
+        x[sel] = 50.0 + 10.0 * k + np.cumsum(rng.uniform(20.0, 40.0, sel.size))
+    return Placement(x, lane, rng.uniform(20.0, 28.0, n), rng.uniform(22.0, 32.0, n),
+                     rng.uniform(3.5, 4.5, n))
+
+
+# ------------------------------------------------------------------- highway-env
+def highway_env_road(pl: Placement):
+    """highway-env Road with one IDMVehicle per placed HDV."""
+    from highway_env.road.road import Road, RoadNetwork
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    road = Road(network=RoadNetwork.straight_road_network(LANES, speed_limit=100.0),
+                np_random=np.random.RandomState(0))
+    for i in range(pl.n):
+        v = IDMVehicle(road, [pl.x[i], LANE_WIDTH * pl.lane[i]], heading=0.0,
+                       speed=float(pl.speed[i]), target_speed=float(pl.target_speed[i]))
+        v.DELTA = float(pl.delta[i])
+        road.vehicles.append(v)
+    return road
+
+
+def time_highway_env_manual(pl: Placement, steps: int) -> tuple[float, object]:
+    road = highway_env_road(pl)
+    dt = 1.0 / FREQ
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        road.act()
+        road.step(dt)
+    return time.perf_counter() - t0, road
+
+
+def time_highway_v0(n: int, steps: int, seed: int) -> tuple[float, int, int]:
+    """Seconds for ``steps`` simulation steps of highway-v0 with n vehicles in total."""
+    import gymnasium
+    import highway_env  # noqa: F401  (registers the environments)
+
+    config = {
+        "lanes_count": LANES, "vehicles_count": n - 1, "simulation_frequency": int(FREQ),
+        "policy_frequency": 1, "duration": 10_000, "offroad_terminal": False,
+    }
+    env = gymnasium.make("highway-v0", config=config, render_mode=None)
+    env.reset(seed=seed)
+    frames = int(FREQ)  # simulation steps per env.step
+    env_steps = max(1, steps // frames)
+    idle = env.unwrapped.action_type.actions_indexes["IDLE"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # stepping on after a crash of the ego is fine here
+        t0 = time.perf_counter()
+        for _ in range(env_steps):
+            env.step(idle)
+        elapsed = time.perf_counter() - t0
+    count = len(env.unwrapped.road.vehicles)
+    env.close()
+    return elapsed, count, env_steps * frames
+
+
+# -------------------------------------------------------------------------- grdf
+def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
+    """grdf Simulator holding exactly the placed HDVs (the platoon slot deactivated)."""
+    cfg = SimConfig(
+        traffic=TrafficConfig(lanes=(LaneTraffic(density=0.0),) * LANES, window_behind=100.0,
+                              window_ahead=2000.0, capacity=pl.n + 8),
+        platoon=PlatoonConfig(size=1, lane=0, start_x=0.0, speed=0.0),
+        frequency=FREQ, duration=steps / FREQ,
+    )
+    sim = Simulator(cfg)
+    sim.reset(0)
+    v = sim.v
+    v.active[sim.platoon] = False  # parked at x = 0, it only anchors the traffic window
+    s = np.arange(1, 1 + pl.n)
+    v.active[s] = True
+    v.kind[s] = HDV
+    v.vid[s] = 1 + np.arange(pl.n)
+    v.x[s] = pl.x - CENTRE_TO_REAR_AXLE
+    v.y[s] = LANE_WIDTH * pl.lane
+    v.heading[s] = 0.0
+    v.speed[s] = pl.speed
+    v.target_speed[s] = pl.target_speed
+    v.length[s], v.width[s], v.wheelbase[s], v.rear_overhang[s] = 5.0, 2.0, 3.0, 1.0
+    v.style[s] = 1
+    v.comfort_acc_max[s], v.comfort_acc_min[s] = 3.0, -5.0
+    v.jam_distance[s], v.time_headway[s], v.delta[s] = 5.0, 1.5, pl.delta
+    v.politeness[s], v.min_acc_gain[s], v.max_braking_imposed[s] = 0.0, 0.2, 2.0
+    v.lane_change_delay[s] = 1.0
+    v.timer[s] = ((pl.x + LANE_WIDTH * pl.lane) * np.pi) % 1.0  # highway-env's start phase
+    v.lane[s] = pl.lane
+    v.target_lane[s] = pl.lane
+    sim._prev_lane = v.lane.copy()
+    return sim, s
+
+
+def time_grdf_same(pl: Placement, steps: int) -> tuple[float, Simulator, np.ndarray]:
+    sim, slots = grdf_sim_with(pl, steps)
+    zero = np.zeros(1)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step(zero, zero)
+    return time.perf_counter() - t0, sim, slots
+
+
+def own_traffic_config(density: float, span: float, steps: int) -> SimConfig:
+    """Simulator config with its own traffic at ``density`` [veh/km/lane] over ``span`` [m]."""
+    behind = min(2000.0, max(30.0, 0.4 * span))
+    ahead = min(2000.0, max(50.0, span - behind))
+    n_max = int(LANES * density * (behind + ahead) / 1000.0)
+    return SimConfig(
+        traffic=TrafficConfig(lanes=(LaneTraffic(density=density),) * LANES,
+                              window_behind=behind, window_ahead=ahead,
+                              capacity=int(min(20000, 2 * n_max + 64))),
+        platoon=PlatoonConfig(start_x=behind + 100.0),
+        frequency=FREQ, duration=steps / FREQ,
+    )
+
+
+def calibrated_config(target: int, steps: int, seed: int) -> SimConfig:
+    """Own-traffic config whose initial active count is close to ``target``.
+
+    Density 40 veh/km/lane (dense but flowing); the window length is chosen for the
+    target count (up to the 4 km maximum, then the density is raised) and refined from
+    the counts actually placed at reset.
+    """
+    density, span = 40.0, target / (LANES * 40.0) * 1000.0
+    if span > 4000.0:
+        density, span = min(80.0, target / (LANES * 4.0)), 4000.0
+    for _ in range(4):
+        cfg = own_traffic_config(density, span, steps)
+        sim = Simulator(cfg)
+        sim.reset(seed)
+        got = int(sim.v.active.sum())
+        if abs(got - target) <= max(1, 0.02 * target):
+            break
+        scale = target / max(got, 1)
+        if span * scale <= 4000.0:
+            span = max(80.0, span * scale)
+        else:
+            span, density = 4000.0, min(80.0, density * scale * span / 4000.0)
+    return cfg
+
+
+def time_grdf_reference(cfg: SimConfig, steps: int, seed: int) -> tuple[float, np.ndarray]:
+    """Seconds for ``steps`` of Simulator + ReferenceController; active count per step."""
+    sim = Simulator(cfg)
+    ctl = ReferenceController()
+    inp = sim.reset(seed)
+    ctl.reset(inp, np.random.default_rng(seed))
+    counts = np.empty(steps, dtype=np.int64)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        acc, steer = ctl.act(inp)
+        sim.step(acc, steer)
+        inp = sim.control_input()
+        counts[k] = int(sim.v.active.sum())
+    return time.perf_counter() - t0, counts
+
+
+def best_of(repeats: int, fn: Callable[[], tuple]) -> tuple:
+    """Run ``fn`` ``repeats`` times; the result with the smallest elapsed time (first)."""
+    runs = [fn() for _ in range(max(1, repeats))]
+    return min(runs, key=lambda r: r[0])
+
+
+# ----------------------------------------------------------------------- profile
+def profile_grdf(pl: Placement, steps: int) -> None:
+    """cProfile listing and a per-phase breakdown of grdf's Simulator.step."""
+    import grdf.sim.simulator as simmod
+
+    sim, _ = grdf_sim_with(pl, steps)
+    zero = np.zeros(1)
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(steps):
+        sim.step(zero, zero)
+    prof.disable()
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(18)
+    print(out.getvalue())
+
+    # Per-phase wall time (no profiler overhead): wrap the phases for this run only.
+    acc: dict[str, float] = collections.defaultdict(float)
+    saved: list[tuple[object, str, object]] = []
+
+    def wrap(owner: object, name: str) -> None:
+        f = getattr(owner, name)
+        saved.append((owner, name, f))
+
+        def timed(*a, **k):
+            t = time.perf_counter()
+            r = f(*a, **k)
+            acc[name] += time.perf_counter() - t
+            return r
+
+        setattr(owner, name, timed)
+
+    for name in ("lane_occupancy", "abort_conflicting_changes", "mobil_decisions",
+                 "idm_command", "steering_cascade"):
+        wrap(simmod, name)
+    for name in ("_integrate", "_update_lanes", "_lane_change_events", "_collisions",
+                 "_maintain_traffic"):
+        wrap(simmod.Simulator, name)
+    try:
+        sim, _ = grdf_sim_with(pl, steps)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            sim.step(zero, zero)
+        total = time.perf_counter() - t0
+    finally:
+        for owner, name, f in reversed(saved):
+            setattr(owner, name, f)
+    print(f"grdf Simulator.step phases, {pl.n} HDVs, {steps} steps "
+          f"(total {1e6 * total / steps:.0f} us/step):")
+    for name, t in sorted(acc.items(), key=lambda kv: -kv[1]):
+        print(f"  {name:28s} {1e6 * t / steps:8.1f} us/step  {100 * t / total:5.1f} %")
+    rest = total - sum(acc.values())
+    print(f"  {'(rest of step)':28s} {1e6 * rest / steps:8.1f} us/step  {100 * rest / total:5.1f} %")
+
+
+# -------------------------------------------------------------------------- main
+def main(argv: list[str] | None = None) -> None:
+    """Run the comparison and the scaling benchmark, print tables."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=300, help="simulation steps per run")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--counts", type=int, nargs="+", default=[30, 60],
+                    help="vehicle counts of the comparison with highway-env")
+    ap.add_argument("--scaling", type=int, nargs="+", default=[30, 120, 500],
+                    help="vehicle counts of grdf's scaling run")
+    ap.add_argument("--repeats", type=int, default=3, help="grdf runs per case (best kept)")
+    ap.add_argument("--he-repeats", type=int, default=1, help="highway-env runs per case")
+    ap.add_argument("--no-gym", action="store_true", help="skip the highway-v0 reference")
+    ap.add_argument("--profile", action="store_true", help="profile grdf's step")
+    args = ap.parse_args(argv)
+    steps = args.steps
+
+    print(f"3-lane road, IDM/MOBIL HDVs, {FREQ:g} Hz, {steps} steps, no rendering; "
+          f"best of {args.repeats} (grdf) / {args.he_repeats} (highway-env) runs\n")
+    head = (f"{'vehicles':>8}  {'simulator':44s} {'us/step':>9} {'veh-steps/s':>12} "
+            f"{'grdf speed-up':>14}")
+    print(head)
+    print("-" * len(head))
+    summary = []
+    for n in args.counts:
+        pl = seeded_placement(n, args.seed + n)
+        t_he, road = best_of(args.he_repeats, lambda pl=pl: time_highway_env_manual(pl, steps))
+        t_g, sim, slots = best_of(args.repeats, lambda pl=pl: time_grdf_same(pl, steps))
+        cfg = calibrated_config(n, steps, args.seed)
+        t_r, counts = best_of(args.repeats, lambda cfg=cfg: time_grdf_reference(cfg, steps,
+                                                                                 args.seed))
+        rows = [("highway-env Road + IDMVehicle (manual)", n, t_he, steps)]
+        if not args.no_gym:
+            t_gym, n_gym, steps_gym = best_of(
+                args.he_repeats, lambda n=n: time_highway_v0(n, steps, args.seed))
+            rows.append(("highway-env highway-v0 (gymnasium)", n_gym, t_gym, steps_gym))
+        rows.append(("grdf Simulator, same HDVs", n, t_g, steps))
+        rows.append(("grdf Simulator + ReferenceController (own)", float(counts.mean()), t_r,
+                     steps))
+        vps_he = n * steps / t_he
+        for name, nv, t, st in rows:
+            vps = nv * st / t
+            speed_up = f"{vps / vps_he:13.1f}x" if name.startswith("grdf") else ""
+            print(f"{nv:8.0f}  {name:44s} {1e6 * t / st:9.0f} {vps:12.0f} {speed_up:>14}")
+        # The two simulators ran the same traffic: how close did they end up?
+        he_x = np.array([h.position[0] for h in road.vehicles])
+        g_x = sim.v.x[slots] + CENTRE_TO_REAR_AXLE * np.cos(sim.v.heading[slots])
+        n_lc = sum(e.kind == "lane_change" for e in sim.events)
+        print(f"{'':8}  (same-HDV runs: median |x_grdf - x_highway-env| after {steps / FREQ:g} s "
+              f"{np.median(np.abs(g_x - he_x)):.2f} m, max {np.max(np.abs(g_x - he_x)):.1f} m; "
+              f"grdf lane changes {n_lc}; own-traffic active {counts.min()}-{counts.max()})")
+        summary.append((n, vps_he, n * steps / t_g))
+    print()
+    for n, vps_he, vps_g in summary:
+        target = 100.0 if n >= 60 else 50.0
+        ratio = vps_g / vps_he
+        verdict = "met" if ratio >= target else "NOT met"
+        print(f"{n} vehicles: grdf / highway-env = {ratio:.1f}x (target >= {target:g}x: {verdict})")
+
+    # ---------------------------------------------------------------- scaling
+    print(f"\ngrdf scaling (Simulator + ReferenceController, own traffic, {steps} steps)")
+    head = (f"{'target':>6} {'active (min-mean-max)':>22} {'density':>8} {'window':>7} "
+            f"{'us/step':>9} {'us/veh-step':>12} {'veh-steps/s':>12}")
+    print(head)
+    print("-" * len(head))
+    per_vehicle = []
+    for n in args.scaling:
+        cfg = calibrated_config(n, steps, args.seed)
+        t, counts = best_of(args.repeats, lambda cfg=cfg: time_grdf_reference(cfg, steps,
+                                                                               args.seed))
+        tr = cfg.traffic
+        mean_n = float(counts.mean())
+        per_vehicle.append((mean_n, t / steps))
+        print(f"{n:6d} {f'{counts.min()}-{mean_n:.0f}-{counts.max()}':>22} "
+              f"{tr.lanes[0].density:8.1f} {tr.window_behind + tr.window_ahead:6.0f}m "
+              f"{1e6 * t / steps:9.0f} {1e6 * t / steps / mean_n:12.2f} "
+              f"{mean_n * steps / t:12.0f}")
+    if len(per_vehicle) >= 2:
+        (n0, t0), (n1, t1) = per_vehicle[0], per_vehicle[-1]
+        print(f"per-vehicle step time {n1:.0f} vs {n0:.0f} vehicles: {(t1 / n1) / (t0 / n0):.2f} "
+              f"(1 = linear growth; < 1: a fixed per-step cost dominates); step time ratio "
+              f"{t1 / t0:.2f} for {n1 / n0:.1f}x the vehicles; marginal cost "
+              f"{1e6 * (t1 - t0) / (n1 - n0):.2f} us per added vehicle")
+
+    if args.profile:
+        n = max(args.counts)
+        print(f"\n--- profile of grdf's step, {n} HDVs, {max(steps, 1000)} steps ---")
+        profile_grdf(seeded_placement(n, args.seed + n), max(steps, 1000))
+
+
+if __name__ == "__main__":
+    main()
