@@ -33,6 +33,8 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -113,14 +115,15 @@ def time_highway_v0(n: int, steps: int, seed: int) -> tuple[float, int, int]:
     env.reset(seed=seed)
     frames = int(FREQ)  # simulation steps per env.step
     env_steps = max(1, steps // frames)
-    idle = env.unwrapped.action_type.actions_indexes["IDLE"]
+    uw: Any = env.unwrapped
+    idle = uw.action_type.actions_indexes["IDLE"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # stepping on after a crash of the ego is fine here
         t0 = time.perf_counter()
         for _ in range(env_steps):
             env.step(idle)
         elapsed = time.perf_counter() - t0
-    count = len(env.unwrapped.road.vehicles)
+    count = len(uw.road.vehicles)
     env.close()
     return elapsed, count, env_steps * frames
 
@@ -224,7 +227,7 @@ def time_grdf_reference(cfg: SimConfig, steps: int, seed: int) -> tuple[float, n
     return time.perf_counter() - t0, counts
 
 
-def best_of(repeats: int, fn: Callable[[], tuple]) -> tuple:
+def best_of(repeats: int, fn: Callable[[], Any]) -> Any:
     """Run ``fn`` ``repeats`` times; the result with the smallest elapsed time (first)."""
     runs = [fn() for _ in range(max(1, repeats))]
     return min(runs, key=lambda r: r[0])
@@ -311,15 +314,14 @@ def main(argv: list[str] | None = None) -> None:
     summary = []
     for n in args.counts:
         pl = seeded_placement(n, args.seed + n)
-        t_he, road = best_of(args.he_repeats, lambda pl=pl: time_highway_env_manual(pl, steps))
-        t_g, sim, slots = best_of(args.repeats, lambda pl=pl: time_grdf_same(pl, steps))
+        t_he, road = best_of(args.he_repeats, partial(time_highway_env_manual, pl, steps))
+        t_g, sim, slots = best_of(args.repeats, partial(time_grdf_same, pl, steps))
         cfg = calibrated_config(n, steps, args.seed)
-        t_r, counts = best_of(args.repeats, lambda cfg=cfg: time_grdf_reference(cfg, steps,
-                                                                                 args.seed))
+        t_r, counts = best_of(args.repeats, partial(time_grdf_reference, cfg, steps, args.seed))
         rows = [("highway-env Road + IDMVehicle (manual)", n, t_he, steps)]
         if not args.no_gym:
             t_gym, n_gym, steps_gym = best_of(
-                args.he_repeats, lambda n=n: time_highway_v0(n, steps, args.seed))
+                args.he_repeats, partial(time_highway_v0, n, steps, args.seed))
             rows.append(("highway-env highway-v0 (gymnasium)", n_gym, t_gym, steps_gym))
         rows.append(("grdf Simulator, same HDVs", n, t_g, steps))
         rows.append(("grdf Simulator + ReferenceController (own)", float(counts.mean()), t_r,
@@ -353,8 +355,7 @@ def main(argv: list[str] | None = None) -> None:
     per_vehicle = []
     for n in args.scaling:
         cfg = calibrated_config(n, steps, args.seed)
-        t, counts = best_of(args.repeats, lambda cfg=cfg: time_grdf_reference(cfg, steps,
-                                                                               args.seed))
+        t, counts = best_of(args.repeats, partial(time_grdf_reference, cfg, steps, args.seed))
         tr = cfg.traffic
         mean_n = float(counts.mean())
         per_vehicle.append((mean_n, t / steps))
