@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.idm import IDMParams, idm_acceleration
+from grdf.sim.idm import IDMParams, clamp, idm_acceleration
 from grdf.sim.neighbours import NONE, LaneOccupancy, neighbours_in_lane
 from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
@@ -80,8 +80,8 @@ def driver_table(v: VehicleArrays, occ: LaneOccupancy, idx: np.ndarray | None = 
     front, rear = neighbours_in_lane(occ, q_lane, np.concatenate([me, me, me]), v.x)
     front, rear = front.reshape(3, n), rear.reshape(3, n)
     cf, cr = front[0], rear[0]
-    egos = np.stack([me, cr, cr, rear[1], rear[1], me, rear[2], rear[2], me])
-    fronts = np.stack([cf, me, cf, front[1], me, front[1], front[2], me, front[2]])
+    egos = np.concatenate([me, cr, cr, rear[1], rear[1], me, rear[2], rear[2], me]).reshape(9, n)
+    fronts = np.concatenate([cf, me, cf, front[1], me, front[1], front[2], me, front[2]]).reshape(9, n)
     acc = pair_acceleration(v, egos, fronts, v.idm(me))
     return DriverTable(front, rear, acc)
 
@@ -169,7 +169,7 @@ def idm_from_table(
         if on_ramp.any():
             acc_o = ramp_obstacle_acceleration(v, me, road.config.merge_end, v.idm(me))
             acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
-    return np.clip(acc_cmd, -ACC_MAX, ACC_MAX)
+    return clamp(acc_cmd, -ACC_MAX, ACC_MAX)
 
 
 def steering_cascade(
@@ -187,9 +187,9 @@ def steering_cascade(
     """
     v_nz = np.where(np.abs(speed) > 1e-2, speed, np.where(speed >= 0, 1e-2, -1e-2))
     lateral_speed_command = -KP_LATERAL * (y - y_target)
-    heading_command = np.arcsin(np.clip(lateral_speed_command / v_nz, -1.0, 1.0))
-    heading_ref = np.clip(heading_command, -np.pi / 4, np.pi / 4)
+    heading_command = np.arcsin(clamp(lateral_speed_command / v_nz, -1.0, 1.0))
+    heading_ref = clamp(heading_command, -np.pi / 4, np.pi / 4)
     err = (heading_ref - heading + np.pi) % (2 * np.pi) - np.pi
     heading_rate_command = KP_HEADING * err
     steering = np.arctan(wheelbase * heading_rate_command / v_nz)
-    return np.clip(steering, -max_steering, max_steering)
+    return clamp(steering, -max_steering, max_steering)

@@ -26,6 +26,11 @@ class IDMParams(NamedTuple):
     delta: np.ndarray  # [-]
 
 
+def clamp(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
+    """min(max(x, lo), hi): ``np.clip`` without its dispatch overhead on small arrays."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def not_zero(x: np.ndarray, eps: float = NOT_ZERO_EPS) -> np.ndarray:
     """highway-env ``utils.not_zero``: push |x| <= eps to +-eps (0 goes to +eps)."""
     x = np.asarray(x, dtype=float)

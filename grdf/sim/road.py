@@ -44,8 +44,8 @@ class Road:
         if self.has_ramp:
             on_ramp_x = (x >= self.config.ramp_start) & (x <= self.config.merge_end)
             top_arr = np.where(on_ramp_x, self.lanes_count, top)
-            return np.clip(lane, 0, top_arr)
-        return np.clip(lane, 0, top)
+            return np.minimum(np.maximum(lane, 0), top_arr)
+        return np.minimum(np.maximum(lane, 0), top)
 
     def in_merge_zone(self, x: np.ndarray) -> np.ndarray:
         """Whether x lies inside the merge zone (always False without a ramp)."""

@@ -15,6 +15,7 @@ from grdf.sim.drivers import (
     mobil_from_table,
     steering_cascade,
 )
+from grdf.sim.idm import clamp
 from grdf.sim.interface import ControlInput
 from grdf.sim.neighbours import lane_occupancy
 from grdf.sim.road import Road
@@ -239,8 +240,9 @@ class Simulator:
                                       v.wheelbase)
         # --- CAV commands
         pl = self.platoon
-        v.accel[pl] = np.clip(np.asarray(cav_accel, dtype=float), -p.max_decel, p.max_accel)
-        v.steering[pl] = np.clip(np.asarray(cav_steering, dtype=float), -p.max_steering, p.max_steering)
+        v.accel[pl] = clamp(np.asarray(cav_accel, dtype=float), -p.max_decel, p.max_accel)
+        v.steering[pl] = clamp(np.asarray(cav_steering, dtype=float), -p.max_steering,
+                               p.max_steering)
         if cav_target_lane is not None:
             v.target_lane[pl] = np.asarray(cav_target_lane, dtype=np.int64)
         # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
