@@ -52,6 +52,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         aggressive = sim.v.style == 2
         path = snapshot_png(args.png, cfg.road, frame, log.platoon, aggressive, float(log.time[t]))
         print(f"snapshot at t = {log.time[t]:.1f} s written to {path}")
+    if args.slices:
+        from grdf.viz.episode import scenario_slices_png
+
+        print(f"scenario slices written to "
+              f"{scenario_slices_png(args.slices, cfg.road, log, aggressive=sim.v.style == 2)}")
+    if args.gif:
+        from grdf.viz.episode import animation_gif
+
+        print(f"animation written to {animation_gif(args.gif, cfg.road, log, sim.v.style == 2)}")
     return 0
 
 
@@ -112,6 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--duration", type=float, default=None, help="[s] episode length")
     s.add_argument("--png", default=None, help="write a top-down snapshot to this PNG file")
     s.add_argument("--png-time", type=float, default=None, help="[s] time of the snapshot")
+    s.add_argument("--slices", default=None, help="write scenario slices (stacked snapshots) PNG")
+    s.add_argument("--gif", default=None, help="write an animated GIF of the episode")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(func=_cmd_simulate)
     e = sub.add_parser("evaluate", help="compare methods over many seeded episodes")

@@ -51,6 +51,42 @@ def draw_vehicles(ax, x, y, heading, length, width, rear_overhang, colours, labe
                     zorder=4)
 
 
+def draw_frame(
+    ax,
+    road: RoadConfig,
+    arrays: dict[str, np.ndarray],
+    platoon: np.ndarray,
+    aggressive: np.ndarray | None,
+    x_range: tuple[float, float],
+    rear_overhang: float = 1.0,
+) -> None:
+    """Road and vehicles of one time step (arrays over vehicle slots) on an Axes."""
+    act = np.asarray(arrays["active"], dtype=bool)
+    x = np.asarray(arrays["x"])
+    lo, hi = x_range
+    sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
+    is_pl = np.isin(sel, platoon)
+    colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
+    if aggressive is not None:
+        colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
+    crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
+    colours = np.where(crashed, CRASH_COLOUR, colours)
+    labels = [str(int(np.flatnonzero(platoon == i)[0])) if i in platoon else "" for i in sel]
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    draw_road(ax, road, lo, hi)
+    length = np.asarray(arrays.get("length", np.full(act.shape, 5.0)))[sel]
+    width = np.asarray(arrays.get("width", np.full(act.shape, 2.0)))[sel]
+    draw_vehicles(ax, x[sel], np.asarray(arrays["y"])[sel], np.asarray(arrays["heading"])[sel],
+                  length, width, np.full(sel.size, rear_overhang), colours, labels)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
+    ax.set_aspect("equal")
+    ax.set_yticks([])
+
+
+LEGEND = "platoon (blue, 0 = leader), HDVs (grey), aggressive HDVs (red), crashed (black)"
+
+
 def snapshot_png(
     path: str | Path,
     road: RoadConfig,
@@ -62,35 +98,15 @@ def snapshot_png(
     rear_overhang: float = 1.0,
 ) -> Path:
     """Write a top-down snapshot of one time step (arrays over vehicle slots) as PNG."""
-    act = np.asarray(arrays["active"], dtype=bool)
-    x = np.asarray(arrays["x"])
     if x_range is None:
-        xc = float(x[platoon[0]])
+        xc = float(np.asarray(arrays["x"])[platoon[0]])
         x_range = (xc - 120.0, xc + 180.0)
-    lo, hi = x_range
-    sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
-    is_pl = np.isin(sel, platoon)
-    colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
-    if aggressive is not None:
-        colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
-    crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
-    colours = np.where(crashed, CRASH_COLOUR, colours)
-    labels = [str(int(np.flatnonzero(platoon == i)[0])) if i in platoon else "" for i in sel]
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
     fig = Figure(figsize=(12, 0.45 * n_lanes + 1.0), dpi=150)
     ax = fig.add_subplot(1, 1, 1)
-    draw_road(ax, road, lo, hi)
-    draw_vehicles(ax, x[sel], np.asarray(arrays["y"])[sel], np.asarray(arrays["heading"])[sel],
-                  np.full(sel.size, 5.0), np.full(sel.size, 2.0), np.full(sel.size, rear_overhang),
-                  colours, labels)
-    ax.set_xlim(lo, hi)
-    ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
-    ax.set_aspect("equal")
+    draw_frame(ax, road, arrays, platoon, aggressive, x_range, rear_overhang)
     ax.set_xlabel("x [m]")
-    ax.set_yticks([])
-    title = "platoon (blue), HDVs (grey), aggressive HDVs (red), crashed (black)"
-    if time is not None:
-        title = f"t = {time:.1f} s — " + title
+    title = LEGEND if time is None else f"t = {time:.1f} s — " + LEGEND
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
     path = Path(path)

@@ -1,0 +1,88 @@
+"""Pictures of a whole episode: the paper's scenario slices, and an animation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.figure import Figure
+
+from grdf.sim.config import RoadConfig
+from grdf.sim.episode import EpisodeLog
+from grdf.viz.snapshot import LEGEND, draw_frame
+
+
+def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
+    return {name: arr[k] for name, arr in log.arrays.items()}
+
+
+def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
+    """Default slice times: evenly spaced, plus the first cut-in and first collision."""
+    t = list(np.linspace(0.0, float(log.time[-1]), n))
+    for kind in ("cut_in", "collision"):
+        ev = [e.time for e in log.events if e.kind == kind]
+        if ev:
+            t.append(ev[0])
+    return np.unique(np.round(np.array(t), 2))
+
+
+def scenario_slices_png(
+    path: str | Path,
+    road: RoadConfig,
+    log: EpisodeLog,
+    times: np.ndarray | None = None,
+    aggressive: np.ndarray | None = None,
+    window: tuple[float, float] = (-100.0, 150.0),
+) -> Path:
+    """Write the paper-style scenario slice diagram: one road strip per time, stacked,
+    each centred on the platoon's leader."""
+    times = slice_times(log) if times is None else np.asarray(times, dtype=float)
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    fig = Figure(figsize=(12, (0.22 * n_lanes + 0.3) * times.size + 0.6), dpi=130)
+    axes = fig.subplots(times.size, 1, squeeze=False)[:, 0]
+    for ax, t in zip(axes, times):
+        k = int(np.argmin(np.abs(log.time - t)))
+        xc = float(log.arrays["x"][k, log.platoon[0]])
+        draw_frame(ax, road, _frame(log, k), log.platoon, aggressive,
+                   (xc + window[0], xc + window[1]))
+        ax.set_ylabel(f"t = {log.time[k]:.1f} s", rotation=0, ha="right", va="center", fontsize=8)
+    axes[-1].set_xlabel("x [m]")
+    fig.suptitle(f"{log.controller}, seed {log.seed}: " + LEGEND, fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
+def animation_gif(
+    path: str | Path,
+    road: RoadConfig,
+    log: EpisodeLog,
+    aggressive: np.ndarray | None = None,
+    fps: int = 10,
+    window: tuple[float, float] = (-100.0, 150.0),
+) -> Path:
+    """Write the episode as an animated GIF following the platoon's leader."""
+    dt = float(np.diff(log.time).mean()) if log.time.size > 1 else 1.0
+    stride = max(1, int(round(1.0 / (fps * dt))))
+    ks = np.arange(0, log.time.size, stride)
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    fig = Figure(figsize=(10, 0.45 * n_lanes + 1.0), dpi=90)
+    ax = fig.add_subplot(1, 1, 1)
+
+    def update(i: int) -> list:
+        ax.clear()
+        k = int(ks[i])
+        xc = float(log.arrays["x"][k, log.platoon[0]])
+        draw_frame(ax, road, _frame(log, k), log.platoon, aggressive,
+                   (xc + window[0], xc + window[1]))
+        ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}", fontsize=8)
+        return []
+
+    anim = FuncAnimation(fig, update, frames=ks.size, blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
+    return path
