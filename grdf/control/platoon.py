@@ -9,10 +9,15 @@
 * every step, longitudinally: the LQR (:mod:`grdf.control.lqr`) follows the
   reference vehicle at d_target with the communicated acceleration fed
   forward, or, without a reference, tracks the planned speed profile; the
-  command is capped by the planner's acceleration (plus ``planner_accel_margin``;
-  without margin when the plan is an emergency stop), so a CAV brakes for any
-  vehicle the planner reacts to (vehicles ahead in its current or target lane,
-  cut-ins); then the actuator limits apply;
+  command is capped by the planner's acceleration over the step (at its middle:
+  the command is held for dt; plus ``planner_accel_margin``, without margin
+  when the plan is an emergency stop), so a CAV brakes for any vehicle the
+  planner reacts to (vehicles ahead in its current or target lane, cut-ins);
+  then the actuator limits apply -- the LQR's ordinary ones, or the planner's
+  emergency deceleration and jerk (``LatticeParams.emergency_decel`` /
+  ``emergency_jerk``, the car's full braking) for a CAV whose plan is an
+  emergency stop or whose reference vehicle brakes beyond the ordinary limit
+  (so that the platoon string holds in a full stop);
 * laterally: PID steering (:mod:`grdf.control.pid`) onto the planned path.
 
 Defaults, until :meth:`ExecutionController.set_decisions` is called: each CAV
@@ -70,6 +75,7 @@ class ExecutionParams:
     # references always use the measured one.  With "measured" the one-step delay makes the
     # constant-spacing platoon very slightly string-unstable (~1-4 % per vehicle).
     feedforward: str = "command"
+    hold_speed: float = 0.5  # [m/s] below this a CAV whose plan stops is braked to a stop
     lateral_reset: float = 0.5  # [m] lateral offset from the previous plan
     lateral_speed_reset: float = 1.0  # [m/s] lateral speed difference
 
@@ -82,6 +88,7 @@ class ExecutionParams:
         check_range("planner_accel_margin", self.planner_accel_margin, 0.0, None)
         if self.feedforward not in ("command", "measured"):
             raise ConfigError("feedforward", self.feedforward, "'command' or 'measured'")
+        check_range("hold_speed", self.hold_speed, 0.0, None)
         check_range("lateral_reset", self.lateral_reset, 0.0, None)
         check_range("lateral_speed_reset", self.lateral_speed_reset, 0.0, None)
 
@@ -105,8 +112,9 @@ def surroundings(inp: ControlInput, ego: int, perception_range: float) -> Surrou
     c, s = np.cos(inp.heading[i]), np.sin(inp.heading[i])
     v = inp.speed[i]
     return Surroundings(
-        inp.x[i], inp.y[i], v * c, v * s, inp.accel[i] * c, inp.length[i], inp.width[i]
-    )
+        inp.x[i], inp.y[i], v * c, v * s, inp.accel[i] * c, inp.length[i], inp.width[i],
+        inp.heading[i],
+    )  # fmt: skip
 
 
 def _interp(values: np.ndarray, t: np.ndarray, tau: float) -> np.ndarray:
@@ -142,7 +150,16 @@ class ExecutionController:
         self._plan_arr: dict[str, np.ndarray] = {}
         self._emergency: np.ndarray = np.zeros(0, dtype=bool)
         self._follow_ok: np.ndarray = np.zeros(0, dtype=bool)
+        self._lqr_hard = self._hard_limits()
         self._dirty = True
+
+    def _hard_limits(self) -> LQRParams:
+        """Actuator limits of full braking: the planner's emergency deceleration and jerk."""
+        return replace(
+            self.lqr,
+            max_decel=max(self.lqr.max_decel, self.lattice.emergency_decel),
+            max_jerk=max(self.lqr.max_jerk, self.lattice.emergency_jerk),
+        )
 
     # ------------------------------------------------------------------ episode
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
@@ -162,6 +179,7 @@ class ExecutionController:
             )
         self._k_follow = follow_gain(self.lqr)
         self._k_track = track_gain(self.lqr)
+        self._lqr_hard = self._hard_limits()
         self._n = n
         self._targets = np.asarray(inp.lane[plat], dtype=int).copy()
         self._reference = np.concatenate([[-1], plat[:-1]]).astype(int) if n else plat.copy()
@@ -265,10 +283,16 @@ class ExecutionController:
     ) -> np.ndarray:
         """LQR accelerations, capped and limited; front to back for command feed-forward."""
         a_prev = inp.accel[plat]
+        # a CAV whose plan is an emergency stop, or whose reference vehicle brakes beyond the
+        # ordinary limit (the string must hold), may brake as hard as the car can
+        hard_lim = -self.lqr.max_decel - 1e-9
         if self.params.feedforward == "measured":
             a_lqr = np.where(valid, follow_accel_unlimited(gap_err, rel_v, a_ff, self._k_follow),
                              a_track)  # fmt: skip
-            return apply_actuator_limits(np.minimum(a_lqr, cap), a_prev, self.lqr)
+            full = self._emergency | (valid & (a_ff < hard_lim))
+            cmd = np.minimum(a_lqr, cap)
+            return np.where(full, apply_actuator_limits(cmd, a_prev, self._lqr_hard),
+                            apply_actuator_limits(cmd, a_prev, self.lqr))  # fmt: skip
         pos = {int(v): i for i, v in enumerate(plat.tolist())}
         accel = np.zeros(plat.size)
         for i in range(plat.size):  # loop over the (few) CAVs, front to back
@@ -276,7 +300,9 @@ class ExecutionController:
             ff = accel[j] if (valid[i] and 0 <= j < i) else a_ff[i]
             a_i = follow_accel_unlimited(gap_err[i], rel_v[i], ff, self._k_follow)
             a_i = a_i if valid[i] else a_track[i]
-            accel[i] = apply_actuator_limits(np.minimum(a_i, cap[i]), a_prev[i], self.lqr)
+            hard = bool(self._emergency[i]) or (bool(valid[i]) and ff < hard_lim)
+            lim = self._lqr_hard if hard else self.lqr
+            accel[i] = apply_actuator_limits(np.minimum(a_i, cap[i]), a_prev[i], lim)
         return accel
 
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
@@ -291,7 +317,10 @@ class ExecutionController:
         tau = (inp.step - self._plan_step) * float(inp.dt)
         pa, t = self._plan_arr, self._plan_t
         v_plan = _interp(pa["s_d"], t, tau)
-        a_plan = _interp(pa["s_dd"], t, tau)
+        # the command holds over [tau, tau + dt]: the planned acceleration of that interval
+        # is the one at its middle (at tau itself, the first step of a new plan would
+        # apply the current acceleration again and react one step late)
+        a_plan = _interp(pa["s_dd"], t, tau + 0.5 * float(inp.dt))
 
         # longitudinal: LQR following or speed tracking, capped by the plan
         psi, speed = inp.heading[plat], inp.speed[plat]
@@ -306,6 +335,10 @@ class ExecutionController:
         a_ff = inp.accel[r] * c_r
         v_err = v_plan - vx
         a_track = track_speed_unlimited(v_err, self._speed_int, a_plan, self._k_track)
+        # standstill hold: when the plan stops within this step, brake the remaining crawl
+        # away (the tracking law alone lets the speed decay exponentially, never to 0)
+        hold = (_interp(pa["s_d"], t, tau + float(inp.dt)) <= 1e-3) & (vx < self.params.hold_speed)
+        a_track = np.where(hold, np.minimum(a_track, -vx / float(inp.dt)), a_track)
         # the plan caps the command when it is an emergency stop, when the CAV tracks it
         # (no reference), or when following the reference is not among its feasible
         # candidates (e.g. a vehicle cut in between): it then brakes for what the planner saw

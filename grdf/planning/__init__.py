@@ -8,11 +8,14 @@ from grdf.planning.lattice import (
     LatticeParams,
     PlanResult,
     Surroundings,
+    brake_profiles,
     check_collisions,
     emergency_trajectory,
     plan,
     predict_boxes,
     predict_constant_accel,
+    predict_lateral,
+    starts_behind,
     time_grid,
 )
 from grdf.planning.polynomials import (
@@ -32,6 +35,7 @@ __all__ = [
     "PlanResult",
     "PolyEval",
     "Surroundings",
+    "brake_profiles",
     "check_collisions",
     "emergency_trajectory",
     "evaluate",
@@ -39,7 +43,9 @@ __all__ = [
     "plan",
     "predict_boxes",
     "predict_constant_accel",
+    "predict_lateral",
     "quartic_coeffs",
     "quintic_coeffs",
+    "starts_behind",
     "time_grid",
 ]

@@ -7,18 +7,46 @@ road) and d = y (across it).  Candidates are built per horizon T:
   (the decision's target lane centre and the current lane centre, plus
   optional offsets) with d' = d'' = 0 at T;
 * longitudinal: quartic *velocity keeping* to end speeds around the reference
-  speed (and a full stop), quintic *following* of the decision's reference
-  vehicle at s_lead(T) - gap, quintic *following* of the nearest vehicle ahead
-  in the current and in the target lane (a time-gap distance, no cost on the
-  gap: this is how the ego reacts to vehicles ahead) and, in stop mode, a
-  quintic *stop* at the given s, which then also acts as a virtual wall that no
-  longitudinal candidate may pass.
+  speed, the current speed, a full stop and, per horizon, the strongest speed
+  change the limits allow (``reach_fraction``: so that a car far from its
+  reference speed, e.g. at standstill, can always move towards it); quintic
+  *following* of the decision's reference vehicle at s_lead(T) - gap; quintic
+  *following* of the lane leader of the current and of the target lane at a
+  time-gap distance (the most constraining vehicle ahead whose predicted box
+  enters that lane's corridor: vehicles in it and vehicles cutting into it);
+  and, in stop mode, a quintic *stop* at the given s, which then also acts as a
+  virtual wall that no longitudinal candidate may pass.
 
 Every lateral candidate is combined with every longitudinal one of the same T.
 All candidates are evaluated on one time grid up to the longest horizon (past
 its own T a candidate continues at its end velocity), checked by the dynamic
-stability checker and against predicted vehicles, and the cheapest feasible is
-returned.  If none is feasible, an explicit emergency-braking trajectory is.
+stability checker and against predicted vehicles (cheapest first, until the
+cheapest feasible one is certain), and the cheapest feasible is returned.
+
+If none is feasible, *braking* candidates are tried: jerk-limited
+constant-deceleration profiles (``brake_levels`` x ``max_decel``, and the
+quickest jerk-limited one) down to a stop or to the speed of the vehicle ahead
+in the current lane, keeping to that lane.  Polynomials spread a speed change
+over their horizon (a quartic to rest peaks at 1.5 x its mean deceleration), so
+they cannot brake as hard as the car can; these can, so that hard braking is a
+checked manoeuvre (reason "ok (braking)") rather than only the emergency
+fallback.  If none of these is feasible either -- not even braking at
+``max_decel`` -- an explicit emergency-braking trajectory is returned, flagged
+``emergency``: full braking, at the car's ``emergency_decel`` and
+``emergency_jerk`` rather than the ordinary limits.
+
+Feasible = within the dynamic limits, no predicted box overlap (margins
+included) and a safe end state: at the end of the grid the ego can still brake
+to its standstill gap behind every vehicle ahead in its corridor (terminal
+check, see :func:`check_collisions`: a horizon must not end in an inevitable
+collision).  Margin and standstill gap bound the approach: a vehicle already
+closer than them now must only not come closer (a stopped ego may stay put).  The cost adds, to efficiency, comfort, lateral
+offset and reference-gap terms, a *headway* term: the squared shortfall of the
+bumper gap to the nearest vehicle ahead in the corridor below the time-gap
+distance ``obstacle_gap + obstacle_time_gap * v`` (not when that vehicle is the
+decision's reference vehicle, whose gap is the decision layer's business), so
+the ego keeps an ACC-like gap to traffic ahead instead of closing in to the
+hard limits.
 
 Approximations (all stated next to the code):
 * Curvature and lateral acceleration are computed exactly from the Cartesian
@@ -27,16 +55,22 @@ Approximations (all stated next to the code):
   the division at standstill (so at very low speed curvature is under-, not
   over-estimated; the heading check bounds sideways motion there).
 * Other vehicles are predicted with constant longitudinal acceleration, speed
-  clipped at >= 0 (they stop, never reverse), and constant lateral speed whose
-  displacement is capped at ``lateral_prediction_cap`` (one lane change).
+  clipped at >= 0 (they stop, never reverse), and constant lateral speed until
+  they reach the next lane centre in their direction of motion (a lane change
+  ends on a centre line), displacement capped at ``lateral_prediction_cap``.
 * Collision: axis-aligned bounding boxes of the oriented bodies (conservative:
-  each contains its oriented rectangle) inflated by longitudinal/lateral margins.
-* Vehicles behind the ego and overlapping it laterally at t = 0 (its followers
-  in its own lane) are ignored: keeping clear of the ego is their job.
+  each contains its oriented rectangle; a vehicle predicted on its centre line
+  is aligned with the road) inflated by longitudinal/lateral margins.
+* Responsibility for vehicles behind: those behind the ego and overlapping it
+  laterally at t = 0 (its followers in its own lane) are ignored; those behind
+  it in other lanes count only at samples where the ego's body leaves its
+  current lane (a faster car merging in *behind* the ego must keep clear, as a
+  follower must; the ego changing lanes in front of it must not cut it off).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -44,7 +78,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.errors import ConfigError, check_range
-from grdf.planning.polynomials import evaluate, jerk_integral, quartic_coeffs, quintic_coeffs
+from grdf.planning.polynomials import evaluate, quintic_coeffs
 
 _EPS = 1e-9
 
@@ -79,7 +113,12 @@ class Decision(NamedTuple):
 
 
 class Surroundings(NamedTuple):
-    """Other vehicles as arrays (N,): rear-axle position, velocity, accel, size."""
+    """Other vehicles as arrays (N,): rear-axle position, velocity, accel, size, heading.
+
+    ``heading`` is the body's orientation (a stopped car half-way through a lane change
+    still sticks out into the next lane); None = that of the velocity (aligned with the
+    road when standing).
+    """
 
     x: np.ndarray  # [m]
     y: np.ndarray  # [m]
@@ -88,12 +127,25 @@ class Surroundings(NamedTuple):
     ax: np.ndarray  # [m/s^2] along the road
     length: np.ndarray  # [m]
     width: np.ndarray  # [m]
+    heading: np.ndarray | None = None  # [rad] relative to the road
 
     @classmethod
     def empty(cls) -> Surroundings:
         """No other vehicles."""
         z = np.zeros(0)
         return cls(z, z, z, z, z, z, z)
+
+    def select(self, idx: np.ndarray) -> Surroundings:
+        """The vehicles idx (as float arrays)."""
+
+        def take(a: np.ndarray) -> np.ndarray:
+            return np.asarray(a, dtype=float)[idx]
+
+        heading = None if self.heading is None else take(self.heading)
+        return Surroundings(
+            take(self.x), take(self.y), take(self.vx), take(self.vy), take(self.ax),
+            take(self.length), take(self.width), heading,
+        )  # fmt: skip
 
 
 class PlanResult(NamedTuple):
@@ -108,9 +160,9 @@ class PlanResult(NamedTuple):
     d_dd: np.ndarray  # [m/s^2]
     cost: float  # [-] inf for the emergency trajectory
     emergency: bool  # no candidate was feasible
-    reason: str  # "ok" or why the emergency trajectory was returned
+    reason: str  # "ok", "ok (braking)" or why the emergency trajectory was returned
     n_candidates: int  # [-]
-    n_feasible: int  # [-]
+    n_feasible: int  # [-] feasible among the candidates checked (cheapest first, see plan)
     follow_feasible: bool  # a candidate following the decision's reference vehicle is feasible
 
 
@@ -122,6 +174,10 @@ class LatticeParams:
     dt: float = 0.2  # [s] time resolution of the candidate grid (< box overlap / closing speed)
     speed_offsets: tuple[float, ...] = (-6.0, -3.0, 0.0, 2.0)  # [m/s] end speeds around v_ref
     include_stop: bool = True  # add a velocity-keeping candidate to v = 0
+    # per horizon T also end speeds v0 +- reach_fraction * max_accel/max_decel * T (a quartic
+    # from a = 0 peaks at 1.5 x its mean acceleration, so < 2/3 stays within the limits)
+    reach_fraction: float = 0.6  # [-] 0 = off
+    brake_levels: tuple[float, ...] = (0.5, 1.0)  # [-] x max_decel of the braking fallback
     follow_gap_offsets: tuple[float, ...] = (-3.0, 0.0, 2.0)  # [m] + = closer than the gap
     lateral_offsets: tuple[float, ...] = (0.0,)  # [m] offsets around each target centre
     lane_width: float = 4.0  # [m]
@@ -129,6 +185,10 @@ class LatticeParams:
     max_accel: float = 3.0  # [m/s^2]
     max_decel: float = 6.0  # [m/s^2] (positive number)
     max_jerk: float = 10.0  # [m/s^3] longitudinal
+    # the emergency trajectory brakes as hard as the car can (the simulator's CAV actuator
+    # limit, PlatoonConfig.max_decel), not at the limits of the ordinary candidates
+    emergency_decel: float = 8.0  # [m/s^2] (positive number, >= max_decel)
+    emergency_jerk: float = 25.0  # [m/s^3] (>= max_jerk)
     max_lat_accel: float = 4.0  # [m/s^2]
     max_curvature: float = 0.18  # [1/m] ~ tan(0.5 rad) / 3 m wheelbase
     max_heading: float = 0.35  # [rad] heading relative to the road
@@ -139,6 +199,8 @@ class LatticeParams:
     margin_lon: float = 1.0  # [m] safety margin added to the boxes along the road
     margin_lat: float = 0.3  # [m] safety margin added across the road
     lateral_prediction_cap: float = 4.0  # [m] max predicted lateral displacement
+    lane_centre_tol: float = 0.2  # [m] within this of a centre, moving away = wobbling
+    still_speed: float = 0.5  # [m/s] a car slower keeps its heading over the horizon
     obstacle_gap: float = 3.0  # [m] bumper gap kept to a vehicle ahead (standstill)
     obstacle_time_gap: float = 1.0  # [s] plus this time gap at its speed
     w_efficiency: float = 1.0  # [s^2/m^2] mean squared speed error
@@ -146,7 +208,9 @@ class LatticeParams:
     w_lateral: float = 2.0  # [1/m^2] mean squared offset from the target centre
     w_gap: float = 0.5  # [1/m^2] squared end gap error to the reference vehicle
     w_safety: float = 5.0  # [-] peak 1/(gap + 1 m) to vehicles in the corridor
+    w_headway: float = 0.5  # [1/m^2] mean squared shortfall below the time-gap distance
     w_time: float = 0.1  # [1/s] horizon T
+    check_batch: int = 12  # [-] candidates collision-checked at once, cheapest first
     tolerance: float = 1e-6  # [-] slack on every limit (rounding)
 
     def __post_init__(self) -> None:
@@ -160,6 +224,10 @@ class LatticeParams:
                 raise ConfigError("horizons", self.horizons, f"multiples of dt={self.dt}")
         if len(self.speed_offsets) == 0 or len(self.lateral_offsets) == 0:
             raise ConfigError("speed_offsets/lateral_offsets", (), "non-empty tuples")
+        if not isinstance(self.check_batch, int) or self.check_batch < 1:
+            raise ConfigError("check_batch", self.check_batch, "an integer >= 1")
+        for b in self.brake_levels:
+            check_range("brake_levels", b, 0.0, 1.0, low_open=True)
         for name in (
             "lane_width", "max_speed", "max_accel", "max_decel", "max_jerk", "max_lat_accel",
             "max_curvature", "speed_floor", "ego_length", "ego_width",
@@ -167,10 +235,13 @@ class LatticeParams:
             check_range(name, getattr(self, name), 0.0, None, low_open=True)
         check_range("max_heading", self.max_heading, 0.0, np.pi / 2, low_open=True, high_open=True)
         check_range("rear_overhang", self.rear_overhang, 0.0, self.ego_length)
+        check_range("reach_fraction", self.reach_fraction, 0.0, 1.0)
+        check_range("emergency_decel", self.emergency_decel, self.max_decel, None)
+        check_range("emergency_jerk", self.emergency_jerk, self.max_jerk, None)
         for name in (
-            "margin_lon", "margin_lat", "lateral_prediction_cap", "obstacle_gap",
-            "obstacle_time_gap", "w_efficiency", "w_comfort", "w_lateral", "w_gap",
-            "w_safety", "w_time", "tolerance",
+            "margin_lon", "margin_lat", "lateral_prediction_cap", "lane_centre_tol", "still_speed",
+            "obstacle_gap", "obstacle_time_gap", "w_efficiency", "w_comfort", "w_lateral",
+            "w_gap", "w_safety", "w_headway", "w_time", "tolerance",
         ):  # fmt: skip
             check_range(name, getattr(self, name), 0.0, None)
 
@@ -187,6 +258,105 @@ def time_grid(params: LatticeParams) -> np.ndarray:
     """Common time grid (K,) from 0 to the longest horizon, step ``params.dt``."""
     k = int(np.ceil(params.t_max / params.dt - 1e-9))
     return np.arange(k + 1) * params.dt
+
+
+class _Grid(NamedTuple):
+    """The planner's time grid and polynomial bases, cached per (horizons, dt)."""
+
+    t: np.ndarray  # [s] (K,)
+    T: np.ndarray  # [s] (H,) horizons
+    h_idx: np.ndarray  # (H,) grid index of each horizon
+    basis: np.ndarray  # (H * 6, 4 K): [t^i, d/dt, d2/dt2, d3/dt3] at min(t, T_h), jerk 0 past T
+    past: np.ndarray  # [s] (H, K) time since T_h (0 before)
+
+
+@functools.lru_cache(maxsize=32)
+def _grid(horizons: tuple[float, ...], dt: float) -> _Grid:
+    """Grid and bases of :func:`_evaluate_rows` (read-only arrays)."""
+    t = np.arange(int(np.ceil(max(horizons) / dt - 1e-9)) + 1) * dt
+    T = np.asarray(horizons, dtype=float)
+    h_idx = np.rint(T / dt).astype(int)
+    n_k, n_h = t.size, T.size
+    basis = np.zeros((n_h, 6, 4, n_k))
+    for h in range(n_h):
+        te = np.minimum(t, T[h])
+        for i in range(6):
+            basis[h, i, 0] = te**i
+            if i >= 1:
+                basis[h, i, 1] = i * te ** (i - 1)
+            if i >= 2:
+                basis[h, i, 2] = i * (i - 1) * te ** (i - 2)
+            if i >= 3:
+                basis[h, i, 3] = np.where(t > T[h], 0.0, i * (i - 1) * (i - 2) * te ** (i - 3))
+    past = np.maximum(t[None, :] - T[:, None], 0.0)
+    for a in (t, T, h_idx, basis, past):
+        a.setflags(write=False)
+    return _Grid(t, T, h_idx, basis.reshape(n_h * 6, 4 * n_k), past)
+
+
+def _evaluate_rows(
+    coeffs: np.ndarray, h_of_row: np.ndarray, g: _Grid
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(p, v, a, j) (R, K) of polynomials with horizons T[h_of_row] on the grid.
+
+    Same as :func:`grdf.planning.polynomials.evaluate` with ``stop_at_zero``: past its
+    T a row continues at its end acceleration until its speed reaches 0 (one block
+    matrix product with the cached bases, then the continuation).
+    """
+    n_r, n_h, n_k = coeffs.shape[0], g.T.size, g.t.size
+    z = np.zeros((n_r, n_h, 6))
+    rows = np.arange(n_r)
+    z[rows, h_of_row] = coeffs
+    val = (z.reshape(n_r, n_h * 6) @ g.basis).reshape(n_r, 4, n_k)
+    pos, vel, acc, jerk = val[:, 0], val[:, 1], val[:, 2], val[:, 3]
+    k_t = g.h_idx[h_of_row]
+    v_t, a_t = vel[rows, k_t][:, None], acc[rows, k_t][:, None]
+    t_stop = np.where(a_t < 0.0, np.maximum(v_t, 0.0) / np.maximum(-a_t, 1e-12), np.inf)
+    past = g.past[h_of_row]
+    dts = np.minimum(past, t_stop)
+    pos += dts * (v_t + 0.5 * a_t * dts)
+    vel += a_t * dts
+    np.copyto(acc, 0.0, where=past > t_stop)
+    return pos, vel, acc, jerk
+
+
+def _quintic_into(
+    out: np.ndarray,
+    s0: float | np.ndarray,
+    v0: float | np.ndarray,
+    a0: float | np.ndarray,
+    s1: np.ndarray,
+    v1: float | np.ndarray,
+    a1: float | np.ndarray,
+    T: np.ndarray,
+) -> None:
+    """Quintic coefficients (as :func:`quintic_coeffs`, no checks) written into out (R, 6)."""
+    T2 = T * T
+    T3 = T2 * T
+    h = s1 - s0
+    out[:, 0], out[:, 1], out[:, 2] = s0, v0, 0.5 * a0
+    out[:, 3] = (20.0 * h - (8.0 * v1 + 12.0 * v0) * T - (3.0 * a0 - a1) * T2) / (2.0 * T3)
+    out[:, 4] = (-30.0 * h + (14.0 * v1 + 16.0 * v0) * T + (3.0 * a0 - 2.0 * a1) * T2) / (
+        2.0 * T3 * T
+    )
+    out[:, 5] = (12.0 * h - 6.0 * (v1 + v0) * T + (a1 - a0) * T2) / (2.0 * T3 * T2)
+
+
+def _quartic_into(
+    out: np.ndarray, s0: float, v0: float, a0: float, v1: np.ndarray, T: np.ndarray
+) -> None:
+    """Quartic coefficients to (v1, a = 0) at T (as :func:`quartic_coeffs`) into out (R, 6)."""
+    dv = v1 - v0 - a0 * T
+    out[:, 0], out[:, 1], out[:, 2], out[:, 5] = s0, v0, 0.5 * a0, 0.0
+    out[:, 3] = (3.0 * dv + a0 * T) / (3.0 * T * T)
+    out[:, 4] = (-a0 * T - 2.0 * dv) / (4.0 * T**3)
+
+
+def _jerk2(c: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Exact integral of the squared jerk over [0, T] (as :func:`jerk_integral`), (R,)."""
+    A, B, D = 6.0 * c[:, 3], 24.0 * c[:, 4], 60.0 * c[:, 5]
+    return T * (A * A + T * (A * B + T * ((B * B + 2.0 * A * D) / 3.0
+                                          + T * (B * D / 2.0 + T * D * D / 5.0))))  # fmt: skip
 
 
 def predict_constant_accel(
@@ -209,8 +379,11 @@ def _drop_followers(state: FrenetState, others: Surroundings, p: LatticeParams) 
     front_o = others.x - p.rear_overhang + others.length
     behind = front_o < state.s - p.rear_overhang
     lat_overlap = np.abs(others.y - state.d) < 0.5 * (others.width + p.ego_width) + p.margin_lat
-    keep = np.flatnonzero(~(behind & lat_overlap))
-    return Surroundings(*(np.asarray(a, dtype=float)[keep] for a in others))
+    drop = behind & lat_overlap
+    if not drop.any():
+        return others
+    keep = np.flatnonzero(~drop)
+    return others.select(keep)
 
 
 class Boxes(NamedTuple):
@@ -218,41 +391,101 @@ class Boxes(NamedTuple):
 
     cx: np.ndarray  # [m] (K, N) centre along the road
     cy: np.ndarray  # [m] (K, N) centre across the road
-    hx: np.ndarray  # [m] (N,) half extent along the road
-    hy: np.ndarray  # [m] (N,) half extent across the road
+    hx: np.ndarray  # [m] (K, N) or (N,) half extent along the road
+    hy: np.ndarray  # [m] (K, N) or (N,) half extent across the road
+    v_end: np.ndarray | None = None  # [m/s] (N,) predicted speed at the last sample
 
     def select(self, idx: np.ndarray) -> Boxes:
         """The boxes of the vehicles idx."""
-        return Boxes(self.cx[:, idx], self.cy[:, idx], self.hx[idx], self.hy[idx])
+        v_end = None if self.v_end is None else self.v_end[idx]
+        return Boxes(self.cx[:, idx], self.cy[:, idx], self.hx[..., idx], self.hy[..., idx], v_end)
+
+
+def predict_lateral(
+    y: np.ndarray, vy: np.ndarray, t: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted lateral positions (K, N), and whether each is still drifting (K, N).
+
+    A vehicle moving sideways is changing lanes (or correcting inside its lane): it
+    drifts at its current lateral speed until it reaches the next lane centre in its
+    direction of motion, and stays there (a lane change ends on a centre line; the
+    simulator's drivers and the CAVs steer onto it).  A vehicle within
+    ``lane_centre_tol`` of a centre and moving away from it is taken to be wobbling
+    around it (no drift).  The displacement is also capped at ``lateral_prediction_cap``.
+    """
+    lw, tol, cap = p.lane_width, p.lane_centre_tol, p.lateral_prediction_cap
+    right = vy > 0.0
+    sgn = np.where(right, 1.0, -1.0)
+    # next centre in the direction of motion: ceil((y - tol) / lw) or floor((y + tol) / lw)
+    goal = -sgn * np.floor((tol - sgn * y) / lw) * lw
+    # reachable displacement in the direction of motion (>= 0), capped
+    room = np.minimum(np.maximum(sgn * (goal - y), 0.0), cap)
+    room[vy == 0.0] = 0.0
+    raw = np.abs(vy)[None, :] * t[:, None]
+    # (a vehicle within 1 cm of where it is going counts as aligned with the road)
+    drifting = (raw < room) & (room > 0.01)
+    return y + sgn * np.minimum(raw, room), drifting
 
 
 def predict_boxes(
     others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray | None = None
 ) -> Boxes:
-    """Predict the other vehicles' boxes (constant accel, capped lateral drift)."""
+    """Predict the other vehicles' boxes (constant accel, drift to the next lane centre).
+
+    While a vehicle drifts sideways its box is that of its oriented body (its heading,
+    or that of its velocity); once it is predicted on the centre line it is aligned with
+    the road.  A standing one keeps its heading.
+    """
     if x_pred is None:
         x_pred = predict_constant_accel(others.x, others.vx, others.ax, t)[0]
-    cap = p.lateral_prediction_cap
-    oy = others.y[None, :] + np.clip(others.vy[None, :] * t[:, None], -cap, cap)
-    sp = np.hypot(others.vx, others.vy)
-    moving = sp > _EPS
-    co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
-    so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+    v_end = np.maximum(others.vx + others.ax * t[-1], 0.0)  # constant accel, stops at 0
+    oy, drifting = predict_lateral(others.y, others.vy, t, p)
     off = 0.5 * others.length - p.rear_overhang  # rear axle -> body centre
-    hx, hy = _half_extents(others.length, others.width, co, so)
-    return Boxes(x_pred + off * co, oy + off * so, hx, hy)
+    if others.heading is not None:
+        # a (nearly) standing car keeps its orientation: one stuck across a lane line
+        still = others.vx * others.vx + others.vy * others.vy < p.still_speed**2
+        oriented = drifting | (still & (np.abs(others.heading) > 1e-3))[None, :]
+    else:
+        oriented = drifting
+    if not oriented.any():  # all aligned with the road
+        return Boxes(x_pred + off, oy, 0.5 * others.length, 0.5 * others.width, v_end)
+    if others.heading is not None:
+        co, so = np.cos(others.heading), np.sin(others.heading)
+    else:
+        sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
+        moving = sp > _EPS
+        co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
+        so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+    co_k = np.where(oriented, co[None, :], 1.0)
+    so_k = np.where(oriented, so[None, :], 0.0)
+    hx, hy = _half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
+    return Boxes(x_pred + off * co_k, oy + off * so_k, hx, hy, v_end)
 
 
-def _near_envelope(boxes: Boxes, s: np.ndarray, d: np.ndarray, p: LatticeParams) -> np.ndarray:
-    """Indices of vehicles touching the envelope (over all candidates) of the ego paths."""
-    # rotation-invariant bound of the ego body around its rear axle, plus the margins
-    reach = abs(0.5 * p.ego_length - p.rear_overhang) + 0.5 * np.hypot(p.ego_length, p.ego_width)
-    pad_x, pad_y = reach + p.margin_lon, reach + p.margin_lat
-    lo_x, hi_x = s.min(axis=0) - pad_x, s.max(axis=0) + pad_x  # (K,)
+def _near_pairs(
+    boxes: Boxes, s: np.ndarray, d: np.ndarray, s_d: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """(sample, vehicle) pairs (k, n), sorted by k, touching the envelope of the ego paths.
+
+    The envelope (over all candidates (C, K)) is padded by a bound of the ego body
+    around its rear axle for headings within ``max_heading`` (the checker rejects any
+    candidate beyond) and the margins and, ahead, by the time-gap distance of the
+    headway cost and, at the last sample, by the braking distance of the terminal check.
+    """
+    sn = math.sin(p.max_heading)
+    off = abs(0.5 * p.ego_length - p.rear_overhang)  # rear axle -> body centre
+    pad_x = off + 0.5 * p.ego_length + 0.5 * p.ego_width * sn + p.margin_lon
+    pad_y = off * sn + 0.5 * p.ego_length * sn + 0.5 * p.ego_width + p.margin_lat
+    v_hi = np.maximum(s_d.max(axis=0), 0.0)  # (K,)
+    ahead = max(p.obstacle_gap, p.margin_lon) + p.obstacle_time_gap * v_hi
+    ahead[-1] += v_hi[-1] ** 2 / (2.0 * p.max_decel)
+    lo_x, hi_x = s.min(axis=0) - pad_x, s.max(axis=0) + pad_x + ahead  # (K,)
     lo_y, hi_y = d.min(axis=0) - pad_y, d.max(axis=0) + pad_y
     hit = (boxes.cx + boxes.hx > lo_x[:, None]) & (boxes.cx - boxes.hx < hi_x[:, None])
     hit &= (boxes.cy + boxes.hy > lo_y[:, None]) & (boxes.cy - boxes.hy < hi_y[:, None])
-    return np.flatnonzero(hit.any(axis=0))
+    flat = np.flatnonzero(hit)  # row-major: sorted by k
+    k, n = np.divmod(flat, hit.shape[1])
+    return k, n
 
 
 class _EndStates(NamedTuple):
@@ -262,6 +495,8 @@ class _EndStates(NamedTuple):
     s1: np.ndarray  # [m] (H, P) quintic end positions
     v1: np.ndarray  # [m/s] (H, P)
     a1: np.ndarray  # [m/s^2] (H, P)
+    lead_v: np.ndarray  # [m/s] (Z,) per lateral target lane, its leader's speed at the
+    # longest horizon (NaN: no leader)
 
 
 def _longitudinal_targets(
@@ -269,6 +504,7 @@ def _longitudinal_targets(
     decision: Decision,
     others: Surroundings,
     pred: tuple[np.ndarray, np.ndarray, np.ndarray],
+    boxes: Boxes,
     h_idx: np.ndarray,
     centres: np.ndarray,
     p: LatticeParams,
@@ -276,21 +512,43 @@ def _longitudinal_targets(
     """End states of velocity keeping, following, lane-leader following and stopping.
 
     ``pred`` holds the predicted (pos, vel, acc) on the grid of the N others and,
-    in a last column, of the decision's follow target (if any); ``h_idx`` are the
-    grid indices of the horizons.
+    in a last column, of the decision's follow target (if any); ``boxes`` their
+    predicted boxes; ``h_idx`` are the grid indices of the horizons.
     """
     n_h = h_idx.size
     # velocity keeping (quartic): end speeds around the reference, the current speed, a stop
+    v0 = min(max(state.s_d, 0.0), p.max_speed)
     v_end = {min(max(decision.ref_speed + o, 0.0), p.max_speed) for o in p.speed_offsets}
-    v_end.add(min(max(state.s_d, 0.0), p.max_speed))
+    v_end.add(v0)
     if p.include_stop:
         v_end.add(0.0)
-    vk_v = np.tile(np.array(sorted(v_end)), (n_h, 1))
+    samples = sorted(v_end)
+    if p.reach_fraction > 0.0:
+        # plus, per horizon, the strongest speed change within the limits when a sampled
+        # end speed is out of reach at the shortest one (so a CAV far from v_ref, e.g. at
+        # standstill, can always speed up or slow down towards it)
+        T = h_idx * p.dt
+        t_min = float(T.min())
+        up = v0 + p.reach_fraction * p.max_accel * T
+        down = v0 - p.reach_fraction * p.max_decel * T
+        extra = []
+        if samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min:
+            extra.append(np.minimum(up, p.max_speed))
+        moving = [v for v in samples if v > 0.0]  # (the stop has its own candidates)
+        if moving and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min:
+            extra.append(np.maximum(down, 0.0))
+        vk_v = np.empty((n_h, len(samples) + len(extra)))
+        vk_v[:, : len(samples)] = samples
+        for i, e in enumerate(extra):
+            vk_v[:, len(samples) + i] = e
+    else:
+        vk_v = np.tile(np.array(samples), (n_h, 1))
     pos, vel, acc = (a[h_idx] for a in pred)  # (H, N [+1])
     n = others.x.size
     s1: list[np.ndarray] = []
     v1: list[np.ndarray] = []
     a1: list[np.ndarray] = []
+    lead_v = np.full(centres.size, np.nan)
     if decision.follow is not None:
         # quintic following of the reference vehicle: s_lead(T) - gap (+ offsets)
         offs = np.asarray(p.follow_gap_offsets)[None, :]
@@ -298,26 +556,96 @@ def _longitudinal_targets(
         v1.append(np.repeat(vel[:, n : n + 1], offs.size, axis=1))
         a1.append(np.repeat(acc[:, n : n + 1], offs.size, axis=1))
     if n:
-        # nearest vehicle ahead in each lateral target's lane: follow at a time gap
-        in_lane = np.abs(others.y[None, :] - centres[:, None]) < 0.5 * p.lane_width
-        dist = np.where(in_lane & (others.x > state.s)[None, :], others.x - state.s, np.inf)
-        idx = dist.argmin(axis=1)
-        idx = idx[np.isfinite(dist[np.arange(idx.size), idx])]
-        if idx.size:
-            pv = vel[:, idx]
-            s1.append(pos[:, idx] - p.ego_length - p.obstacle_gap - p.obstacle_time_gap * pv)
-            v1.append(pv)
-            a1.append(acc[:, idx])
+        # lane leaders: vehicles ahead whose predicted box enters the corridor of a
+        # lateral target's lane at any time (vehicles in it and vehicles cutting into it);
+        # per horizon, follow the most constraining one at a time-gap distance
+        # a box drifts monotonically to its lane: the union of its lateral extents over the
+        # horizon is one interval, which must reach into the corridor of the centre
+        pad = 0.5 * p.ego_width + p.margin_lat
+        y_lo = (boxes.cy - boxes.hy).min(axis=0) - pad  # (N,)
+        y_hi = (boxes.cy + boxes.hy).max(axis=0) + pad
+        cand = (y_lo[None, :] < centres[:, None]) & (y_hi[None, :] > centres[:, None])
+        cand &= (others.x > state.s)[None, :]  # (Z, N)
+        s_end = pos[:, :n] - p.ego_length - p.obstacle_gap - p.obstacle_time_gap * vel[:, :n]
+        seen: list[np.ndarray] = []
+        hh = np.arange(n_h)
+        for z, row in enumerate(cand):  # (at most two lateral target lanes)
+            if not row.any():
+                continue
+            j = np.where(row[None, :], s_end, np.inf).argmin(axis=1)  # (H,)
+            lead_v[z] = vel[-1, j[-1]]
+            if any((j == q).all() for q in seen):
+                continue
+            seen.append(j)
+            s1.append(s_end[hh, j][:, None])
+            v1.append(vel[hh, j][:, None])
+            a1.append(acc[hh, j][:, None])
     if decision.stop_s is not None:
         s1.append(np.full((n_h, 1), float(decision.stop_s)))
         v1.append(np.zeros((n_h, 1)))
         a1.append(np.zeros((n_h, 1)))
     if not s1:
-        z = np.zeros((n_h, 0))
-        return _EndStates(vk_v, z, z, z)
+        e = np.zeros((n_h, 0))
+        return _EndStates(vk_v, e, e, e, lead_v)
     if len(s1) == 1:
-        return _EndStates(vk_v, s1[0], v1[0], a1[0])
-    return _EndStates(vk_v, *(np.concatenate(z, axis=1) for z in (s1, v1, a1)))
+        return _EndStates(vk_v, s1[0], v1[0], a1[0], lead_v)
+    s_c, v_c, a_c = (np.concatenate(e, axis=1) for e in (s1, v1, a1))
+    return _EndStates(vk_v, s_c, v_c, a_c, lead_v)
+
+
+def min_brake_decel(state: FrenetState, v_target: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """Deceleration (B,) of the quickest jerk-limited speed change a0 -> -b -> 0 to v_target.
+
+    Ramping at max_jerk j from a0 to -b and back to 0 loses (2 b^2 - a0^2) / (2 j) of
+    speed, so b = sqrt((2 j (v0 - v_target) + a0^2) / 2) (it must not be below -a0:
+    then even ramping straight back to 0 loses more than v0 - v_target).
+    """
+    v0 = max(state.s_d, 0.0)
+    a0 = float(np.clip(state.s_dd, -p.max_decel, p.max_accel))
+    dv = v0 - np.asarray(v_target, dtype=float)
+    b = np.sqrt(np.maximum(2.0 * p.max_jerk * dv + a0 * a0, 0.0) / 2.0)
+    return np.where(b >= -a0 - 1e-9, b, np.nan)
+
+
+def brake_profiles(
+    state: FrenetState, v_target: np.ndarray, decel: np.ndarray, t: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Jerk-limited constant-deceleration profiles, one per (v_target, decel) pair (B,).
+
+    The acceleration ramps at ``max_jerk`` j from the current one a0 to -decel (until
+    t1), holds it (until t2) and ramps back to 0 (until t3) so as to arrive exactly at
+    v_target, then stays there: with r(x) = max(x, 0),
+    a(t) = a0 + s1 (t - r(t - t1)) + j (r(t - t2) - r(t - t3)), s1 = -(a0 + decel) / t1,
+    integrated in closed form.  Within every limit by construction.
+    (:func:`min_brake_decel` gives the decel of the profile without hold.)
+    Returns (pos, vel, acc) on the grid, each (B, K), the exact integral of the squared
+    jerk (B,) and whether each profile exists (B,) (False when the ego is already at
+    or below v_target, or too close to it to ramp in and out).
+    """
+    j = p.max_jerk
+    v0 = max(state.s_d, 0.0)
+    a0 = float(np.clip(state.s_dd, -p.max_decel, p.max_accel))
+    b, vt = np.asarray(decel, dtype=float), np.asarray(v_target, dtype=float)
+    t1 = np.abs(a0 + b) / j  # ramp in
+    s1 = np.where(a0 + b > 0.0, -j, j)
+    v1 = v0 + 0.5 * (a0 - b) * t1
+    t3 = b / j  # ramp out, losing 0.5 b t3
+    t2 = (v1 - 0.5 * b * t3 - vt) / b  # hold
+    v_peak = v0 + max(a0, 0.0) ** 2 / (2.0 * j)  # an accelerating car first speeds up
+    valid = (t2 >= -1e-9) & (vt < v0 - _EPS) & (b > _EPS) & (b <= p.max_decel + p.tolerance)
+    valid &= v_peak <= p.max_speed + p.tolerance
+    t2 = t1 + np.maximum(t2, 0.0)
+    t3 = t2 + t3
+    tt = t[None, :]
+    u = np.maximum(tt[None] - np.stack([t1, t2, t3])[:, :, None], 0.0)  # (3, B, K)
+    u2 = u * u
+    s1c = s1[:, None]
+    acc = a0 + s1c * (tt - u[0]) + j * (u[1] - u[2])
+    vel = v0 + a0 * tt + 0.5 * s1c * (tt * tt - u2[0]) + 0.5 * j * (u2[1] - u2[2])
+    pos = (state.s + v0 * tt + 0.5 * a0 * tt * tt + s1c / 6.0 * (tt**3 - u2[0] * u[0])
+           + j / 6.0 * (u2[1] * u[1] - u2[2] * u[2]))  # fmt: skip
+    jerk2 = j * j * (t1 + (t3 - t2))
+    return pos, np.maximum(vel, 0.0), acc, jerk2, valid
 
 
 def _dynamics_ok(
@@ -335,7 +663,7 @@ def _lateral_dynamics_ok(
     s_d: np.ndarray, s_dd: np.ndarray, d_d: np.ndarray, d_dd: np.ndarray, p: LatticeParams
 ) -> np.ndarray:
     """Combined part of the checker: curvature, lateral accel and heading, (C,)."""
-    v = np.maximum(np.hypot(s_d, d_d), p.speed_floor)
+    v = np.maximum(np.sqrt(s_d * s_d + d_d * d_d), p.speed_floor)
     cross = s_d * d_dd - d_d * s_dd
     kappa = cross / (v * v * v)  # exact curvature of the Cartesian path (straight road)
     a_lat = cross / v  # = v^2 kappa, centripetal acceleration
@@ -353,6 +681,163 @@ def _half_extents(
     return 0.5 * length * ac + 0.5 * width * as_, 0.5 * length * as_ + 0.5 * width * ac
 
 
+def starts_behind(state: FrenetState, others: Surroundings, p: LatticeParams) -> np.ndarray:
+    """(N,) bool: the vehicle's front bumper is behind the ego's rear bumper now.
+
+    Such a vehicle is the ego's obstacle only at samples where the ego's body leaves
+    its current lane (see :func:`check_collisions`): coming into the ego's lane behind
+    it (a faster car merging in or catching up), keeping clear is its job, as it is a
+    follower's; the ego changing lanes in front of it must not cut it off.
+    """
+    front_o = np.asarray(others.x) - p.rear_overhang + np.asarray(others.length)
+    return np.asarray(front_o < state.s - p.rear_overhang)
+
+
+def _ego_extents(
+    s: np.ndarray, d: np.ndarray, s_d: np.ndarray, d_d: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x_lo, x_hi, y_lo, y_hi), each (C, K), of the ego's axis-aligned box on its paths.
+
+    Heading from the path tangent, speed floored as in the checker (standstill: ~0).
+    """
+    if not d_d.any():  # all paths aligned with the road (no lateral motion)
+        x_lo = s - p.rear_overhang
+        return x_lo, x_lo + p.ego_length, d - 0.5 * p.ego_width, d + 0.5 * p.ego_width
+    s_f = np.maximum(s_d, p.speed_floor)
+    hyp = np.sqrt(s_f * s_f + d_d * d_d)  # (np.hypot is several times slower)
+    ce, se = s_f / hyp, d_d / hyp
+    off = 0.5 * p.ego_length - p.rear_overhang  # rear axle -> body centre
+    hx, hy = _half_extents(p.ego_length, p.ego_width, ce, se)
+    cx, cy = s + off * ce, d + off * se
+    return cx - hx, cx + hx, cy - hy, cy + hy
+
+
+class _Pairs(NamedTuple):
+    """(sample, vehicle) pairs to check, sorted by sample, with the vehicles' box extents."""
+
+    k: np.ndarray  # (P,) sample index
+    n: np.ndarray  # (P,) vehicle index
+    x_lo: np.ndarray  # [m] (P,) box extents
+    x_hi: np.ndarray
+    y_lo: np.ndarray
+    y_hi: np.ndarray
+    behind: np.ndarray  # indices of the pairs whose vehicle starts behind the ego
+    k_behind: np.ndarray  # their samples
+    exempt: np.ndarray | None  # (P,) bool, the vehicle is the decision's reference, or None
+    first: np.ndarray  # indices of the pairs at sample 0
+    last: np.ndarray  # indices of the pairs at the last sample
+    v_last: np.ndarray | None  # [m/s] predicted speeds of the vehicles of ``last``
+    starts: np.ndarray  # index of the first pair of each sample present
+    k_starts: np.ndarray  # those samples
+    n_veh: int  # [-] N
+
+
+def _make_pairs(
+    boxes: Boxes,
+    k: np.ndarray,
+    n: np.ndarray,
+    behind: np.ndarray | None,
+    exempt: np.ndarray | None,
+) -> _Pairs:
+    """The pairs (k, n) with the vehicles' box extents and flags gathered."""
+    flat = k * boxes.cx.shape[1] + n
+    cx, cy = boxes.cx.ravel().take(flat), boxes.cy.ravel().take(flat)
+    hx = boxes.hx.ravel().take(flat) if boxes.hx.ndim == 2 else boxes.hx.take(n)
+    hy = boxes.hy.ravel().take(flat) if boxes.hy.ndim == 2 else boxes.hy.take(n)
+    last = np.flatnonzero(k == boxes.cx.shape[0] - 1)
+    bh = np.zeros(0, dtype=int) if behind is None else np.flatnonzero(behind[n])
+    ex = None if exempt is None or not exempt[n].any() else exempt[n]
+    new_k = np.ones(k.size, dtype=bool)  # k is sorted: first pair of each sample
+    np.not_equal(k[1:], k[:-1], out=new_k[1:])
+    starts = np.flatnonzero(new_k)
+    return _Pairs(
+        k, n, cx - hx, cx + hx, cy - hy, cy + hy, bh, k[bh], ex, np.flatnonzero(k == 0), last,
+        None if boxes.v_end is None else boxes.v_end[n[last]], starts, k[starts],
+        boxes.cx.shape[1],
+    )  # fmt: skip
+
+
+def _ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """(C, K) bool: the ego's body is inside its current lane (that of d[:, 0])."""
+    centre = round(float(d[0, 0]) / p.lane_width) * p.lane_width
+    return np.asarray(np.abs(d - centre) <= 0.5 * (p.lane_width - p.ego_width) + p.tolerance)
+
+
+def _collision_terms(
+    ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    s_d: np.ndarray,
+    in_lane: np.ndarray | None,
+    pr: _Pairs,
+    p: LatticeParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Collision flag, safety cost and headway cost (C,) of ego boxes ``ext`` (C, K).
+
+    ``in_lane`` (C, K) is needed when vehicles that start behind the ego are among the
+    pairs: they count only where the ego is outside its lane.
+    """
+    ex_lo, ex_hi, ey_lo, ey_hi = ext
+    n_c, n_k = s_d.shape
+    k = pr.k
+    if n_c == 0 or k.size == 0:
+        return np.zeros(n_c, dtype=bool), np.zeros(n_c), np.zeros(n_c)
+    # (C, P) work arrays, updated in place (they are large: allocation dominates otherwise)
+    # bumper-to-bumper gap along the road: front = the other ahead, rear = it behind
+    front = ex_hi[:, k]
+    np.subtract(pr.x_lo, front, out=front)
+    rear = ex_lo[:, k]
+    np.subtract(rear, pr.x_hi, out=rear)
+    ahead = front > rear  # the other's centre is ahead of the ego's
+    gap = np.maximum(front, rear, out=front)
+    lat = ey_hi[:, k]
+    np.subtract(pr.y_lo, lat, out=lat)
+    lat2 = ey_lo[:, k]
+    np.subtract(lat2, pr.y_hi, out=lat2)
+    far = np.maximum(lat, lat2, out=lat) >= p.margin_lat  # laterally clear
+    if in_lane is not None and pr.behind.size:
+        far[:, pr.behind] |= in_lane[:, pr.k_behind]
+    np.copyto(gap, np.inf, where=far)
+    # a vehicle already closer than the margin now (e.g. one stuck across the lane line
+    # ahead of a stopped ego) must not come any closer -- than a crawling ego cannot help:
+    # even its quickest stop covers < v0 (dt + v0 / max_decel) -- but staying as close is
+    # no collision.  Not so when the boxes overlap already: the (conservative) boxes then
+    # cannot tell which way is out, so any candidate counts as colliding (stop)
+    v0 = max(float(s_d[0, 0]), 0.0)
+    creep = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
+    near0 = np.full(pr.n_veh, np.inf)  # [m] gap now
+    near0[pr.n[pr.first]] = gap[:, pr.first].min(axis=0)
+    close = (near0 >= 0.0) & (near0 < p.margin_lon)
+    thr = np.where(close, near0 - creep - p.tolerance, p.margin_lon)
+    collide = (gap < thr[pr.n]).any(axis=1)
+    # vehicles ahead in the ego's corridor
+    np.copyto(gap, np.inf, where=~ahead)
+    risk = 1.0 / (np.maximum(gap.min(axis=1), 0.0) + 1.0)
+    if pr.v_last is not None and pr.last.size:
+        # terminal safety (the horizon must not end in an inevitable collision): at the last
+        # sample the ego must be able to brake (max_decel) behind every vehicle ahead in its
+        # corridor braking as hard, to its standstill gap -- or, if it is closer than that
+        # now, to no closer than now (as above; a stopped ego may stay, a crawling one may
+        # stop but not close in):
+        # bumper gap >= min(max(margin_lon, obstacle_gap), gap now)
+        #               + (v_e^2 - v_o^2) / (2 max_decel)
+        ve = np.maximum(s_d[:, -1:], 0.0)
+        brake = np.maximum(ve * ve - pr.v_last**2, 0.0) / (2.0 * p.max_decel)
+        standstill = max(p.margin_lon, p.obstacle_gap)
+        now = near0[pr.n[pr.last]]
+        static = np.where((now >= 0.0) & (now < standstill), now - creep, standstill)
+        collide |= (gap[:, pr.last] < static + brake - p.tolerance).any(axis=1)
+    headway = np.zeros(n_c)
+    if p.w_headway > 0.0:
+        # nearest vehicle ahead in the corridor per sample (segment minima over the pairs)
+        g = np.minimum.reduceat(gap, pr.starts, axis=1)  # (C, K')
+        if pr.exempt is not None:
+            g_other = np.minimum.reduceat(np.where(pr.exempt, np.inf, gap), pr.starts, axis=1)
+            g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
+        want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[:, pr.k_starts], 0.0)
+        short = np.maximum(want - g, 0.0)
+        headway = np.einsum("ck,ck->c", short, short) / n_k
+    return collide, risk, headway
+
+
 def check_collisions(
     s: np.ndarray,
     d: np.ndarray,
@@ -360,36 +845,37 @@ def check_collisions(
     d_d: np.ndarray,
     boxes: Boxes,
     p: LatticeParams,
+    behind: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Collision flag (C,) and safety cost (C,) of ego paths (C, K) against predicted boxes."""
-    n_c = s.shape[0]
-    if boxes.hx.size == 0 or n_c == 0:
-        return np.zeros(n_c, dtype=bool), np.zeros(n_c)
-    # ego heading from the path tangent, speed floored as in the checker (standstill: ~0)
-    s_f = np.maximum(s_d, p.speed_floor)
-    hyp = np.hypot(s_f, d_d)
-    ce, se = s_f / hyp, d_d / hyp
-    off = 0.5 * p.ego_length - p.rear_overhang  # rear axle -> body centre
-    hxe, hye = _half_extents(p.ego_length, p.ego_width, ce, se)
-    dx = boxes.cx[None, :, :] - (s + off * ce)[:, :, None]  # (C, K, N)
-    sep_x = np.abs(dx)
-    sep_x -= hxe[:, :, None] + boxes.hx  # bumper-to-bumper gap along the road
-    dy = np.abs(boxes.cy[None, :, :] - (d + off * se)[:, :, None])
-    lat_close = dy < hye[:, :, None] + (boxes.hy + p.margin_lat)
-    gap = np.where(lat_close, sep_x, np.inf)
-    collide = gap.min(axis=(1, 2)) < p.margin_lon
-    # safety: peak 1 / (gap + 1 m) to vehicles ahead in the ego's corridor
-    gap_ahead = np.where(dx > 0.0, gap, np.inf).min(axis=(1, 2))
-    return collide, 1.0 / (np.maximum(gap_ahead, 0.0) + 1.0)
+    """Collision flag (C,) and safety cost (C,) of ego paths (C, K) against predicted boxes.
+
+    A candidate collides when a box, inflated by the margins, overlaps the ego's at any
+    sample or when its end state is unsafe (terminal check: at the last sample, for
+    every vehicle ahead in the corridor, bumper gap >= max(margin_lon, obstacle_gap) +
+    (v_e^2 - v_o^2) / (2 max_decel); needs ``boxes.v_end``).  Margin and standstill gap
+    bound the approach: a vehicle already closer than them at t = 0 must not come any
+    closer, but keeping the current gap is no collision.  ``behind`` (N,) marks vehicles that start behind the ego
+    (:func:`starts_behind`): they count only at samples where the ego's body is
+    outside its current lane.  The safety cost is the peak 1 / (gap + 1 m) to
+    vehicles ahead in the ego's corridor.
+    """
+    n_k, n_o = boxes.cx.shape
+    kk, nn = np.nonzero(np.ones((n_k, n_o), dtype=bool))
+    pr = _make_pairs(boxes, kk, nn, behind, None)
+    in_lane = _ego_in_lane(d, p) if behind is not None and s.shape[0] else None
+    ext = _ego_extents(s, d, s_d, d_d, p)
+    collide, risk, _ = _collision_terms(ext, s_d, in_lane, pr, p)
+    return collide, risk
 
 
 def emergency_trajectory(
     state: FrenetState, t: np.ndarray, p: LatticeParams
 ) -> tuple[np.ndarray, ...]:
-    """Max braking (jerk-limited) to a stop and a quintic back to the lane centre."""
+    """Full braking (emergency_decel, emergency_jerk) to a stop and a quintic back to the lane
+    centre."""
     dt = np.diff(t, prepend=t[0])
-    a0 = float(np.clip(state.s_dd, -p.max_decel, p.max_accel))
-    acc = np.maximum(a0 - p.max_jerk * t, -p.max_decel)
+    a0 = float(np.clip(state.s_dd, -p.emergency_decel, p.max_accel))
+    acc = np.maximum(a0 - p.emergency_jerk * t, -p.emergency_decel)
     vel = max(state.s_d, 0.0) + np.cumsum(0.5 * (acc + np.roll(acc, 1)) * dt)
     stopped = vel <= 0.0
     vel = np.maximum(vel, 0.0)
@@ -411,10 +897,11 @@ def _check_inputs(state: FrenetState, decision: Decision, others: Surroundings) 
         raise ConfigError("decision.follow", decision.follow, "finite numbers")
     if decision.stop_s is not None and not math.isfinite(decision.stop_s):
         raise ConfigError("decision.stop_s", decision.stop_s, "a finite number or None")
-    lengths = {np.shape(a) for a in others}
+    fields = [a for a in others if a is not None]
+    lengths = {np.shape(a) for a in fields}
     if len(lengths) != 1 or len(next(iter(lengths))) != 1:
         raise ConfigError("others", sorted(lengths), "1-D arrays of one length")
-    if not np.isfinite(np.concatenate(others)).all():
+    if not np.isfinite(np.concatenate(fields)).all():
         raise ConfigError("others", "non-finite", "finite numbers")
 
 
@@ -430,6 +917,88 @@ def _predict_all(
     )
 
 
+class _CheckContext(NamedTuple):
+    """What the candidate checks of one plan call share."""
+
+    boxes: Boxes
+    behind: np.ndarray
+    exempt: np.ndarray | None
+    empty: bool  # no other vehicle
+    p: LatticeParams
+
+
+def _base_cost(
+    ep: np.ndarray,
+    evel: np.ndarray,
+    jerk2: np.ndarray,
+    rows_T: np.ndarray,
+    li: np.ndarray,
+    mi: np.ndarray,
+    decision: Decision,
+    p: LatticeParams,
+) -> np.ndarray:
+    """Cost (C,) of candidates (li, mi) without the collision terms (reference gap aside)."""
+    ev = evel[mi] - decision.ref_speed
+    el = ep[li] - decision.target_d
+    n_k = ep.shape[1]
+    return (
+        (p.w_efficiency / n_k) * np.einsum("ck,ck->c", ev, ev)
+        + p.w_comfort * (jerk2[mi] + jerk2[li])
+        + (p.w_lateral / n_k) * np.einsum("ck,ck->c", el, el)
+        + p.w_time * rows_T[mi]
+    )
+
+
+def _check_candidates(
+    ep: np.ndarray,
+    evel: np.ndarray,
+    li: np.ndarray,
+    mi: np.ndarray,
+    base: np.ndarray,
+    must: np.ndarray,
+    ctx: _CheckContext,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Total cost (C,) (inf: collides or unchecked) and which candidates were checked.
+
+    Collision checks go in order of the base cost (Werling 2010: check the cheapest
+    first), by batches, until no unchecked candidate can beat the best feasible total
+    (the collision terms only add to the base cost); ``must`` ones are always checked.
+    """
+    p = ctx.p
+    n_c = li.size
+    total = np.full(n_c, np.inf)
+    checked = np.zeros(n_c, dtype=bool)
+    if n_c == 0:
+        return total, checked
+    if ctx.empty:  # nothing to collide with
+        return base.copy(), np.ones(n_c, dtype=bool)
+    cs, cd, csd = ep[mi], ep[li], evel[mi]
+    ext = _ego_extents(cs, cd, csd, evel[li], p)
+    kk, nn = _near_pairs(ctx.boxes, cs, cd, csd, p)
+    pr = _make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
+    in_lane = _ego_in_lane(cd, p) if pr.behind.size else None
+    order = np.argsort(base, kind="stable")
+    first = must.copy()
+    first[order[: p.check_batch]] = True
+    batch = np.flatnonzero(first)
+    size, best_total = p.check_batch, np.inf
+    while batch.size:
+        checked[batch] = True
+        col, risk, headway = _collision_terms(
+            tuple(e[batch] for e in ext), csd[batch],  # type: ignore[arg-type]
+            None if in_lane is None else in_lane[batch], pr, p,
+        )  # fmt: skip
+        total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
+                                + p.w_headway * headway)  # fmt: skip
+        best_total = min(best_total, float(total[batch].min()))
+        rest = order[~checked[order]]  # unchecked, cheapest first
+        if rest.size == 0 or base[rest[0]] >= best_total:
+            break
+        size *= 2
+        batch = rest[:size]
+    return total, checked
+
+
 def plan(
     state: FrenetState,
     decision: Decision,
@@ -439,106 +1008,166 @@ def plan(
     """Plan the cheapest feasible trajectory (or an emergency stop) for one vehicle."""
     p = params if params is not None else _DEFAULT_PARAMS
     _check_inputs(state, decision, others)
-    if state.s_d <= 1e-3:  # at standstill a braking command no longer decelerates the car
+    if state.s_d + min(state.s_dd, 0.0) * p.dt <= 1e-3:
+        # at (or, braking, within one grid step of) standstill a braking command no longer
+        # decelerates the car: it stops and stays (no polynomial from (v0, a0 < 0) would
+        # keep v >= 0, so every candidate would break the dynamic limits)
         state = state._replace(s_d=max(state.s_d, 0.0), s_dd=max(state.s_dd, 0.0))
-    t = time_grid(p)
-    T = np.asarray(p.horizons, dtype=float)
-    h_grid = np.rint(T / p.dt).astype(int)  # grid index of each horizon
+    actual = state  # the emergency trajectory starts from the real state
+    if not -p.max_decel <= state.s_dd <= p.max_accel:
+        # (during or after an emergency stop) the candidates start within the ordinary
+        # limits -- braking less than the car does, so conservatively
+        state = state._replace(s_dd=min(max(state.s_dd, -p.max_decel), p.max_accel))
+    grid = _grid(tuple(p.horizons), float(p.dt))
+    t, T, h_grid = grid.t, grid.T, grid.h_idx  # h_grid: grid index of each horizon
     centre = round(state.d / p.lane_width) * p.lane_width
     centres = np.array(sorted({float(decision.target_d), centre}))
     lat_d = np.array(sorted({c + o for c in centres.tolist() for o in p.lateral_offsets}))
     others = _drop_followers(state, others, p)
     n_o = others.x.size
     pred = _predict_all(others, decision, t)
-    ends = _longitudinal_targets(state, decision, others, pred, h_grid, centres, p)
+    boxes = predict_boxes(others, t, p, pred[0][:, :n_o])
+    ends = _longitudinal_targets(state, decision, others, pred, boxes, h_grid, centres, p)
 
     # --- all polynomials at once; rows: lateral (h, l), quintic lon (h, q), quartic lon (h, v)
     n_h, n_l = T.size, lat_d.size
     n_q, n_v = ends.s1.shape[1], ends.vk_v.shape[1]
     n_m = n_q + n_v
     n_lat = n_h * n_l
-    n_q_rows = n_h * n_q
-    start = np.empty((3, n_lat + n_q_rows))  # start (p, p', p'') of every quintic
-    start[:, :n_lat] = np.array([state.d, state.d_d, state.d_dd])[:, None]
-    start[:, n_lat:] = np.array([state.s, state.s_d, state.s_dd])[:, None]
-    end = np.zeros((3, n_lat + n_q_rows))  # lateral ends: (d_target, 0, 0)
-    end[0, :n_lat] = np.tile(lat_d, n_h)
-    end[:, n_lat:] = np.stack([ends.s1.ravel(), ends.v1.ravel(), ends.a1.ravel()])
-    quin = quintic_coeffs(
-        start[0], start[1], start[2], end[0], end[1], end[2],
-        np.concatenate([np.repeat(T, n_l), np.repeat(T, n_q)]),
-    )  # fmt: skip
-    quart = quartic_coeffs(
-        state.s, state.s_d, state.s_dd, ends.vk_v.ravel(), 0.0, np.repeat(T, n_v)
-    )
-    # longitudinal rows h * M + m: quintics (m < Q) then quartics
-    lon_c = np.concatenate(
-        [quin[n_lat:].reshape(n_h, n_q, 6), quart.reshape(n_h, n_v, 6)], axis=1
-    ).reshape(n_h * n_m, 6)
-    coeffs = np.concatenate([quin[:n_lat], lon_c])
-    rows_T = np.concatenate([np.repeat(T, n_l), np.repeat(T, n_m)])
+    # rows: lateral h * L + l, then longitudinal n_lat + h * M + m (quintics m < Q, quartics)
+    n_rows = n_lat + n_h * n_m
+    coeffs = np.empty((n_rows, 6))
+    rows_h = np.empty(n_rows, dtype=int)
+    rows_h[:n_lat] = np.repeat(np.arange(n_h), n_l)
+    rows_h[n_lat:] = np.repeat(np.arange(n_h), n_m)
+    rows_T = T[rows_h]
+    T_lat = rows_T[:n_lat]
+    _quintic_into(coeffs[:n_lat], state.d, state.d_d, state.d_dd, np.tile(lat_d, n_h), 0.0,
+                  0.0, T_lat)  # fmt: skip
+    lon = coeffs[n_lat:].reshape(n_h, n_m, 6)
+    if n_q:
+        q = np.empty((n_h * n_q, 6))
+        _quintic_into(q, state.s, state.s_d, state.s_dd, ends.s1.ravel(), ends.v1.ravel(),
+                      ends.a1.ravel(), np.repeat(T, n_q))  # fmt: skip
+        lon[:, :n_q] = q.reshape(n_h, n_q, 6)
+    qa = np.empty((n_h * n_v, 6))
+    _quartic_into(qa, state.s, state.s_d, state.s_dd, ends.vk_v.ravel(), np.repeat(T, n_v))
+    lon[:, n_q:] = qa.reshape(n_h, n_v, 6)
     # longitudinal rows continue past T at their end acceleration until they stop; lateral
     # rows end with d' = d'' = 0 and so continue at constant d
-    ev = evaluate(coeffs, t, rows_T, stop_at_zero=True)
-    jerk2 = jerk_integral(coeffs, rows_T)
-    lon_ok = _dynamics_ok(ev.v[n_lat:], ev.a[n_lat:], ev.j[n_lat:], p)
+    ep, evel, eacc, ejerk = _evaluate_rows(coeffs, rows_h, grid)
+    jerk2 = _jerk2(coeffs, rows_T)
+    lon_ok = _dynamics_ok(evel[n_lat:], eacc[n_lat:], ejerk[n_lat:], p)
     if decision.stop_s is not None:  # stop mode: the stop position is a virtual wall
-        lon_ok &= ev.p[n_lat:, -1] <= float(decision.stop_s) + p.tolerance
+        lon_ok &= ep[n_lat:, -1] <= float(decision.stop_s) + p.tolerance
 
-    # --- combine lateral x longitudinal of the same horizon: C = H * L * M
-    n_cand = n_h * n_l * n_m
-    k = np.arange(n_cand)  # candidate k = (h * L + l) * M + m
+    # --- candidates: lateral x longitudinal of the same horizon (H * L * M)
+    k = np.arange(n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
     li = k // n_m  # lateral row h * L + l
     mi = n_lat + (k // (n_l * n_m)) * n_m + k % n_m  # longitudinal row
+    n_cand = li.size
     pre = np.flatnonzero(lon_ok[mi - n_lat])
     li, mi = li[pre], mi[pre]
-    ok = _lateral_dynamics_ok(ev.v[mi], ev.a[mi], ev.v[li], ev.a[li], p)
-    li, mi = li[ok], mi[ok]
-    cs, cd = ev.p[mi], ev.p[li]
-    boxes = predict_boxes(others, t, p, pred[0][:, :n_o])
-    if li.size:
-        boxes = boxes.select(_near_envelope(boxes, cs, cd, p))
-    collide, risk = check_collisions(cs, cd, ev.v[mi], ev.v[li], boxes, p)
-    free = ~collide
+    # lateral rows (nearly) without lateral motion pass the combined check whatever the
+    # longitudinal profile: |a_lat| <= (|s'| |d''| + |d'| |s''|) / v, v >= speed_floor
+    vd = np.abs(evel[:n_lat]).max(axis=1)
+    ad = np.abs(eacc[:n_lat]).max(axis=1)
+    fl = p.speed_floor
+    cross = p.max_speed * ad + vd * max(p.max_accel, p.max_decel)
+    calm = (cross <= min(p.max_lat_accel * fl, p.max_curvature * fl**3)) & (
+        vd <= math.tan(p.max_heading) * fl
+    )
+    chk = np.flatnonzero(~calm[li])
+    if chk.size:
+        bad = chk[~_lateral_dynamics_ok(evel[mi[chk]], eacc[mi[chk]], evel[li[chk]],
+                                        eacc[li[chk]], p)]  # fmt: skip
+        if bad.size:
+            ok = np.ones(li.size, dtype=bool)
+            ok[bad] = False
+            li, mi = li[ok], mi[ok]
+    n_ok = li.size
+    behind = starts_behind(state, others, p)
+    exempt = None
+    if decision.follow is not None:  # the reference vehicle, recognised by its state
+        f = decision.follow
+        exempt = (np.abs(others.x - f.s) <= 1e-6) & (np.abs(others.vx - f.speed) <= 1e-6)
+    ctx = _CheckContext(boxes, behind, exempt, n_o == 0, p)
+
+    # --- cost without the collision terms (all >= 0 are added on top)
+    base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
+    # the first len(follow_gap_offsets) quintic columns follow the reference vehicle
+    is_follow = np.zeros(n_ok, dtype=bool)
+    if decision.follow is not None:
+        s_ref_end = pred[0][-1, n_o] - decision.follow.gap
+        base = base + p.w_gap * (ep[mi, -1] - s_ref_end) ** 2
+        is_follow = (mi - n_lat) % n_m < len(p.follow_gap_offsets)
+    total, checked = _check_candidates(ep, evel, li, mi, base, is_follow, ctx)
+    free = np.isfinite(total)
     n_feasible = int(free.sum())
+    n_collide = int(checked.sum()) - n_feasible
+    stage = "ok"
     if n_feasible == 0:
-        pos, vel, acc, d, d_d, d_dd = emergency_trajectory(state, t, p)
+        # --- no polynomial is feasible: brake (jerk-limited, constant deceleration) for the
+        # vehicle ahead in the current lane (or a stop): to a stop and to its speed, at the
+        # fixed levels and the quickest profile (no hold: also a smooth stop from a crawl);
+        # keeping to the current lane, as the emergency trajectory does
+        v0 = max(state.s_d, 0.0)
+        v_lead = float(ends.lead_v[int(np.argmin(np.abs(centres - centre)))])
+        vt = np.array([0.0] if not 0.0 < v_lead < v0 - _EPS else [0.0, v_lead])
+        vt = vt[vt < v0 - _EPS]
+        lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
+        decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
+        v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
+        use = np.flatnonzero(np.isfinite(decel))
+        if use.size:
+            bpos, bvel, bacc, bj2, bvalid = brake_profiles(state, v_tgt[use], decel[use], t, p)
+            keep = np.flatnonzero(bvalid)
+            n_b = keep.size
+            n_cand += n_b
+            if n_b:
+                l_cur = n_lat - n_l + int(np.argmin(np.abs(lat_d - centre)))
+                r0 = ep.shape[0]  # braking rows after the polynomial ones
+                ep = np.concatenate([ep, bpos[keep]])
+                evel = np.concatenate([evel, bvel[keep]])
+                jerk2 = np.concatenate([jerk2, bj2[keep]])
+                rows_T = np.concatenate([rows_T, np.full(n_b, p.t_max)])
+                eacc = np.concatenate([eacc, bacc[keep]])
+                li = np.full(n_b, l_cur)
+                mi = r0 + np.arange(n_b)
+                if not calm[l_cur]:
+                    ok = _lateral_dynamics_ok(evel[mi], eacc[mi], evel[li], eacc[li], p)
+                    li, mi = li[ok], mi[ok]
+                base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
+                total, checked = _check_candidates(ep, evel, li, mi, base,
+                                                   np.zeros(li.size, dtype=bool), ctx)  # fmt: skip
+                free = np.isfinite(total)
+                n_feasible = int(free.sum())
+                n_collide += li.size - n_feasible
+                is_follow = np.zeros(li.size, dtype=bool)
+                stage = "ok (braking)"
+    if n_feasible == 0:
+        pos, vel, acc, d, d_d, d_dd = emergency_trajectory(actual, t, p)
         reason = (
-            f"no feasible candidate: {n_cand - li.size} of {n_cand} break the dynamic "
-            f"limits, {int(collide.sum())} collide"
+            f"no feasible candidate: {n_cand - n_collide} of {n_cand} break the dynamic "
+            f"limits, {n_collide} collide"
         )
         return PlanResult(
             t, pos, vel, acc, d, d_d, d_dd, float("inf"), True, reason, n_cand, 0, False
         )
-    lf, mf = li[free], mi[free]
-
-    # --- cost of the feasible candidates
-    cost = (
-        p.w_efficiency * np.mean((ev.v[mf] - decision.ref_speed) ** 2, axis=1)
-        + p.w_comfort * (jerk2[mf] + jerk2[lf])
-        + p.w_lateral * np.mean((ev.p[lf] - decision.target_d) ** 2, axis=1)
-        + p.w_safety * risk[free]
-        + p.w_time * rows_T[mf]
-    )
-    follow_ok = False
-    if decision.follow is not None:
-        s_ref_end = pred[0][-1, n_o] - decision.follow.gap
-        cost = cost + p.w_gap * (ev.p[mf, -1] - s_ref_end) ** 2
-        # the first len(follow_gap_offsets) quintic columns follow the reference vehicle
-        follow_ok = bool(np.any((mf - n_lat) % n_m < len(p.follow_gap_offsets)))
-    best = int(np.argmin(cost))
-    lb, mb = lf[best], mf[best]
+    follow_ok = bool(np.any(free & is_follow))
+    best = int(np.argmin(total))
+    lb, mb = li[best], mi[best]
     return PlanResult(
         t,
-        ev.p[mb],
-        ev.v[mb],
-        ev.a[mb],
-        ev.p[lb],
-        ev.v[lb],
-        ev.a[lb],
-        float(cost[best]),
+        ep[mb],
+        evel[mb],
+        eacc[mb],
+        ep[lb],
+        evel[lb],
+        eacc[lb],
+        float(total[best]),
         False,
-        "ok",
+        stage,
         n_cand,
         n_feasible,
         follow_ok,

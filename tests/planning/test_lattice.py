@@ -19,6 +19,8 @@ from grdf.planning import (
     plan,
     predict_boxes,
     predict_constant_accel,
+    predict_lateral,
+    starts_behind,
 )
 
 P = LatticeParams()
@@ -102,7 +104,7 @@ def test_boxed_in_gives_emergency_braking() -> None:
     assert r.cost == np.inf
     for arr in (r.s, r.s_d, r.s_dd, r.d, r.d_d, r.d_dd):
         assert np.all(np.isfinite(arr))
-    assert r.s_dd.min() == pytest.approx(-P.max_decel)
+    assert r.s_dd.min() == pytest.approx(-P.emergency_decel)  # as hard as the car can
     assert np.all(np.diff(r.s_d) <= 1e-12) and r.s_d[-1] == 0.0
     assert r.d[-1] == pytest.approx(4.0, abs=1e-9)  # back to the current lane centre
 
@@ -203,6 +205,112 @@ def test_random_surroundings_never_give_nan(
             (front < state.s - P.rear_overhang)
             & (np.abs(others.y - d0) < 0.5 * (others.width + P.ego_width) + P.margin_lat)
         )
-        boxes = boxes.select(np.flatnonzero(keep))  # fmt: skip
-        hit, _ = check_collisions(r.s[None], r.d[None], r.s_d[None], r.d_d[None], boxes, P)
+        kept = np.flatnonzero(keep)
+        boxes = boxes.select(kept)
+        rest = others.select(kept)
+        # vehicles starting behind the ego count only where the ego leaves its lane
+        hit, _ = check_collisions(r.s[None], r.d[None], r.s_d[None], r.d_d[None], boxes, P,
+                                  starts_behind(state, rest, P))  # fmt: skip
         assert not hit[0]
+
+
+# --- regressions of the platoon stopping on an empty lane in the simulator -------------
+
+
+def _car(x: float, y: float, vx: float, vy: float = 0.0, ax: float = 0.0) -> Surroundings:
+    """One 5 m x 2 m vehicle."""
+    a = np.array
+    return Surroundings(a([x]), a([y]), a([vx]), a([vy]), a([ax]), a([5.0]), a([2.0]))
+
+
+def _join(*cars: Surroundings) -> Surroundings:
+    return Surroundings(*(np.concatenate(f) for f in zip(*(c[:7] for c in cars))))
+
+
+EGO = FrenetState(0.0, 25.0, 0.0, 4.0, 0.0, 0.0)
+
+
+def test_lateral_prediction_stops_on_the_lane_it_changes_to() -> None:
+    t = np.linspace(0.0, 8.0, 41)
+    y, drifting = predict_lateral(np.array([6.75, 8.0, 4.1]), np.array([-1.0, 0.05, -0.3]), t, P)
+    assert y[-1, 0] == pytest.approx(4.0)  # a lane changer ends on the centre line, not past it
+    assert drifting[0, 0] and not drifting[-1, 0]
+    assert y[-1, 1] == pytest.approx(8.0)  # wobbling about its own centre: no drift
+    assert y[-1, 2] == pytest.approx(4.0)  # correcting onto its centre
+
+
+def test_neighbours_side_by_side_are_no_obstacles() -> None:
+    # slow traffic and a stopped queue right beside the ego in both neighbouring lanes
+    side = [_car(x, y, v) for x in (-8.0, 0.0, 8.0, 20.0) for y, v in ((0.0, 6.0), (8.0, 0.0))]
+    r = plan(EGO, Decision(4.0, 25.0), _join(*side))
+    assert not r.emergency
+    assert r.s_d.min() > 24.0  # keeps its speed: nothing is ahead in its lane
+
+
+def test_slow_car_cutting_in_far_ahead_is_followed_not_an_emergency() -> None:
+    # 100 m ahead at 10 m/s, halfway into the ego's lane (the cut-in scenario's ramp cars)
+    r = plan(EGO, Decision(4.0, 25.0), _car(100.0, 6.75, 10.0, vy=-1.5))
+    assert not r.emergency
+    assert r.s_d[-1] < 12.0  # slows to its speed
+    _assert_within_limits(r)
+
+
+def test_keeps_a_time_gap_to_a_slower_car_ahead() -> None:
+    lead = _car(40.0, 4.0, 20.0)
+    r = plan(FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), lead)
+    gap_end = 40.0 + 20.0 * P.t_max - P.ego_length - r.s[-1]  # bumper gap at the end
+    assert gap_end > P.obstacle_gap + 0.8 * P.obstacle_time_gap * 20.0  # no tailgating
+
+
+def test_accelerates_from_standstill_on_an_empty_road() -> None:
+    r = plan(FrenetState(0.0, 0.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), Surroundings.empty())
+    assert not r.emergency and r.s_d[-1] > 10.0
+    _assert_within_limits(r)
+
+
+def test_faster_car_merging_in_behind_is_not_an_obstacle() -> None:
+    # 40 m behind in the left lane at 35 m/s, moving into the ego's lane: its job to keep clear
+    others = _car(-40.0, 1.0, 35.0, vy=1.0)
+    r = plan(EGO, Decision(4.0, 25.0), others)
+    assert not r.emergency and r.s_d.min() > 24.0
+    # but the ego does not change lanes in front of it into its lane
+    r = plan(EGO, Decision(0.0, 25.0), _car(-30.0, 0.0, 35.0))
+    assert not r.emergency and abs(r.d[-1] - 4.0) < 1e-6
+
+
+def test_hard_braking_car_ahead_gives_a_braking_plan_not_an_emergency() -> None:
+    # 35 m ahead and braking at 6 m/s^2: no polynomial brakes hard enough, a braking
+    # profile does (the hard-brake scenario)
+    r = plan(EGO, Decision(4.0, 25.0), _car(35.0, 4.0, 24.0, ax=-6.0))
+    assert not r.emergency and r.reason == "ok (braking)"
+    assert r.s_dd.min() == pytest.approx(-P.max_decel)
+    _assert_within_limits(r)
+
+
+def test_stopped_ego_close_behind_a_stopped_car_may_stay() -> None:
+    # already closer than the standstill gap (and crawling at 1 cm/s): no emergency
+    for v0, a0 in ((0.0, 0.0), (0.01, -0.02)):
+        r = plan(FrenetState(0.0, v0, a0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), _car(6.5, 4.0, 0.0))
+        assert not r.emergency, r.reason
+        assert r.s[-1] <= 0.01  # and it does not close in
+
+
+def test_reference_vehicle_is_followed_at_its_gap_without_headway_cost() -> None:
+    # a platoon follower 10 m behind its predecessor at 25 m/s (a 5 m bumper gap)
+    pred = _car(10.0, 4.0, 25.0)
+    lead = FollowTarget(s=10.0, speed=25.0, accel=0.0, gap=10.0)
+    r = plan(EGO, Decision(4.0, 25.0, lead), pred)
+    assert not r.emergency and r.follow_feasible
+    assert r.s[-1] == pytest.approx(10.0 + 25.0 * P.t_max - 10.0, abs=0.5)
+
+
+def test_stopped_car_sticking_into_the_lane_is_an_obstacle() -> None:
+    # stopped half-way through a lane change from the right lane, nose 0.16 m into the
+    # ego's lane: with its heading it is in the way (aligned with the road it would not be)
+    stuck = _car(8.0, 6.47, 0.0)._replace(heading=np.array([-0.157]))
+    ego = FrenetState(0.0, 2.0, 0.0, 4.0, 0.0, 0.0)
+    r = plan(ego, Decision(4.0, 25.0), stuck)
+    front_hdv = 8.0 - P.rear_overhang + 5.0 * np.cos(0.157)
+    assert r.s[-1] + P.ego_length - P.rear_overhang < front_hdv  # does not drive past it
+    aligned = plan(ego, Decision(4.0, 25.0), _car(8.0, 6.47, 0.0))
+    assert aligned.s_d[-1] > 10.0  # (the same car aligned with the road leaves room)

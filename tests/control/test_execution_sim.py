@@ -1,0 +1,80 @@
+"""The execution layer in the real simulator (regression: it must not stop the platoon).
+
+With the default decisions (keep lane, follow the predecessor) the platoon driven by
+:class:`ExecutionController` must keep up with the reference keep-lane CACC controller
+on the same seeds, and the planner must rarely fall back to its emergency trajectory:
+a planner that treats vehicles in the neighbouring lanes, vehicles behind or slow
+traffic ahead as unavoidable obstacles brakes the platoon to a standstill instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grdf.control import ExecutionController
+from grdf.sim.episode import run_episode
+from grdf.sim.interface import ControlInput, PlatoonController
+from grdf.sim.reference import ReferenceController
+from grdf.sim.scenarios import scenario_config
+from grdf.sim.simulator import Simulator
+
+DURATION = 15.0  # [s] short episodes (the whole file runs in a few seconds)
+SEEDS = (0, 1, 2, 3)
+MIN_SPEED_RATIO = 0.8  # [-] of the reference controller's mean platoon speed, per seed
+MAX_EMERGENCY_SHARE = 0.02  # [-] of all planning calls
+
+
+class CountingController(ExecutionController):
+    """ExecutionController that counts its planning calls and emergency plans."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.n_plans = 0
+        self.n_emergency = 0
+
+    def _replan(self, inp: ControlInput) -> None:
+        super()._replan(inp)
+        self.n_plans += len(self.plans)
+        self.n_emergency += sum(p.emergency for p in self.plans)
+
+
+def _mean_platoon_speed(scenario: str, seed: int, controller: PlatoonController) -> float:
+    log = run_episode(Simulator(scenario_config(scenario, duration=DURATION)), controller, seed)
+    return float(np.mean(log.platoon_series("speed")))
+
+
+@pytest.mark.parametrize("scenario", ["cut-in", "free"])
+def test_keeps_up_with_the_reference_controller(scenario: str) -> None:
+    n_plans = n_emergency = 0
+    for seed in SEEDS:
+        ctrl = CountingController()
+        v_exec = _mean_platoon_speed(scenario, seed, ctrl)
+        v_ref = _mean_platoon_speed(scenario, seed, ReferenceController())
+        assert v_exec >= MIN_SPEED_RATIO * v_ref, (scenario, seed, v_exec, v_ref)
+        n_plans += ctrl.n_plans
+        n_emergency += ctrl.n_emergency
+    assert n_plans > 0
+    assert n_emergency / n_plans <= MAX_EMERGENCY_SHARE, (n_emergency, n_plans)
+
+
+def test_lane_change_in_traffic() -> None:
+    # free scenario, seed 4: lane 0 has room; all three CAVs move there, follow-the-leader
+    cfg = scenario_config("free", duration=DURATION)
+    sim = Simulator(cfg)
+    inp = sim.reset(4)
+    ctrl = ExecutionController()
+    ctrl.reset(inp, np.random.default_rng(0))
+    pl = inp.platoon
+    k_decide = int(round(3.0 / cfg.dt))
+    k_done = int(round(11.0 / cfg.dt))  # 8 s after the decision
+    for k in range(cfg.steps):
+        if k == k_decide:
+            ctrl.set_decisions(np.zeros(pl.size, dtype=int), np.concatenate([[-1], pl[:-1]]))
+        accel, steer = ctrl.act(inp)
+        info = sim.step(accel, steer)
+        inp = sim.control_input()
+        assert not info.platoon_collision, info.events
+        if k >= k_done:
+            assert np.all(np.abs(inp.y[pl]) < 0.3), (inp.time, inp.y[pl])
+    assert np.all(inp.speed[pl] > 15.0)
