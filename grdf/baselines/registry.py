@@ -18,8 +18,7 @@ def _keep_lane(cfg: SimConfig) -> PlatoonController:
 def _registry() -> dict[str, Callable[[SimConfig], PlatoonController]]:
     reg: dict[str, Callable[[SimConfig], PlatoonController]] = {"keep-lane": _keep_lane}
     try:  # the cooperative lane-change baselines need the execution layer
-        from grdf.baselines.siplc import make_siplc
-        from grdf.baselines.suplc import make_suplc
+        from grdf.baselines.cooperative import make_siplc, make_suplc
     except ImportError:  # pragma: no cover - only while the execution layer is absent
         return reg
     reg["siplc"] = make_siplc
