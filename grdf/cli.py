@@ -23,8 +23,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from grdf.baselines.registry import make_controller
     from grdf.sim.episode import run_episode, summarise
-    from grdf.sim.reference import ReferenceController
     from grdf.sim.scenarios import scenario_config
     from grdf.sim.simulator import Simulator
 
@@ -33,7 +33,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         overrides["duration"] = args.duration
     cfg = scenario_config(args.scenario, **overrides)
     sim = Simulator(cfg)
-    log = run_episode(sim, ReferenceController(), seed=args.seed)
+    log = run_episode(sim, make_controller(args.method, cfg), seed=args.seed)
     summary = summarise(log)
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -115,8 +115,10 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``grdf`` argument parser."""
     p = _Parser(prog="grdf", description="GRDF multi-lane platoon reorganisation")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    s = sub.add_parser("simulate", help="run one episode with the reference (keep-lane) controller")
+    s = sub.add_parser("simulate", help="run one episode and summarise it")
     s.add_argument("--scenario", default="cut-in", help="cut-in, hard-brake or free")
+    s.add_argument("--method", default="keep-lane",
+                   help="keep-lane, reference, siplc or suplc (see grdf.baselines.registry)")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--duration", type=float, default=None, help="[s] episode length")
     s.add_argument("--png", default=None, help="write a top-down snapshot to this PNG file")
@@ -127,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
     e = sub.add_parser("evaluate", help="compare methods over many seeded episodes")
     e.add_argument("--scenario", default="cut-in", help="cut-in, hard-brake or free")
-    e.add_argument("--method", default="keep-lane",
+    e.add_argument("--method", default="siplc,suplc,keep-lane",
                    help="comma-separated method names (see grdf.baselines.registry)")
     e.add_argument("--episodes", type=_positive_int, default=10)
     e.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")

@@ -1,4 +1,7 @@
-"""Built-in reference controller: keep the lane and follow (the "keep-lane" method).
+"""Built-in reference controller: keep the lane and follow (method ``reference``).
+
+The evaluation's ``keep-lane`` method is the same behaviour driven through the
+execution layer (:mod:`grdf.control.platoon`); this one needs nothing but the simulator.
 
 - Lateral: highway-env's steering cascade onto the CAV's own lane centre.
 - Leader: ACC with IDM on the nearest vehicle ahead in its lane (CAV constants below).
@@ -62,7 +65,7 @@ def radar_targets(inp: ControlInput, lanes: np.ndarray, idx: np.ndarray) -> np.n
 class ReferenceController:
     """Keep lane, follow: the platoon's behaviour with no reorganisation."""
 
-    name = "keep-lane"
+    name = "reference"
 
     def __init__(self, params: ReferenceParams | None = None) -> None:
         self.params = params or ReferenceParams()

@@ -1,0 +1,83 @@
+"""Time one lattice ``plan`` call for one car among 10, 40 and 100 vehicles.
+
+Usage: ``python benchmarks/planner.py [--calls 400] [--seed 0]``
+
+Layouts are drawn from a seeded generator on a 3-lane road (lane width 4 m):
+vehicles are spread over each lane with random bumper gaps (no overlaps), at
+random speeds around 25 m/s with small random accelerations and lateral drift;
+the ego drives in the middle lane at 25 m/s with at least 15 m free ahead and
+behind, and is asked to change to the left lane while following nothing.  The
+figures printed are the median and 99th percentile wall time per call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from grdf.planning import Decision, FrenetState, LatticeParams, Surroundings, plan
+
+LANE_WIDTH = 4.0  # [m]
+LANES = 3  # [-]
+
+
+def random_layout(n: int, rng: np.random.Generator, span: float = 500.0) -> Surroundings:
+    """n vehicles spread over 3 lanes around x = 0, none within 15 m of the ego (x=0, lane 1)."""
+    per_lane = np.bincount(rng.integers(0, LANES, n), minlength=LANES)
+    xs, ys = [], []
+    for lane, m in enumerate(per_lane):
+        if m == 0:
+            continue
+        # m positions on the lane with a minimum 10 m pitch, random otherwise
+        slack = max(span - 10.0 * m, 0.0)
+        pos = np.sort(rng.uniform(0.0, slack, m)) + 10.0 * np.arange(m) - span / 2
+        if lane == 1:
+            pos = np.where(np.abs(pos) < 15.0, pos + np.sign(pos + 1e-9) * 15.0, pos)
+        xs.append(pos)
+        ys.append(np.full(m, lane * LANE_WIDTH) + rng.normal(0.0, 0.2, m))
+    x = np.concatenate(xs)
+    y = np.concatenate(ys)
+    vx = rng.uniform(18.0, 30.0, n)
+    vy = rng.normal(0.0, 0.3, n)
+    ax = rng.normal(0.0, 0.8, n)
+    return Surroundings(x, y, vx, vy, ax, np.full(n, 5.0), np.full(n, 2.0))
+
+
+def time_plans(n: int, calls: int, seed: int, params: LatticeParams) -> np.ndarray:
+    """Wall time [s] of ``calls`` plan calls, one fresh random layout each."""
+    rng = np.random.default_rng(seed)
+    ego = FrenetState(0.0, 25.0, 0.0, LANE_WIDTH, 0.0, 0.0)
+    decision = Decision(target_d=0.0, ref_speed=25.0)
+    layouts = [random_layout(n, rng) for _ in range(calls)]
+    plan(ego, decision, layouts[0], params)  # warm-up
+    times = np.empty(calls)
+    n_emergency = 0
+    for i, others in enumerate(layouts):
+        t0 = time.perf_counter()
+        res = plan(ego, decision, others, params)
+        times[i] = time.perf_counter() - t0
+        n_emergency += int(res.emergency)
+    print(f"  ({n_emergency} of {calls} layouts gave the emergency trajectory)")
+    return times
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Print the timing table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--calls", type=int, default=400)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    params = LatticeParams()
+    print(f"horizons {params.horizons} s, grid dt {params.dt} s")
+    for n in (10, 40, 100):
+        t = time_plans(n, args.calls, args.seed, params) * 1e3
+        print(
+            f"{n:4d} vehicles: median {np.median(t):.3f} ms, "
+            f"p99 {np.percentile(t, 99):.3f} ms per plan call"
+        )
+
+
+if __name__ == "__main__":
+    main()
