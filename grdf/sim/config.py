@@ -70,6 +70,14 @@ class DriverStyle:
     lane_change_delay: float = 1.0  # [s] between MOBIL decisions
     desired_speed_factor: float = 1.0  # [-] desired speed = factor * lane's mean speed draw
     spread: float = 0.0  # [-] relative std of a, T, s0 between drivers of this style
+    # Forced lane change (Hidas 2005): when MOBIL's safety test fails, a driver held below
+    # forced_below x its desired speed still goes if its front is clear by forced_gap and
+    # the new follower can open a forced_gap behind it within forced_time braking no
+    # harder than forced_decel (0 = never forces).
+    forced_decel: float = 0.0  # [m/s^2]
+    forced_below: float = 0.7  # [-] of the desired speed
+    forced_time: float = 1.5  # [s]
+    forced_gap: float = 1.0  # [m] bumper gap
 
     def __post_init__(self) -> None:
         check_range(f"{self.name}.comfort_acc_max", self.comfort_acc_max, 0.0, 10.0, low_open=True)
@@ -81,6 +89,10 @@ class DriverStyle:
         check_range(f"{self.name}.lane_change_delay", self.lane_change_delay, 0.0, 10.0, low_open=True)
         check_range(f"{self.name}.desired_speed_factor", self.desired_speed_factor, 0.3, 2.0)
         check_range(f"{self.name}.spread", self.spread, 0.0, 0.5)
+        check_range(f"{self.name}.forced_decel", self.forced_decel, 0.0, 12.0)
+        check_range(f"{self.name}.forced_time", self.forced_time, 0.1, 10.0)
+        check_range(f"{self.name}.forced_below", self.forced_below, 0.0, 1.0)
+        check_range(f"{self.name}.forced_gap", self.forced_gap, 0.0, 20.0)
         lo, hi = self.delta_range
         if not 1.0 <= lo <= hi <= 10.0:
             raise ConfigError(f"{self.name}.delta_range", self.delta_range, "1 <= low <= high <= 10")
@@ -95,7 +107,7 @@ NORMAL = DriverStyle()
 AGGRESSIVE = DriverStyle(
     name="aggressive", comfort_acc_max=4.0, comfort_acc_min=-6.0, jam_distance=1.5,
     time_headway=0.6, politeness=0.0, min_acc_gain=0.0, max_braking_imposed=9.0,
-    lane_change_delay=0.5, desired_speed_factor=1.15, spread=0.1,
+    lane_change_delay=0.5, desired_speed_factor=1.15, spread=0.1, forced_decel=5.0,
 )
 DEFENSIVE = DriverStyle(
     name="defensive", comfort_acc_max=2.0, comfort_acc_min=-4.0, jam_distance=7.0,

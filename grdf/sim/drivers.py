@@ -86,6 +86,31 @@ def driver_table(v: VehicleArrays, occ: LaneOccupancy, idx: np.ndarray | None = 
     return DriverTable(front, rear, acc)
 
 
+def forced_change_ok(
+    v: VehicleArrays, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray
+) -> np.ndarray:
+    """Forced lane change (Hidas 2005) of the vehicles ``me`` into the lane whose
+    neighbours are ``new_front`` / ``new_rear``.
+
+    The front must be clear by ``forced_gap`` (bumper to bumper); the new follower must
+    be able to open a ``forced_gap`` behind the vehicle within ``forced_time`` by braking
+    at b_req = 2 (forced_gap - g_rear + dv T) / T^2 <= ``forced_decel``, where dv is its
+    closing speed.  Only drivers held below ``forced_below`` x their desired speed
+    force; drivers with ``forced_decel = 0`` never do.
+    """
+    gap_min, T = v.forced_gap[me], v.forced_time[me]
+    f, r = np.maximum(new_front, 0), np.maximum(new_rear, 0)
+    x_me = v.x[me] - v.rear_overhang[me]
+    g_front = np.where(new_front != NONE, (v.x[f] - v.rear_overhang[f]) - (x_me + v.length[me]),
+                       np.inf)
+    g_rear = np.where(new_rear != NONE, x_me - (v.x[r] - v.rear_overhang[r] + v.length[r]), np.inf)
+    dv = np.where(new_rear != NONE, v.speed[r] - v.speed[me], 0.0)
+    b_req = np.maximum(2.0 * (gap_min - g_rear + dv * T) / (T * T), 0.0)
+    stuck = v.speed[me] < v.forced_below[me] * v.target_speed[me]
+    return (v.forced_decel[me] > 0) & stuck & (g_front >= gap_min) & (g_rear > -0.5 * v.length[me]) & (
+        b_req <= v.forced_decel[me])
+
+
 def mobil_from_table(
     v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray
 ) -> np.ndarray:
@@ -93,7 +118,9 @@ def mobil_from_table(
 
     highway-env checks the left then the right side lane and keeps the last that
     passes, so "right" wins when both pass; ramp vehicles (a planned route) need only
-    the two safety criteria and may only move left, inside the merge zone.
+    the two safety criteria and may only move left, inside the merge zone.  Drivers
+    that force (aggressive ones) replace the new follower's safety test by
+    :func:`forced_change_ok` when it fails.
     """
     lane = v.lane[me]
     acc = table.acc
@@ -102,14 +129,18 @@ def mobil_from_table(
     self_a, old_following_a, old_following_pred_a = acc[0], acc[1], acc[2]
     b_safe = v.max_braking_imposed[me]
     politeness = v.politeness[me]
+    may_force = v.forced_decel[me] > 0
     new_target = lane.copy()
     for s, side in enumerate((-1, +1)):
         cand = lane + side
         allowed = (cand >= 0) & (cand < road.lanes_count)
         allowed &= np.where(on_ramp, (side == -1) & in_merge, True)
         new_following_a, new_following_pred_a, self_pred_a = acc[3 + 3 * s: 6 + 3 * s]
-        # Safety: the new follower must not brake harder than b_safe.
-        ok = allowed & (new_following_pred_a >= -b_safe)
+        # Safety: the new follower must not brake harder than b_safe ...
+        safe = new_following_pred_a >= -b_safe
+        if may_force.any():  # ... or, for forcing drivers, be able to make room.
+            safe |= forced_change_ok(v, me, table.front[1 + s], table.rear[1 + s])
+        ok = allowed & safe
         # Route (ramp) vehicles: own braking must be safe too, no incentive needed.
         ok_route = ok & (self_pred_a >= -b_safe)
         # Others: MOBIL incentive with politeness p.

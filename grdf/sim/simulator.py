@@ -180,7 +180,7 @@ class Simulator:
         t0 = rng.uniform(*hb.time_range)
         dec = rng.uniform(*hb.decel_range)
         v_end = rng.uniform(*hb.final_speed_range)
-        v.forced_decel[slot] = -1.0  # marks "scripted, no lane changes" before the brake
+        v.brake_decel[slot] = -1.0  # marks "scripted, no lane changes" before the brake
         self._brake = (slot, float(t0), float(dec), float(v_end))
 
     # ------------------------------------------------------------ observation
@@ -215,7 +215,7 @@ class Simulator:
         occ = lane_occupancy(v.x, v.y, v.active, road.lane_y, road.lane_width,
                              road.lane_x_min, road.lane_x_max)
         is_hdv = v.active & (v.kind == HDV) & ~v.crashed
-        scripted = v.forced_decel != 0.0
+        scripted = v.brake_decel != 0.0
         # --- abort conflicting lane changes (highway-env's rule)
         changing = np.flatnonzero(is_hdv & (v.target_lane != v.lane) & ~scripted)
         if changing.size > 1:
@@ -227,14 +227,18 @@ class Simulator:
         v.timer = np.where(due, 0.0, v.timer)
         due &= np.abs(v.speed) >= 1.0
         if due.any():
-            v.target_lane = np.where(due, mobil_from_table(v, road, table, np.arange(v.capacity)),
-                                     v.target_lane)
+            new_target = np.where(due, mobil_from_table(v, road, table, np.arange(v.capacity)),
+                                  v.target_lane)
+            starters = np.flatnonzero(new_target != v.target_lane)
+            v.target_lane = new_target
+            if starters.size:
+                self._cut_in_events(starters, events)
         # --- HDV commands (CAV slots are overwritten below)
         acc = idm_from_table(v, road, table, np.arange(v.capacity))
-        forced = scripted & (v.forced_decel > 0)
+        forced = scripted & (v.brake_decel > 0)
         if forced.any():
-            braking = v.speed > v.forced_speed + 1e-9
-            acc = np.where(forced, np.where(braking, -v.forced_decel, np.minimum(acc, 0.0)), acc)
+            braking = v.speed > v.brake_speed + 1e-9
+            acc = np.where(forced, np.where(braking, -v.brake_decel, np.minimum(acc, 0.0)), acc)
         v.accel = acc
         v.steering = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
                                       v.wheelbase)
@@ -278,8 +282,8 @@ class Simulator:
             return
         slot, t0, dec, v_end = self._brake
         if self.time + 1e-9 >= t0 and self.v.active[slot]:
-            self.v.forced_decel[slot] = dec
-            self.v.forced_speed[slot] = v_end
+            self.v.brake_decel[slot] = dec
+            self.v.brake_speed[slot] = v_end
             self.v.target_speed[slot] = max(v_end, 0.1)
             self.v.target_lane[slot] = self.v.lane[slot]
             events.append(Event(self.time, "hard_brake", int(self.v.vid[slot]), -1,
@@ -287,33 +291,41 @@ class Simulator:
             self._brake = None
 
     def _lane_change_events(self, events: list[Event]) -> None:
+        """An event for every HDV whose closest lane changed in this step."""
         v, road = self.v, self.road
         moved = np.flatnonzero(v.active & (v.kind == HDV) & (v.lane != self._prev_lane)
                                & (v.lane < road.lanes_count))
         if moved.size == 0:
             return
         v.ramp[moved] = False
-        pl = self.platoon
         for i in moved:  # lane changes are rare events, not the step's hot path
-            lane_new = int(v.lane[i])
             events.append(Event(self.time, "lane_change", int(v.vid[i]), -1,
-                                f"from {int(self._prev_lane[i])} to {lane_new}"))
+                                f"from {int(self._prev_lane[i])} to {int(v.lane[i])}"))
+
+    def _cut_in_events(self, starters: np.ndarray, events: list[Event]) -> None:
+        """A "cut_in" event for every HDV that starts a lane change into a lane of platoon
+        members either between two of them or with a bumper gap < 20 m ahead of the
+        frontmost one there (the moment it starts, so that a cut-in ending in a crash
+        before the lane line is crossed still counts)."""
+        v, pl = self.v, self.platoon
+        for i in starters:  # rare events
+            lane_new = int(v.target_lane[i])
             members = pl[(v.lane[pl] == lane_new) & v.active[pl]]
             if members.size == 0:
                 continue
+            members = members[np.argsort(-v.x[members])]
             xs = v.x[members]
-            order = np.argsort(-xs)
-            xs, members = xs[order], members[order]
+            head = members[0]
+            front_gap = (v.x[i] - v.rear_overhang[i]) - (
+                xs[0] - v.rear_overhang[head] + v.length[head])
             detail = ""
-            front_gap = (v.x[i] - v.rear_overhang[i]) - (xs[0] - v.rear_overhang[members[0]]
-                                                        + v.length[members[0]])
             if v.x[i] > xs[0] and front_gap < 20.0:
-                detail = f"ahead of {int(v.vid[members[0]])}, gap {front_gap:.1f} m"
+                detail = f"ahead of {int(v.vid[head])}, gap {front_gap:.1f} m"
             else:
-                for a, b in zip(range(members.size - 1), range(1, members.size)):
-                    if xs[b] < v.x[i] < xs[a]:
-                        detail = f"between {int(v.vid[members[a]])}-{int(v.vid[members[b]])}"
-                        break
+                between = np.flatnonzero((xs[1:] < v.x[i]) & (v.x[i] < xs[:-1]))
+                if between.size:
+                    a = int(between[0])
+                    detail = f"between {int(v.vid[members[a]])}-{int(v.vid[members[a + 1]])}"
             if detail:
                 events.append(Event(self.time, "cut_in", int(v.vid[i]), -1, detail))
 

@@ -15,7 +15,7 @@ CAV = 1
 EMPTY_SLOT_DEFAULTS = {
     "length": 5.0, "width": 2.0, "wheelbase": 3.0, "rear_overhang": 1.0,
     "comfort_acc_max": 3.0, "comfort_acc_min": -5.0, "jam_distance": 5.0,
-    "time_headway": 1.5, "delta": 4.0, "lane_change_delay": 1.0,
+    "time_headway": 1.5, "delta": 4.0, "lane_change_delay": 1.0, "forced_time": 1.5,
 }
 
 
@@ -52,8 +52,12 @@ class VehicleArrays:
     min_acc_gain: np.ndarray  # [m/s^2]
     max_braking_imposed: np.ndarray  # [m/s^2]
     lane_change_delay: np.ndarray  # [s]
-    forced_decel: np.ndarray  # [m/s^2] > 0 while a scripted hard brake is active
-    forced_speed: np.ndarray  # [m/s] speed the hard brake ends at
+    forced_decel: np.ndarray  # [m/s^2] forced lane changes (0 = never)
+    forced_time: np.ndarray  # [s]
+    forced_gap: np.ndarray  # [m]
+    forced_below: np.ndarray  # [-]
+    brake_decel: np.ndarray  # [m/s^2] > 0 while a scripted hard brake is active, < 0 armed
+    brake_speed: np.ndarray  # [m/s] speed the hard brake ends at
 
     @classmethod
     def empty(cls, capacity: int) -> VehicleArrays:
@@ -117,6 +121,7 @@ def draw_drivers(
     hi = np.array([styles[k].delta_range[1] for k in style])
     out["delta"] = lo + (hi - lo) * u
     for attr in ("politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+                 "forced_decel", "forced_time", "forced_gap", "forced_below",
                  "desired_speed_factor"):
         out[attr] = get(style, attr)
     return style.astype(np.int64), out

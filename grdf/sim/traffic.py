@@ -91,12 +91,13 @@ def place_hdvs(
     v.ramp[slots] = from_ramp
     v.style[slots] = style
     for name in ("comfort_acc_max", "comfort_acc_min", "jam_distance", "time_headway", "delta",
-                 "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay"):
+                 "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+                 "forced_decel", "forced_time", "forced_gap", "forced_below"):
         getattr(v, name)[slots] = params[name]
     # highway-env starts the MOBIL timer at (sum(position) * pi) % delay.
     v.timer[slots] = ((x + road.lane_centre(lane)) * np.pi) % v.lane_change_delay[slots]
-    v.forced_decel[slots] = 0.0
-    v.forced_speed[slots] = 0.0
+    v.brake_decel[slots] = 0.0
+    v.brake_speed[slots] = 0.0
     return next_vid + n
 
 

@@ -72,7 +72,7 @@ def test_trigger_prefers_left_and_needs_a_reason() -> None:
     inp = sim.reset(0)
     assert not evaluate_trigger(inp, 1, TriggerParams()).fire  # cruising, nothing closing
     # slow the braking car down instantly: TTC drops and the trigger fires, to the left
-    slot = int(np.flatnonzero(sim.v.forced_decel != 0)[0])
+    slot = int(np.flatnonzero(sim.v.brake_decel != 0)[0])
     sim.v.speed[slot] = 5.0
     trig = evaluate_trigger(sim.control_input(), 1, TriggerParams())
     assert trig.fire and trig.target_lane == 0 and trig.reason in ("risk", "speed")

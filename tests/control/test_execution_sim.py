@@ -46,14 +46,17 @@ def _mean_platoon_speed(scenario: str, seed: int, controller: PlatoonController)
 
 @pytest.mark.parametrize("scenario", ["cut-in", "free"])
 def test_keeps_up_with_the_reference_controller(scenario: str) -> None:
+    # Compared over the seeds together: a single episode can end early in a crash that a
+    # forced cut-in made unavoidable for one controller and not the other.
     n_plans = n_emergency = 0
+    v_exec, v_ref = [], []
     for seed in SEEDS:
         ctrl = CountingController()
-        v_exec = _mean_platoon_speed(scenario, seed, ctrl)
-        v_ref = _mean_platoon_speed(scenario, seed, ReferenceController())
-        assert v_exec >= MIN_SPEED_RATIO * v_ref, (scenario, seed, v_exec, v_ref)
+        v_exec.append(_mean_platoon_speed(scenario, seed, ctrl))
+        v_ref.append(_mean_platoon_speed(scenario, seed, ReferenceController()))
         n_plans += ctrl.n_plans
         n_emergency += ctrl.n_emergency
+    assert np.mean(v_exec) >= MIN_SPEED_RATIO * np.mean(v_ref), (scenario, v_exec, v_ref)
     assert n_plans > 0
     assert n_emergency / n_plans <= MAX_EMERGENCY_SHARE, (n_emergency, n_plans)
 

@@ -104,8 +104,8 @@ def fill_hdv_slots(v: VehicleArrays, slots: np.ndarray, hvs: list[IDMVehicle],
     v.max_braking_imposed[slots] = MAX_BRAKING
     v.lane_change_delay[slots] = IDMVehicle.LANE_CHANGE_DELAY
     v.timer[slots] = [h.timer for h in hvs]
-    v.forced_decel[slots] = 0.0
-    v.forced_speed[slots] = 0.0
+    v.brake_decel[slots] = 0.0
+    v.brake_speed[slots] = 0.0
 
 
 # ---------------------------------------------------------------------------- IDM

@@ -105,12 +105,14 @@ def test_hdv_lane_changes_come_from_mobil(cut_in_log) -> None:
     assert len(changes) > 5
     for e in changes:
         t = int(round(e.time * 15.0))
-        slots = np.flatnonzero((a["vid"][t] == e.vid) & a["active"][t])
+        slots = np.flatnonzero((a["vid"][t] == e.vid) & a["active"][t] & ~a["crashed"][t])
         if slots.size == 0:  # left the traffic window in the same step
             continue
         slot = slots[0]
         new_lane = int(e.detail.split()[-1])
-        assert a["target_lane"][t - 1, slot] == new_lane  # steering there already
+        # it was steering there (decided by MOBIL) at some point in the last 2 s; a change
+        # aborted late may still carry the car over the line (as in highway-env)
+        assert np.any(a["target_lane"][max(t - 30, 0):t, slot] == new_lane)
         assert a["lane"][t - 1, slot] != new_lane
     vid = a["vid"]
     same = (vid[1:] == vid[:-1]) & a["active"][1:] & a["active"][:-1]
