@@ -7,12 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
+from grdf.baselines.registry import make_controller
 from grdf.pdi import PDIParams, build_pdi_graph, pdi_dijkstra, plot_pdi
 from grdf.risk import plot_risk_field
 from grdf.sim.episode import run_episode
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
+from grdf.viz.episode import scenario_slices_png
 from grdf.viz.snapshot import snapshot_png
 
 
@@ -51,6 +53,18 @@ def main() -> None:
     res = pdi_dijkstra(graph)
     plot_pdi(out / "pdi.png", graph, res, title=f"PDI = {res.value:.2f}, t = {log.time[k]:.1f} s")
     print(f"figures at t = {log.time[k]:.1f} s written to {out}")
+    # The paper's scenario slices of the baselines: the first seed where the platoon crashes.
+    for method in ("siplc", "suplc"):
+        for seed in range(args.seed, args.seed + 50):
+            sim_m = Simulator(cfg)
+            log_m = run_episode(sim_m, make_controller(method, cfg), seed=seed)
+            n = cfg.platoon.size  # CAVs carry the vehicle ids 0..n-1
+            if any(e.kind == "collision" and min(e.vid, e.other) < n and min(e.vid, e.other) >= 0
+                   for e in log_m.events) and log_m.time[-1] > 8.0:
+                break
+        scenario_slices_png(out / f"slices_{method}.png", cfg.road, log_m,
+                            aggressive=sim_m.v.style == 2)
+        print(f"{method}: slices of seed {seed} written")
 
 
 if __name__ == "__main__":
