@@ -61,6 +61,7 @@ class Placement:
 
     @property
     def n(self) -> int:
+        """Number of placed HDVs."""
         return int(self.x.size)
 
 
@@ -77,7 +78,7 @@ def seeded_placement(n: int, seed: int) -> Placement:
 
 
 # ------------------------------------------------------------------- highway-env
-def highway_env_road(pl: Placement):
+def highway_env_road(pl: Placement) -> Any:
     """highway-env Road with one IDMVehicle per placed HDV."""
     from highway_env.road.road import Road, RoadNetwork
     from highway_env.vehicle.behavior import IDMVehicle
@@ -93,6 +94,7 @@ def highway_env_road(pl: Placement):
 
 
 def time_highway_env_manual(pl: Placement, steps: int) -> tuple[float, object]:
+    """Wall time of ``steps`` manual highway-env steps of the placement, and the road."""
     road = highway_env_road(pl)
     dt = 1.0 / FREQ
     t0 = time.perf_counter()
@@ -164,6 +166,7 @@ def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
 
 
 def time_grdf_same(pl: Placement, steps: int) -> tuple[float, Simulator, np.ndarray]:
+    """Wall time of ``steps`` grdf steps holding exactly the placed HDVs."""
     sim, slots = grdf_sim_with(pl, steps)
     zero = np.zeros(1)
     t0 = time.perf_counter()
