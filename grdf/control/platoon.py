@@ -43,14 +43,14 @@ from grdf.control.lqr import (
 )
 from grdf.control.pid import PIDParams, pid_steering
 from grdf.errors import ConfigError, check_range
-from grdf.planning.lattice import (
+from grdf.planning.lattice import plan
+from grdf.planning.types import (
     Decision,
     FollowTarget,
     FrenetState,
     LatticeParams,
     PlanResult,
     Surroundings,
-    plan,
 )
 from grdf.sim.interface import ControlInput
 

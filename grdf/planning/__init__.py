@@ -1,29 +1,22 @@
 """grdf.planning: the lattice motion planner of the execution layer (Section III.B)."""
 
-from grdf.planning.lattice import (
-    Boxes,
-    Decision,
-    FollowTarget,
-    FrenetState,
-    LatticeParams,
-    PlanResult,
-    Surroundings,
-    brake_profiles,
-    check_collisions,
-    emergency_trajectory,
-    plan,
-    predict_boxes,
-    predict_constant_accel,
-    predict_lateral,
-    starts_behind,
-    time_grid,
-)
+from grdf.planning.checks import check_collisions, starts_behind
+from grdf.planning.lattice import brake_profiles, emergency_trajectory, plan, time_grid
 from grdf.planning.polynomials import (
     PolyEval,
     evaluate,
     jerk_integral,
     quartic_coeffs,
     quintic_coeffs,
+)
+from grdf.planning.prediction import Boxes, predict_boxes, predict_constant_accel, predict_lateral
+from grdf.planning.types import (
+    Decision,
+    FollowTarget,
+    FrenetState,
+    LatticeParams,
+    PlanResult,
+    Surroundings,
 )
 
 __all__ = [

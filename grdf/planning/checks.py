@@ -1,0 +1,224 @@
+"""The dynamic stability checker and the collision check of the lattice planner."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from grdf.planning.prediction import Boxes, _half_extents
+from grdf.planning.types import FrenetState, LatticeParams, Surroundings
+
+
+def _dynamics_ok(
+    lon_v: np.ndarray, lon_a: np.ndarray, lon_j: np.ndarray, p: LatticeParams
+) -> np.ndarray:
+    """Longitudinal part of the stability checker: speed, accel, jerk limits, (M,)."""
+    tol = p.tolerance
+    ok = (lon_v >= -tol) & (lon_v <= p.max_speed + tol)
+    ok &= (lon_a <= p.max_accel + tol) & (lon_a >= -p.max_decel - tol)
+    ok &= np.abs(lon_j) <= p.max_jerk + tol
+    return np.asarray(ok.all(axis=1))
+
+
+def _lateral_dynamics_ok(
+    s_d: np.ndarray, s_dd: np.ndarray, d_d: np.ndarray, d_dd: np.ndarray, p: LatticeParams
+) -> np.ndarray:
+    """Combined part of the checker: curvature, lateral accel and heading, (C,)."""
+    v = np.maximum(np.sqrt(s_d * s_d + d_d * d_d), p.speed_floor)
+    cross = s_d * d_dd - d_d * s_dd
+    kappa = cross / (v * v * v)  # exact curvature of the Cartesian path (straight road)
+    a_lat = cross / v  # = v^2 kappa, centripetal acceleration
+    heading_ok = np.abs(d_d) <= np.tan(p.max_heading) * np.maximum(s_d, p.speed_floor)
+    ok = (np.abs(kappa) <= p.max_curvature + p.tolerance) & heading_ok
+    ok &= np.abs(a_lat) <= p.max_lat_accel + p.tolerance
+    return np.asarray(ok.all(axis=1))
+
+
+
+
+def starts_behind(state: FrenetState, others: Surroundings, p: LatticeParams) -> np.ndarray:
+    """(N,) bool: the vehicle's front bumper is behind the ego's rear bumper now.
+
+    Such a vehicle is the ego's obstacle only at samples where the ego's body leaves
+    its current lane (see :func:`check_collisions`): coming into the ego's lane behind
+    it (a faster car merging in or catching up), keeping clear is its job, as it is a
+    follower's; the ego changing lanes in front of it must not cut it off.
+    """
+    front_o = np.asarray(others.x) - p.rear_overhang + np.asarray(others.length)
+    return np.asarray(front_o < state.s - p.rear_overhang)
+
+
+def _ego_extents(
+    s: np.ndarray, d: np.ndarray, s_d: np.ndarray, d_d: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x_lo, x_hi, y_lo, y_hi), each (C, K), of the ego's axis-aligned box on its paths.
+
+    Heading from the path tangent, speed floored as in the checker (standstill: ~0).
+    """
+    if not d_d.any():  # all paths aligned with the road (no lateral motion)
+        x_lo = s - p.rear_overhang
+        return x_lo, x_lo + p.ego_length, d - 0.5 * p.ego_width, d + 0.5 * p.ego_width
+    s_f = np.maximum(s_d, p.speed_floor)
+    hyp = np.sqrt(s_f * s_f + d_d * d_d)  # (np.hypot is several times slower)
+    ce, se = s_f / hyp, d_d / hyp
+    off = 0.5 * p.ego_length - p.rear_overhang  # rear axle -> body centre
+    hx, hy = _half_extents(p.ego_length, p.ego_width, ce, se)
+    cx, cy = s + off * ce, d + off * se
+    return cx - hx, cx + hx, cy - hy, cy + hy
+
+
+class _Pairs(NamedTuple):
+    """(sample, vehicle) pairs to check, sorted by sample, with the vehicles' box extents."""
+
+    k: np.ndarray  # (P,) sample index
+    n: np.ndarray  # (P,) vehicle index
+    x_lo: np.ndarray  # [m] (P,) box extents
+    x_hi: np.ndarray
+    y_lo: np.ndarray
+    y_hi: np.ndarray
+    behind: np.ndarray  # indices of the pairs whose vehicle starts behind the ego
+    k_behind: np.ndarray  # their samples
+    exempt: np.ndarray | None  # (P,) bool, the vehicle is the decision's reference, or None
+    first: np.ndarray  # indices of the pairs at sample 0
+    last: np.ndarray  # indices of the pairs at the last sample
+    v_last: np.ndarray | None  # [m/s] predicted speeds of the vehicles of ``last``
+    starts: np.ndarray  # index of the first pair of each sample present
+    k_starts: np.ndarray  # those samples
+    n_veh: int  # [-] N
+
+
+def _make_pairs(
+    boxes: Boxes,
+    k: np.ndarray,
+    n: np.ndarray,
+    behind: np.ndarray | None,
+    exempt: np.ndarray | None,
+) -> _Pairs:
+    """The pairs (k, n) with the vehicles' box extents and flags gathered."""
+    flat = k * boxes.cx.shape[1] + n
+    cx, cy = boxes.cx.ravel().take(flat), boxes.cy.ravel().take(flat)
+    hx = boxes.hx.ravel().take(flat) if boxes.hx.ndim == 2 else boxes.hx.take(n)
+    hy = boxes.hy.ravel().take(flat) if boxes.hy.ndim == 2 else boxes.hy.take(n)
+    last = np.flatnonzero(k == boxes.cx.shape[0] - 1)
+    bh = np.zeros(0, dtype=int) if behind is None else np.flatnonzero(behind[n])
+    ex = None if exempt is None or not exempt[n].any() else exempt[n]
+    new_k = np.ones(k.size, dtype=bool)  # k is sorted: first pair of each sample
+    np.not_equal(k[1:], k[:-1], out=new_k[1:])
+    starts = np.flatnonzero(new_k)
+    return _Pairs(
+        k, n, cx - hx, cx + hx, cy - hy, cy + hy, bh, k[bh], ex, np.flatnonzero(k == 0), last,
+        None if boxes.v_end is None else boxes.v_end[n[last]], starts, k[starts],
+        boxes.cx.shape[1],
+    )  # fmt: skip
+
+
+def _ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """(C, K) bool: the ego's body is inside its current lane (that of d[:, 0])."""
+    centre = round(float(d[0, 0]) / p.lane_width) * p.lane_width
+    return np.asarray(np.abs(d - centre) <= 0.5 * (p.lane_width - p.ego_width) + p.tolerance)
+
+
+def _collision_terms(
+    ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    s_d: np.ndarray,
+    in_lane: np.ndarray | None,
+    pr: _Pairs,
+    p: LatticeParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Collision flag, safety cost and headway cost (C,) of ego boxes ``ext`` (C, K).
+
+    ``in_lane`` (C, K) is needed when vehicles that start behind the ego are among the
+    pairs: they count only where the ego is outside its lane.
+    """
+    ex_lo, ex_hi, ey_lo, ey_hi = ext
+    n_c, n_k = s_d.shape
+    k = pr.k
+    if n_c == 0 or k.size == 0:
+        return np.zeros(n_c, dtype=bool), np.zeros(n_c), np.zeros(n_c)
+    # (C, P) work arrays, updated in place (they are large: allocation dominates otherwise)
+    # bumper-to-bumper gap along the road: front = the other ahead, rear = it behind
+    front = ex_hi[:, k]
+    np.subtract(pr.x_lo, front, out=front)
+    rear = ex_lo[:, k]
+    np.subtract(rear, pr.x_hi, out=rear)
+    ahead = front > rear  # the other's centre is ahead of the ego's
+    gap = np.maximum(front, rear, out=front)
+    lat = ey_hi[:, k]
+    np.subtract(pr.y_lo, lat, out=lat)
+    lat2 = ey_lo[:, k]
+    np.subtract(lat2, pr.y_hi, out=lat2)
+    far = np.maximum(lat, lat2, out=lat) >= p.margin_lat  # laterally clear
+    if in_lane is not None and pr.behind.size:
+        far[:, pr.behind] |= in_lane[:, pr.k_behind]
+    np.copyto(gap, np.inf, where=far)
+    # a vehicle already closer than the margin now (e.g. one stuck across the lane line
+    # ahead of a stopped ego) must not come any closer -- than a crawling ego cannot help:
+    # even its quickest stop covers < v0 (dt + v0 / max_decel) -- but staying as close is
+    # no collision.  Not so when the boxes overlap already: the (conservative) boxes then
+    # cannot tell which way is out, so any candidate counts as colliding (stop)
+    v0 = max(float(s_d[0, 0]), 0.0)
+    creep = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
+    near0 = np.full(pr.n_veh, np.inf)  # [m] gap now
+    near0[pr.n[pr.first]] = gap[:, pr.first].min(axis=0)
+    close = (near0 >= 0.0) & (near0 < p.margin_lon)
+    thr = np.where(close, near0 - creep - p.tolerance, p.margin_lon)
+    collide = (gap < thr[pr.n]).any(axis=1)
+    # vehicles ahead in the ego's corridor
+    np.copyto(gap, np.inf, where=~ahead)
+    risk = 1.0 / (np.maximum(gap.min(axis=1), 0.0) + 1.0)
+    if pr.v_last is not None and pr.last.size:
+        # terminal safety (the horizon must not end in an inevitable collision): at the last
+        # sample the ego must be able to brake (max_decel) behind every vehicle ahead in its
+        # corridor braking as hard, to its standstill gap -- or, if it is closer than that
+        # now, to no closer than now (as above; a stopped ego may stay, a crawling one may
+        # stop but not close in):
+        # bumper gap >= min(max(margin_lon, obstacle_gap), gap now)
+        #               + (v_e^2 - v_o^2) / (2 max_decel)
+        ve = np.maximum(s_d[:, -1:], 0.0)
+        brake = np.maximum(ve * ve - pr.v_last**2, 0.0) / (2.0 * p.max_decel)
+        standstill = max(p.margin_lon, p.obstacle_gap)
+        now = near0[pr.n[pr.last]]
+        static = np.where((now >= 0.0) & (now < standstill), now - creep, standstill)
+        collide |= (gap[:, pr.last] < static + brake - p.tolerance).any(axis=1)
+    headway = np.zeros(n_c)
+    if p.w_headway > 0.0:
+        # nearest vehicle ahead in the corridor per sample (segment minima over the pairs)
+        g = np.minimum.reduceat(gap, pr.starts, axis=1)  # (C, K')
+        if pr.exempt is not None:
+            g_other = np.minimum.reduceat(np.where(pr.exempt, np.inf, gap), pr.starts, axis=1)
+            g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
+        want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[:, pr.k_starts], 0.0)
+        short = np.maximum(want - g, 0.0)
+        headway = np.einsum("ck,ck->c", short, short) / n_k
+    return collide, risk, headway
+
+
+def check_collisions(
+    s: np.ndarray,
+    d: np.ndarray,
+    s_d: np.ndarray,
+    d_d: np.ndarray,
+    boxes: Boxes,
+    p: LatticeParams,
+    behind: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Collision flag (C,) and safety cost (C,) of ego paths (C, K) against predicted boxes.
+
+    A candidate collides when a box, inflated by the margins, overlaps the ego's at any
+    sample or when its end state is unsafe (terminal check: at the last sample, for
+    every vehicle ahead in the corridor, bumper gap >= max(margin_lon, obstacle_gap) +
+    (v_e^2 - v_o^2) / (2 max_decel); needs ``boxes.v_end``).  Margin and standstill gap
+    bound the approach: a vehicle already closer than them at t = 0 must not come any
+    closer, but keeping the current gap is no collision.  ``behind`` (N,) marks vehicles that start behind the ego
+    (:func:`starts_behind`): they count only at samples where the ego's body is
+    outside its current lane.  The safety cost is the peak 1 / (gap + 1 m) to
+    vehicles ahead in the ego's corridor.
+    """
+    n_k, n_o = boxes.cx.shape
+    kk, nn = np.nonzero(np.ones((n_k, n_o), dtype=bool))
+    pr = _make_pairs(boxes, kk, nn, behind, None)
+    in_lane = _ego_in_lane(d, p) if behind is not None and s.shape[0] else None
+    ext = _ego_extents(s, d, s_d, d_d, p)
+    collide, risk, _ = _collision_terms(ext, s_d, in_lane, pr, p)
+    return collide, risk

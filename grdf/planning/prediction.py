@@ -1,0 +1,147 @@
+"""Prediction of the surrounding vehicles for the lattice planner: constant acceleration
+along the road, lane changes ending on the next centre line, inflated bounding boxes."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from grdf.planning.types import _EPS, FrenetState, LatticeParams, Surroundings
+
+
+def predict_constant_accel(
+    x: np.ndarray, vx: np.ndarray, ax: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions, speeds and accelerations (K, N) with constant accel, speed clipped >= 0."""
+    v0 = np.maximum(vx, 0.0)[None, :]
+    a = np.asarray(ax, dtype=float)[None, :]
+    # time at which a braking vehicle stops; it then stays put (no reversing)
+    t_stop = np.where(a < 0.0, v0 / np.maximum(-a, _EPS), np.inf)
+    te = np.minimum(t[:, None], t_stop)
+    pos = x[None, :] + v0 * te + 0.5 * a * te * te
+    vel = np.maximum(v0 + a * te, 0.0)
+    acc = np.where(t[:, None] < t_stop, a, 0.0)
+    return pos, vel, acc
+
+
+def _drop_followers(state: FrenetState, others: Surroundings, p: LatticeParams) -> Surroundings:
+    """Drop vehicles behind the ego that overlap it laterally now (its own followers)."""
+    front_o = others.x - p.rear_overhang + others.length
+    behind = front_o < state.s - p.rear_overhang
+    lat_overlap = np.abs(others.y - state.d) < 0.5 * (others.width + p.ego_width) + p.margin_lat
+    drop = behind & lat_overlap
+    if not drop.any():
+        return others
+    keep = np.flatnonzero(~drop)
+    return others.select(keep)
+
+
+class Boxes(NamedTuple):
+    """Predicted axis-aligned bounding boxes of N vehicles on K time samples."""
+
+    cx: np.ndarray  # [m] (K, N) centre along the road
+    cy: np.ndarray  # [m] (K, N) centre across the road
+    hx: np.ndarray  # [m] (K, N) or (N,) half extent along the road
+    hy: np.ndarray  # [m] (K, N) or (N,) half extent across the road
+    v_end: np.ndarray | None = None  # [m/s] (N,) predicted speed at the last sample
+
+    def select(self, idx: np.ndarray) -> Boxes:
+        """The boxes of the vehicles idx."""
+        v_end = None if self.v_end is None else self.v_end[idx]
+        return Boxes(self.cx[:, idx], self.cy[:, idx], self.hx[..., idx], self.hy[..., idx], v_end)
+
+
+def predict_lateral(
+    y: np.ndarray, vy: np.ndarray, t: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted lateral positions (K, N), and whether each is still drifting (K, N).
+
+    A vehicle moving sideways is changing lanes (or correcting inside its lane): it
+    drifts at its current lateral speed until it reaches the next lane centre in its
+    direction of motion, and stays there (a lane change ends on a centre line; the
+    simulator's drivers and the CAVs steer onto it).  A vehicle within
+    ``lane_centre_tol`` of a centre and moving away from it is taken to be wobbling
+    around it (no drift).  The displacement is also capped at ``lateral_prediction_cap``.
+    """
+    lw, tol, cap = p.lane_width, p.lane_centre_tol, p.lateral_prediction_cap
+    right = vy > 0.0
+    sgn = np.where(right, 1.0, -1.0)
+    # next centre in the direction of motion: ceil((y - tol) / lw) or floor((y + tol) / lw)
+    goal = -sgn * np.floor((tol - sgn * y) / lw) * lw
+    # reachable displacement in the direction of motion (>= 0), capped
+    room = np.minimum(np.maximum(sgn * (goal - y), 0.0), cap)
+    room[vy == 0.0] = 0.0
+    raw = np.abs(vy)[None, :] * t[:, None]
+    # (a vehicle within 1 cm of where it is going counts as aligned with the road)
+    drifting = (raw < room) & (room > 0.01)
+    return y + sgn * np.minimum(raw, room), drifting
+
+
+def predict_boxes(
+    others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray | None = None
+) -> Boxes:
+    """Predict the other vehicles' boxes (constant accel, drift to the next lane centre).
+
+    While a vehicle drifts sideways its box is that of its oriented body (its heading,
+    or that of its velocity); once it is predicted on the centre line it is aligned with
+    the road.  A standing one keeps its heading.
+    """
+    if x_pred is None:
+        x_pred = predict_constant_accel(others.x, others.vx, others.ax, t)[0]
+    v_end = np.maximum(others.vx + others.ax * t[-1], 0.0)  # constant accel, stops at 0
+    oy, drifting = predict_lateral(others.y, others.vy, t, p)
+    off = 0.5 * others.length - p.rear_overhang  # rear axle -> body centre
+    if others.heading is not None:
+        # a (nearly) standing car keeps its orientation: one stuck across a lane line
+        still = others.vx * others.vx + others.vy * others.vy < p.still_speed**2
+        oriented = drifting | (still & (np.abs(others.heading) > 1e-3))[None, :]
+    else:
+        oriented = drifting
+    if not oriented.any():  # all aligned with the road
+        return Boxes(x_pred + off, oy, 0.5 * others.length, 0.5 * others.width, v_end)
+    if others.heading is not None:
+        co, so = np.cos(others.heading), np.sin(others.heading)
+    else:
+        sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
+        moving = sp > _EPS
+        co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
+        so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+    co_k = np.where(oriented, co[None, :], 1.0)
+    so_k = np.where(oriented, so[None, :], 0.0)
+    hx, hy = _half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
+    return Boxes(x_pred + off * co_k, oy + off * so_k, hx, hy, v_end)
+
+
+def _near_pairs(
+    boxes: Boxes, s: np.ndarray, d: np.ndarray, s_d: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """(sample, vehicle) pairs (k, n), sorted by k, touching the envelope of the ego paths.
+
+    The envelope (over all candidates (C, K)) is padded by a bound of the ego body
+    around its rear axle for headings within ``max_heading`` (the checker rejects any
+    candidate beyond) and the margins and, ahead, by the time-gap distance of the
+    headway cost and, at the last sample, by the braking distance of the terminal check.
+    """
+    sn = math.sin(p.max_heading)
+    off = abs(0.5 * p.ego_length - p.rear_overhang)  # rear axle -> body centre
+    pad_x = off + 0.5 * p.ego_length + 0.5 * p.ego_width * sn + p.margin_lon
+    pad_y = off * sn + 0.5 * p.ego_length * sn + 0.5 * p.ego_width + p.margin_lat
+    v_hi = np.maximum(s_d.max(axis=0), 0.0)  # (K,)
+    ahead = max(p.obstacle_gap, p.margin_lon) + p.obstacle_time_gap * v_hi
+    ahead[-1] += v_hi[-1] ** 2 / (2.0 * p.max_decel)
+    lo_x, hi_x = s.min(axis=0) - pad_x, s.max(axis=0) + pad_x + ahead  # (K,)
+    lo_y, hi_y = d.min(axis=0) - pad_y, d.max(axis=0) + pad_y
+    hit = (boxes.cx + boxes.hx > lo_x[:, None]) & (boxes.cx - boxes.hx < hi_x[:, None])
+    hit &= (boxes.cy + boxes.hy > lo_y[:, None]) & (boxes.cy - boxes.hy < hi_y[:, None])
+    flat = np.flatnonzero(hit)  # row-major: sorted by k
+    k, n = np.divmod(flat, hit.shape[1])
+    return k, n
+
+def _half_extents(
+    length: np.ndarray | float, width: np.ndarray | float, c: np.ndarray, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Half extents (x, y) of the axis-aligned box around an oriented rectangle."""
+    ac, as_ = np.abs(c), np.abs(s)
+    return 0.5 * length * ac + 0.5 * width * as_, 0.5 * length * as_ + 0.5 * width * ac
