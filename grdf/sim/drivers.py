@@ -95,7 +95,8 @@ def forced_change_ok(
     The front must be clear by ``forced_gap`` (bumper to bumper); the new follower must
     be able to open a ``forced_gap`` behind the vehicle within ``forced_time`` by braking
     at b_req = 2 (forced_gap - g_rear + dv T) / T^2 <= ``forced_decel``, where dv is its
-    closing speed.  Only drivers held below ``forced_below`` x their desired speed
+    closing speed; and the driver must keep forced_gap to its new leader braking no
+    harder than its own comfortable deceleration b.  Only drivers held below ``forced_below`` x their desired speed
     force; drivers with ``forced_decel = 0`` never do.
     """
     gap_min, T = v.forced_gap[me], v.forced_time[me]
@@ -106,9 +107,13 @@ def forced_change_ok(
     g_rear = np.where(new_rear != NONE, x_me - (v.x[r] - v.rear_overhang[r] + v.length[r]), np.inf)
     dv = np.where(new_rear != NONE, v.speed[r] - v.speed[me], 0.0)
     b_req = np.maximum(2.0 * (gap_min - g_rear + dv * T) / (T * T), 0.0)
+    # ... and the driver itself must be able to keep forced_gap to its new leader.
+    dv_f = np.where(new_front != NONE, v.speed[me] - v.speed[f], 0.0)
+    b_own = np.maximum(2.0 * (gap_min - g_front + dv_f * T) / (T * T), 0.0)
     stuck = v.speed[me] < v.forced_below[me] * v.target_speed[me]
-    return (v.forced_decel[me] > 0) & stuck & (g_front >= gap_min) & (g_rear > -0.5 * v.length[me]) & (
-        b_req <= v.forced_decel[me])
+    return ((v.forced_decel[me] > 0) & stuck & (g_front >= gap_min)
+            & (g_rear > -0.5 * v.length[me]) & (b_req <= v.forced_decel[me])
+            & (b_own <= -v.comfort_acc_min[me]))
 
 
 def mobil_from_table(
