@@ -26,6 +26,7 @@ import numpy as np
 
 from grdf.errors import check_range
 from grdf.sim.interface import ControlInput
+from grdf.sim.neighbours import on_lane
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class Trigger(NamedTuple):
 
 def lane_mask(inp: ControlInput, lane: int) -> np.ndarray:
     """Active non-platoon vehicles on ``lane`` (reference point within w/2 + 1 m of its centre)."""
-    m = inp.active & (np.abs(inp.y - lane * inp.lane_width) <= 0.5 * inp.lane_width + 1.0)
+    m = inp.active & on_lane(inp.y, lane * inp.lane_width, inp.lane_width)
     m = m.copy()
     m[inp.platoon] = False
     return m
@@ -129,7 +130,7 @@ def member_ttc(inp: ControlInput, lane: np.ndarray) -> np.ndarray:
     """TTC [s] of each member to the nearest vehicle ahead in ``lane[k]`` (inf if not closing)."""
     out = np.full(inp.platoon.size, np.inf)
     for k, i in enumerate(inp.platoon.tolist()):
-        m = inp.active & (np.abs(inp.y - lane[k] * inp.lane_width) <= 0.5 * inp.lane_width + 1.0)
+        m = inp.active & on_lane(inp.y, lane[k] * inp.lane_width, inp.lane_width)
         m[i] = False
         m &= inp.x > inp.x[i]
         if not m.any():

@@ -25,6 +25,7 @@ import numpy as np
 
 from grdf.game.coalitions import detect_subplatoons
 from grdf.sim.episode import EpisodeLog
+from grdf.sim.neighbours import on_lane
 
 TTC_CAP = 20.0  # [s] min TTC is reported as at most this
 SUCCESS_WINDOW = 15.0  # [s] a split must be restored within this to count as success
@@ -52,7 +53,7 @@ def min_ttc_series(
     lane_width/2 + 1 m of the member's lane centre line (the simulator's neighbour rule).
     """
     lane_c = np.round(y[:, platoon] / lane_width) * lane_width  # (T, n)
-    in_lane = active[:, None, :] & (np.abs(y[:, None, :] - lane_c[:, :, None]) <= 0.5 * lane_width + 1.0)
+    in_lane = active[:, None, :] & on_lane(y[:, None, :], lane_c[:, :, None], lane_width)
     dx = x[:, None, :] - x[:, platoon][:, :, None]  # (T, n, N)
     ahead = in_lane & (dx > 0)
     ahead[:, np.arange(platoon.size), platoon] = False

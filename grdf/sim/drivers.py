@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.idm import IDMParams, clamp, idm_acceleration
+from grdf.sim.idm import IDMParams, clamp, desired_gap, idm_acceleration
 from grdf.sim.neighbours import NONE, LaneOccupancy, neighbours_in_lane
 from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
@@ -180,12 +180,10 @@ def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndar
     other_not_in = v.lane[changing][None, :] != tgt[:, None]
     d = v.x[changing][None, :] - v.x[changing][:, None]
     e = changing
-    params = v.idm(e)
-    dv = v.speed[e][:, None] - v.speed[e][None, :] * np.cos(v.heading[e][None, :] - v.heading[e][:, None])
-    ab = -params.comfort_acc_max * params.comfort_acc_min
-    d_star = (params.jam_distance[:, None] + 0.5 * (v.length[e][:, None] + v.length[e][None, :])
-              + v.speed[e][:, None] * params.time_headway[:, None]
-              + v.speed[e][:, None] * dv / (2 * np.sqrt(ab))[:, None])
+    col = (slice(None), None)  # row vehicle judges the column vehicle ahead of it
+    params = IDMParams(*(a[col] for a in v.idm(e)))
+    dv = v.speed[e][col] - v.speed[e][None, :] * np.cos(v.heading[e][None, :] - v.heading[e][col])
+    d_star = desired_gap(v.speed[e][col], dv, v.length[e][col], v.length[e][None, :], params)
     abort = (same & other_not_in & (d > 0) & (d < d_star)).any(axis=1)
     return abort
 

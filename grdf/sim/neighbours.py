@@ -15,6 +15,14 @@ from typing import NamedTuple
 import numpy as np
 
 NONE = -1  # index meaning "no vehicle"
+ON_LANE_MARGIN = 1.0  # [m] highway-env on_lane(margin=1)
+
+
+def on_lane(y: np.ndarray, lane_centre: np.ndarray | float, lane_width: float,
+            margin: float = ON_LANE_MARGIN) -> np.ndarray:
+    """Whether reference points ``y`` count on lanes centred at ``lane_centre`` (broadcast):
+    within half a lane width plus ``margin`` of the centre line."""
+    return np.abs(y - lane_centre) <= 0.5 * lane_width + margin
 LANE_KEY = 1.0e7  # [m] separates lanes in the composite sort key (|x| must stay below 5e6 m)
 
 
@@ -35,12 +43,12 @@ def lane_occupancy(
     lane_width: float,
     lane_x_min: np.ndarray,
     lane_x_max: np.ndarray,
-    margin: float = 1.0,
+    margin: float = ON_LANE_MARGIN,
 ) -> LaneOccupancy:
     """Sort every (lane, vehicle) membership by lane, then x (one ``argsort``)."""
     member = (
         active[None, :]
-        & (np.abs(y[None, :] - lane_y[:, None]) <= 0.5 * lane_width + margin)
+        & on_lane(y[None, :], lane_y[:, None], lane_width, margin)
         & (x[None, :] >= lane_x_min[:, None])
         & (x[None, :] <= lane_x_max[:, None])
     )

@@ -23,6 +23,7 @@ from grdf.errors import check_range
 from grdf.sim.drivers import steering_cascade
 from grdf.sim.idm import IDMParams, idm_acceleration
 from grdf.sim.interface import ControlInput
+from grdf.sim.neighbours import on_lane
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def radar_targets(inp: ControlInput, lanes: np.ndarray, idx: np.ndarray) -> np.n
     the lane centre (as the simulator's neighbour rule).  Vectorised over (idx, vehicles).
     """
     yc = lanes * inp.lane_width
-    in_lane = inp.active[None, :] & (np.abs(inp.y[None, :] - yc[:, None]) <= 0.5 * inp.lane_width + 1.0)
+    in_lane = inp.active[None, :] & on_lane(inp.y[None, :], yc[:, None], inp.lane_width)
     dx = inp.x[None, :] - inp.x[idx][:, None]
     ahead = in_lane & (dx > 0)
     ahead[np.arange(idx.size), idx] = False
