@@ -31,12 +31,6 @@ def clamp(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.n
     return np.minimum(np.maximum(x, lo), hi)
 
 
-def not_zero(x: np.ndarray, eps: float = NOT_ZERO_EPS) -> np.ndarray:
-    """highway-env ``utils.not_zero``: push |x| <= eps to +-eps (0 goes to +eps)."""
-    x = np.asarray(x, dtype=float)
-    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
-
-
 def desired_gap(
     speed: np.ndarray,
     dv: np.ndarray,
