@@ -268,8 +268,8 @@ def profile_grdf(pl: Placement, steps: int) -> None:
 
         setattr(owner, name, timed)
 
-    for name in ("lane_occupancy", "abort_conflicting_changes", "mobil_decisions",
-                 "idm_command", "steering_cascade"):
+    for name in ("lane_occupancy", "abort_conflicting_changes", "driver_table",
+                 "mobil_from_table", "idm_from_table", "steering_cascade"):
         wrap(simmod, name)
     for name in ("_integrate", "_update_lanes", "_lane_change_events", "_collisions",
                  "_maintain_traffic"):

@@ -117,43 +117,46 @@ def forced_change_ok(
 
 
 def mobil_from_table(
-    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray
+    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray | None = None
 ) -> np.ndarray:
-    """MOBIL's new target lane for the vehicles ``me`` whose table columns are given.
+    """MOBIL's new target lane for the vehicles ``me`` (all slots when None) whose
+    table columns are given.
 
     highway-env checks the left then the right side lane and keeps the last that
     passes, so "right" wins when both pass; ramp vehicles (a planned route) need only
     the two safety criteria and may only move left, inside the merge zone.  Drivers
     that force (aggressive ones) replace the new follower's safety test by
-    :func:`forced_change_ok` when it fails.
+    :func:`forced_change_ok` when it fails.  Both sides are judged in one (2, n) batch.
     """
-    lane = v.lane[me]
+    sel: np.ndarray | slice = slice(None) if me is None else me
+    lane = v.lane[sel]
     acc = table.acc
-    on_ramp = road.has_ramp & (lane == road.lanes_count)
-    in_merge = road.in_merge_zone(v.x[me])
     self_a, old_following_a, old_following_pred_a = acc[0], acc[1], acc[2]
-    b_safe = v.max_braking_imposed[me]
-    politeness = v.politeness[me]
-    may_force = v.forced_decel[me] > 0
-    new_target = lane.copy()
-    for s, side in enumerate((-1, +1)):
-        cand = lane + side
-        allowed = (cand >= 0) & (cand < road.lanes_count)
-        allowed &= np.where(on_ramp, (side == -1) & in_merge, True)
-        new_following_a, new_following_pred_a, self_pred_a = acc[3 + 3 * s: 6 + 3 * s]
-        # Safety: the new follower must not brake harder than b_safe ...
-        safe = new_following_pred_a >= -b_safe
-        if may_force.any():  # ... or, for forcing drivers, be able to make room.
-            safe |= forced_change_ok(v, me, table.front[1 + s], table.rear[1 + s])
-        ok = allowed & safe
+    # (2, n) views, rows left and right: new_following_a, new_following_pred_a, self_pred_a
+    side = acc[3:9].reshape(2, 3, -1)
+    new_following_a, new_following_pred_a, self_pred_a = side[:, 0], side[:, 1], side[:, 2]
+    cand = lane + np.array([[-1], [1]])
+    allowed = (cand >= 0) & (cand < road.lanes_count)
+    on_ramp = None
+    if road.has_ramp:
+        on_ramp = lane == road.lanes_count
+        allowed[0] &= ~on_ramp | road.in_merge_zone(v.x[sel])  # only left, in the zone
+        allowed[1] &= ~on_ramp
+    b_safe = v.max_braking_imposed[sel]
+    # Safety: the new follower must not brake harder than b_safe ...
+    safe = new_following_pred_a >= -b_safe
+    if (v.forced_decel[sel] > 0).any():  # ... or, for forcing drivers, be able to make room.
+        idx = np.arange(v.capacity) if me is None else me
+        safe |= forced_change_ok(v, idx, table.front[1:], table.rear[1:])
+    ok = allowed & safe
+    # MOBIL incentive with politeness p.
+    gain = self_pred_a - self_a + v.politeness[sel] * (
+        new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+    passed = ok & (gain >= v.min_acc_gain[sel])
+    if on_ramp is not None:
         # Route (ramp) vehicles: own braking must be safe too, no incentive needed.
-        ok_route = ok & (self_pred_a >= -b_safe)
-        # Others: MOBIL incentive with politeness p.
-        gain = self_pred_a - self_a + politeness * (
-            new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
-        ok_incentive = ok & (gain >= v.min_acc_gain[me])
-        new_target = np.where(np.where(on_ramp, ok_route, ok_incentive), cand, new_target)
-    return new_target
+        passed = np.where(on_ramp, ok & (self_pred_a >= -b_safe), passed)
+    return np.where(passed[1], cand[1], np.where(passed[0], cand[0], lane))
 
 
 def mobil_decisions(
@@ -189,19 +192,21 @@ def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndar
 
 
 def idm_from_table(
-    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray
+    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray | None = None
 ) -> np.ndarray:
-    """Longitudinal command of the vehicles ``me``: IDM on the current lane and, while
-    changing, on the target lane (the smaller); the ramp obstacle on the ramp; clipped
-    to ACC_MAX (highway-env's ``IDMVehicle.act``)."""
-    lane, target = v.lane[me], v.target_lane[me]
+    """Longitudinal command of the vehicles ``me`` (all slots when None): IDM on the
+    current lane and, while changing, on the target lane (the smaller); the ramp
+    obstacle on the ramp; clipped to ACC_MAX (highway-env's ``IDMVehicle.act``)."""
+    sel: np.ndarray | slice = slice(None) if me is None else me
+    lane, target = v.lane[sel], v.target_lane[sel]
     acc = table.acc
     acc_cmd = np.where(target == lane - 1, np.minimum(acc[0], acc[5]), acc[0])
     acc_cmd = np.where(target == lane + 1, np.minimum(acc_cmd, acc[8]), acc_cmd)
     if road.has_ramp:
         on_ramp = lane == road.lanes_count
         if on_ramp.any():
-            acc_o = ramp_obstacle_acceleration(v, me, road.config.merge_end, v.idm(me))
+            idx = np.arange(v.capacity) if me is None else me
+            acc_o = ramp_obstacle_acceleration(v, idx, road.config.merge_end, v.idm(sel))
             acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
     return clamp(acc_cmd, -ACC_MAX, ACC_MAX)
 

@@ -227,14 +227,14 @@ class Simulator:
         v.timer = np.where(due, 0.0, v.timer)
         due &= np.abs(v.speed) >= 1.0
         if due.any():
-            new_target = np.where(due, mobil_from_table(v, road, table, np.arange(v.capacity)),
+            new_target = np.where(due, mobil_from_table(v, road, table),
                                   v.target_lane)
             starters = np.flatnonzero(new_target != v.target_lane)
             v.target_lane = new_target
             if starters.size:
                 self._cut_in_events(starters, events)
         # --- HDV commands (CAV slots are overwritten below)
-        acc = idm_from_table(v, road, table, np.arange(v.capacity))
+        acc = idm_from_table(v, road, table)
         forced = scripted & (v.brake_decel > 0)
         if forced.any():
             braking = v.speed > v.brake_speed + 1e-9
