@@ -7,10 +7,14 @@ Part 1: a 3-lane road with N HDVs (IDM/MOBIL with highway-env's "normal" constan
 - highway-env's ``gymnasium.make("highway-v0")`` (its own placements: one ego + N-1
   IDM vehicles, ``policy_frequency`` 1 so 15 simulation steps per ``env.step``);
 - grdf's ``Simulator.step`` holding exactly those HDVs (its platoon slot deactivated);
+- grdf's ``SimulatorBatch`` holding ``--batch`` copies of those HDVs, one road per
+  episode, all stepped in one set of arrays (each copy evolves exactly as the lone
+  road; the vehicle-steps of all copies count);
 - grdf's ``Simulator`` with its own background traffic (density calibrated to about N
   vehicles) and a 3-CAV platoon driven by the ``ReferenceController``.
 
-It prints vehicle-steps per second of each and grdf's speed-up.
+It prints vehicle-steps per second of each and grdf's speed-up, for one road and for
+the batch.
 
 Part 2: grdf's step time with its own traffic at about 30, 120 and 500 vehicles (a
 long window and a large capacity; the actual active counts are printed) and the
@@ -19,7 +23,8 @@ ratio of per-vehicle step time at the largest vs the smallest count.
 ``--profile`` adds a cProfile listing and a per-phase breakdown of grdf's step.
 
     python benchmarks/sim_vs_highway_env.py [--steps 300] [--counts 30 60]
-                                            [--scaling 30 120 500] [--no-gym] [--profile]
+                                            [--scaling 30 120 500] [--batch 16]
+                                            [--no-gym] [--profile]
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from grdf.sim.batch import SimulatorBatch
 from grdf.sim.config import LaneTraffic, PlatoonConfig, SimConfig, TrafficConfig
 from grdf.sim.reference import ReferenceController
 from grdf.sim.simulator import Simulator
@@ -131,15 +137,19 @@ def time_highway_v0(n: int, steps: int, seed: int) -> tuple[float, int, int]:
 
 
 # -------------------------------------------------------------------------- grdf
-def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
-    """grdf Simulator holding exactly the placed HDVs (the platoon slot deactivated)."""
-    cfg = SimConfig(
+def same_hdv_config(pl: Placement, steps: int) -> SimConfig:
+    """A config with no traffic of its own and room for the placed HDVs."""
+    return SimConfig(
         traffic=TrafficConfig(lanes=(LaneTraffic(density=0.0),) * LANES, window_behind=100.0,
                               window_ahead=2000.0, capacity=pl.n + 8),
         platoon=PlatoonConfig(size=1, lane=0, start_x=0.0, speed=0.0),
         frequency=FREQ, duration=steps / FREQ,
     )
-    sim = Simulator(cfg)
+
+
+def place_same_hdvs(sim: Simulator, pl: Placement) -> np.ndarray:
+    """Reset ``sim`` and fill it with exactly the placed HDVs (the platoon slot parked
+    and deactivated); returns their slots."""
     sim.reset(0)
     v = sim.v
     v.active[sim.platoon] = False  # parked at x = 0, it only anchors the traffic window
@@ -161,8 +171,26 @@ def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
     v.timer[s] = ((pl.x + LANE_WIDTH * pl.lane) * np.pi) % 1.0  # highway-env's start phase
     v.lane[s] = pl.lane
     v.target_lane[s] = pl.lane
-    sim._prev_lane = v.lane.copy()
-    return sim, s
+    sim._prev_lane[:] = v.lane
+    return s
+
+
+def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
+    """grdf Simulator holding exactly the placed HDVs (the platoon slot deactivated)."""
+    sim = Simulator(same_hdv_config(pl, steps))
+    return sim, place_same_hdvs(sim, pl)
+
+
+def time_grdf_batch(pl: Placement, steps: int, size: int) -> tuple[float, SimulatorBatch]:
+    """Wall time of ``steps`` steps of a batch of ``size`` copies of the placed HDVs."""
+    batch = SimulatorBatch(same_hdv_config(pl, steps), size)
+    for ep in batch.episodes:
+        place_same_hdvs(ep, pl)
+    zero = np.zeros((size, 1))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        batch.step(zero, zero)
+    return time.perf_counter() - t0, batch
 
 
 def time_grdf_same(pl: Placement, steps: int) -> tuple[float, Simulator, np.ndarray]:
@@ -301,6 +329,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="vehicle counts of the comparison with highway-env")
     ap.add_argument("--scaling", type=int, nargs="+", default=[30, 120, 500],
                     help="vehicle counts of grdf's scaling run")
+    ap.add_argument("--batch", type=int, default=16,
+                    help="episodes of a SimulatorBatch run (1: no batch run)")
     ap.add_argument("--repeats", type=int, default=3, help="grdf runs per case (best kept)")
     ap.add_argument("--he-repeats", type=int, default=1, help="highway-env runs per case")
     ap.add_argument("--no-gym", action="store_true", help="skip the highway-v0 reference")
@@ -327,6 +357,11 @@ def main(argv: list[str] | None = None) -> None:
                 args.he_repeats, partial(time_highway_v0, n, steps, args.seed))
             rows.append(("highway-env highway-v0 (gymnasium)", n_gym, t_gym, steps_gym))
         rows.append(("grdf Simulator, same HDVs", n, t_g, steps))
+        t_b = None
+        if args.batch > 1:
+            t_b, batch = best_of(args.repeats, partial(time_grdf_batch, pl, steps, args.batch))
+            rows.append((f"grdf SimulatorBatch, {args.batch} x same HDVs", n * args.batch, t_b,
+                         steps))
         rows.append(("grdf Simulator + ReferenceController (own)", float(counts.mean()), t_r,
                      steps))
         vps_he = n * steps / t_he
@@ -341,13 +376,18 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{'':8}  (same-HDV runs: median |x_grdf - x_highway-env| after {steps / FREQ:g} s "
               f"{np.median(np.abs(g_x - he_x)):.2f} m, max {np.max(np.abs(g_x - he_x)):.1f} m; "
               f"grdf lane changes {n_lc}; own-traffic active {counts.min()}-{counts.max()})")
-        summary.append((n, vps_he, n * steps / t_g))
+        summary.append((n, vps_he, n * steps / t_g,
+                        None if t_b is None else n * args.batch * steps / t_b))
     print()
-    for n, vps_he, vps_g in summary:
+    for n, vps_he, vps_g, vps_b in summary:
         target = 100.0 if n >= 60 else 50.0
-        ratio = vps_g / vps_he
-        verdict = "met" if ratio >= target else "NOT met"
-        print(f"{n} vehicles: grdf / highway-env = {ratio:.1f}x (target >= {target:g}x: {verdict})")
+        for label, vps in (("one road", vps_g), (f"{args.batch} roads in one batch", vps_b)):
+            if vps is None:
+                continue
+            ratio = vps / vps_he
+            verdict = "met" if ratio >= target else "NOT met"
+            print(f"{n} vehicles per road, {label}: grdf / highway-env = {ratio:.1f}x "
+                  f"vehicle-steps per second (target >= {target:g}x: {verdict})")
 
     # ---------------------------------------------------------------- scaling
     print(f"\ngrdf scaling (Simulator + ReferenceController, own traffic, {steps} steps)")

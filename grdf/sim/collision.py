@@ -53,28 +53,40 @@ def sat_overlap(corners_a: np.ndarray, corners_b: np.ndarray, heading_a: np.ndar
 
 
 def candidate_pairs(
-    cx: np.ndarray, cy: np.ndarray, rx: np.ndarray, ry: np.ndarray
+    cx: np.ndarray,
+    cy: np.ndarray,
+    rx: np.ndarray,
+    ry: np.ndarray,
+    group: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Broad phase: pairs (i, j) whose axis-aligned bounding boxes (half extents rx, ry
     around the centres) overlap.
 
     Sort by x, then compare each body with its k-th successor for k = 1, 2, ... while any
     successor is still within reach: the number of sweeps is the largest number of bodies
-    overlapping one x interval, not the number of bodies.
+    overlapping one x interval, not the number of bodies.  With ``group`` (the road of
+    each body, for a batch of episodes) bodies sort by (group, x) and only bodies of one
+    group pair up; each group's pairs come out in the order one road alone gives.
     """
     n = cx.shape[0]
     empty = np.zeros(0, dtype=np.int64)
     if n < 2:
         return empty, empty
-    order = np.argsort(cx, kind="stable")
+    order = np.argsort(cx, kind="stable") if group is None else np.lexsort((cx, group))
     xs, ys, rxs, rys = cx[order], cy[order], rx[order], ry[order]
+    gs = None if group is None else group[order]
     max_reach = 2.0 * float(rxs.max())
     ii, jj = [], []
     for k in range(1, n):
         dx = xs[k:] - xs[:-k]
-        if not np.any(dx < max_reach):
+        near = dx < max_reach
+        if gs is not None:
+            near &= gs[k:] == gs[:-k]
+        if not np.any(near):
             break
         close = (dx < rxs[k:] + rxs[:-k]) & (np.abs(ys[k:] - ys[:-k]) < rys[k:] + rys[:-k])
+        if gs is not None:
+            close &= near
         sel = np.flatnonzero(close)
         if sel.size:
             ii.append(order[sel])
@@ -91,13 +103,15 @@ def find_collisions(
     length: np.ndarray,
     width: np.ndarray,
     rear_overhang: np.ndarray,
+    group: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs (i, j), i != j, of overlapping bodies among the given vehicles."""
+    """All pairs (i, j), i != j, of overlapping bodies among the given vehicles (of the
+    same ``group`` when groups are given)."""
     cx, cy = body_centres(x, y, heading, length, rear_overhang)
     c, s = np.abs(np.cos(heading)), np.abs(np.sin(heading))
     rx = 0.5 * (length * c + width * s) + 1e-9
     ry = 0.5 * (length * s + width * c) + 1e-9
-    i, j = candidate_pairs(cx, cy, rx, ry)
+    i, j = candidate_pairs(cx, cy, rx, ry, group)
     if i.size == 0:
         return i, j
     ci = rectangle_corners(cx[i], cy[i], heading[i], length[i], width[i])

@@ -168,11 +168,14 @@ def mobil_decisions(
     return mobil_from_table(v, road, driver_table(v, occ, deciders), deciders)
 
 
-def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndarray:
+def abort_conflicting_changes(
+    v: VehicleArrays, changing: np.ndarray, group: np.ndarray | None = None
+) -> np.ndarray:
     """Which ongoing lane changes to abort (highway-env's rule).
 
     A vehicle changing lane aborts when another vehicle, not yet in that lane but also
-    changing into it, is ahead of it closer than the desired gap.
+    changing into it, is ahead of it closer than the desired gap.  With ``group`` (the
+    road of every slot, for a batch of episodes) only vehicles of one road interact.
     """
     abort = np.zeros(changing.shape, dtype=bool)
     if changing.size < 2:
@@ -180,6 +183,9 @@ def abort_conflicting_changes(v: VehicleArrays, changing: np.ndarray) -> np.ndar
     tgt = v.target_lane[changing]
     # Pairs among changers with the same target lane; changers are few, so pairwise is cheap.
     same = (tgt[:, None] == tgt[None, :]) & ~np.eye(changing.size, dtype=bool)
+    if group is not None:
+        g = group[changing]
+        same &= g[:, None] == g[None, :]
     other_not_in = v.lane[changing][None, :] != tgt[:, None]
     d = v.x[changing][None, :] - v.x[changing][:, None]
     e = changing

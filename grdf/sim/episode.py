@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from grdf.errors import ConfigError
+from grdf.sim.batch import SimulatorBatch
 from grdf.sim.interface import PlatoonController
 from grdf.sim.simulator import Event, Simulator
 
@@ -40,6 +43,37 @@ class EpisodeLog:
         return self.arrays[name][:, self.platoon]
 
 
+class _Recorder:
+    """Collects one episode's per-step arrays and times."""
+
+    def __init__(self, sim: Simulator, record: bool) -> None:
+        self.sim = sim
+        self.record = record
+        self.frames: dict[str, list[np.ndarray]] = {k: [] for k in RECORDED}
+        self.times = [sim.time]
+        self.events: list[Event] | None = None  # frozen when the episode ends early
+        self.snap()
+
+    def snap(self) -> None:
+        """Copy the recorded arrays of the current step."""
+        if self.record:
+            for k in RECORDED:
+                self.frames[k].append(getattr(self.sim.v, k).copy())
+
+    def log(self, seed: int | None, controller: PlatoonController) -> EpisodeLog:
+        """The finished episode's log."""
+        arrays = {k: np.stack(v) for k, v in self.frames.items()} if self.record else {}
+        events = list(self.sim.events) if self.events is None else self.events
+        return EpisodeLog(np.array(self.times), arrays, events,
+                          self.sim.platoon.copy(), seed,
+                          getattr(controller, "name", type(controller).__name__))
+
+
+def _controller_rng(seed: int | None) -> np.random.Generator:
+    """The controller's generator of the episode drawn from ``seed``."""
+    return np.random.default_rng(None if seed is None else [seed, 1])
+
+
 def run_episode(
     sim: Simulator,
     controller: PlatoonController,
@@ -49,29 +83,66 @@ def run_episode(
 ) -> EpisodeLog:
     """Reset ``sim`` with ``seed`` and drive it with ``controller`` to the end."""
     inp = sim.reset(seed)
-    controller.reset(inp, np.random.default_rng(None if seed is None else [seed, 1]))
+    controller.reset(inp, _controller_rng(seed))
     steps = sim.config.steps if max_steps is None else max_steps
-    frames: dict[str, list[np.ndarray]] = {k: [] for k in RECORDED}
-    times = [sim.time]
-
-    def snap() -> None:
-        for k in RECORDED:
-            frames[k].append(getattr(sim.v, k).copy())
-
-    if record:
-        snap()
+    rec = _Recorder(sim, record)
     for _ in range(steps):
         accel, steer = controller.act(inp)
         info = sim.step(accel, steer, getattr(controller, "target_lanes", None))
         inp = sim.control_input()
-        times.append(sim.time)
-        if record:
-            snap()
+        rec.times.append(sim.time)
+        rec.snap()
         if info.platoon_collision and sim.config.stop_on_platoon_collision:
             break
-    arrays = {k: np.stack(v) for k, v in frames.items()} if record else {}
-    return EpisodeLog(np.array(times), arrays, list(sim.events), sim.platoon.copy(), seed,
-                      getattr(controller, "name", type(controller).__name__))
+    return rec.log(seed, controller)
+
+
+def run_batch(
+    batch: SimulatorBatch,
+    controllers: Sequence[PlatoonController],
+    seeds: Sequence[int | None],
+    record: bool = True,
+    max_steps: int | None = None,
+) -> list[EpisodeLog]:
+    """Run one episode per batch slot, episode ``b`` from ``seeds[b]`` driven by
+    ``controllers[b]``, all stepped together; the logs equal :func:`run_episode`'s.
+
+    An episode that ends early (a platoon crash with ``stop_on_platoon_collision``)
+    stops being recorded and driven; the batch steps on until all have ended.
+    """
+    if len(controllers) != batch.size:
+        raise ConfigError("controllers", f"{len(controllers)} controllers",
+                          f"exactly {batch.size} (one per episode)")
+    inputs = batch.reset(seeds)
+    for ctl, inp, seed in zip(controllers, inputs, seeds):
+        ctl.reset(inp, _controller_rng(seed))
+    steps = batch.config.steps if max_steps is None else max_steps
+    recs = [_Recorder(ep, record) for ep in batch.episodes]
+    running = [True] * batch.size
+    n = batch.config.platoon.size
+    accel, steer = np.zeros((batch.size, n)), np.zeros((batch.size, n))
+    target = np.zeros((batch.size, n), dtype=np.int64)
+    for _ in range(steps):
+        for b, (ep, ctl, inp) in enumerate(zip(batch.episodes, controllers, inputs)):
+            target[b] = ep.v.target_lane[ep.platoon]
+            if running[b]:
+                accel[b], steer[b] = ctl.act(inp)
+                lanes = getattr(ctl, "target_lanes", None)
+                if lanes is not None:
+                    target[b] = lanes
+        infos = batch.step(accel, steer, target)
+        inputs = batch.control_inputs()
+        for b, (ep, info) in enumerate(zip(batch.episodes, infos)):
+            if not running[b]:
+                continue
+            recs[b].times.append(ep.time)
+            recs[b].snap()
+            if info.platoon_collision and batch.config.stop_on_platoon_collision:
+                running[b] = False
+                recs[b].events = list(ep.events)
+        if not any(running):
+            break
+    return [rec.log(seed, ctl) for rec, seed, ctl in zip(recs, seeds, controllers)]
 
 
 def summarise(log: EpisodeLog) -> dict[str, Any]:

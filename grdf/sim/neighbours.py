@@ -6,6 +6,9 @@ the middle of a lane change counts in both lanes, as in highway-env.
 
 All (lane, vehicle) memberships are sorted once by the composite key
 ``lane * LANE_KEY + x``; a query for any lane is then one ``searchsorted`` over all lanes.
+Several independent roads (episodes of a batch) share one sort when every vehicle
+carries a ``group``: their lanes are numbered apart, ``group * n_lanes + lane``, so
+no query ever finds a vehicle of another group.
 """
 
 from __future__ import annotations
@@ -31,8 +34,9 @@ class LaneOccupancy(NamedTuple):
 
     keys: np.ndarray  # sorted composite keys lane * LANE_KEY + x
     vehicle: np.ndarray  # vehicle index of each key
-    lane: np.ndarray  # lane of each key
+    lane: np.ndarray  # lane of each key (group * n_lanes + lane with groups)
     member: np.ndarray  # (lanes, N) bool: vehicle is on lane
+    group: np.ndarray | None = None  # (N,) road of each vehicle, None for one road
 
 
 def lane_occupancy(
@@ -44,8 +48,12 @@ def lane_occupancy(
     lane_x_min: np.ndarray,
     lane_x_max: np.ndarray,
     margin: float = ON_LANE_MARGIN,
+    group: np.ndarray | None = None,
 ) -> LaneOccupancy:
-    """Sort every (lane, vehicle) membership by lane, then x (one ``argsort``)."""
+    """Sort every (lane, vehicle) membership by lane, then x (one ``argsort``).
+
+    ``group``: the road (batch episode) of each vehicle, None when all share one road.
+    """
     member = (
         active[None, :]
         & on_lane(y[None, :], lane_y[:, None], lane_width, margin)
@@ -53,9 +61,11 @@ def lane_occupancy(
         & (x[None, :] <= lane_x_max[:, None])
     )
     lane, veh = np.nonzero(member)
+    if group is not None:
+        lane = group[veh] * lane_y.size + lane
     keys = lane * LANE_KEY + x[veh]
     order = np.argsort(keys, kind="stable")
-    return LaneOccupancy(keys[order], veh[order], lane[order], member)
+    return LaneOccupancy(keys[order], veh[order], lane[order], member, group)
 
 
 def neighbours_in_lane(
@@ -70,8 +80,10 @@ def neighbours_in_lane(
     n_lanes = occ.member.shape[0]
     valid = (lane >= 0) & (lane < n_lanes)
     ln = np.where(valid, lane, 0)
-    qkey = ln * LANE_KEY + x[query]
     is_member = valid & occ.member[ln, query]
+    if occ.group is not None:
+        ln = occ.group[query] * n_lanes + ln
+    qkey = ln * LANE_KEY + x[query]
     # A member finds its own key: skip it by searching strictly to the right.
     left = np.searchsorted(occ.keys, qkey, side="left")
     right = np.searchsorted(occ.keys, qkey, side="right")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -57,11 +58,17 @@ class Simulator:
     episode bit for bit.
     """
 
-    def __init__(self, config: SimConfig) -> None:
+    def __init__(self, config: SimConfig, _block: tuple[VehicleArrays, np.ndarray] | None = None
+                 ) -> None:
         self.config = config
         self.road = Road(config.road)
         self.dt = config.dt
-        self.v = VehicleArrays.empty(config.traffic.capacity)
+        # Slots of this episode: its own arrays, or (for a SimulatorBatch) views into the
+        # batch's arrays (``_block`` = (vehicles, previous lanes)), updated in place.
+        if _block is None:
+            _block = (VehicleArrays.empty(config.traffic.capacity),
+                      np.zeros(config.traffic.capacity, dtype=np.int64))
+        self.v, self._prev_lane = _block
         self.platoon = np.arange(config.platoon.size, dtype=np.int64)
         self.rng = np.random.default_rng(0)
         self.time = 0.0
@@ -77,7 +84,7 @@ class Simulator:
         """Start a new episode drawn from ``seed``; returns the first control input."""
         cfg = self.config
         self.rng = np.random.default_rng(seed)
-        self.v = VehicleArrays.empty(cfg.traffic.capacity)
+        self.v.clear()
         self.time = 0.0
         self.step_count = 0
         self.events = []
@@ -89,7 +96,7 @@ class Simulator:
         if cfg.hard_brake.enabled:
             self._place_braking_vehicle()
         self._update_lanes()
-        self._prev_lane = self.v.lane.copy()
+        self._prev_lane[:] = self.v.lane
         return self.control_input()
 
     def _place_platoon(self) -> None:
@@ -185,13 +192,14 @@ class Simulator:
 
     # ------------------------------------------------------------ observation
     def control_input(self) -> ControlInput:
-        """Read-only snapshot for the platoon controller."""
+        """Snapshot for the platoon controller (copies: the simulator updates in place)."""
         v, cfg = self.v, self.config
         return ControlInput(
-            time=self.time, step=self.step_count, dt=self.dt, x=v.x, y=v.y,
-            heading=v.heading, speed=v.speed, accel=v.accel, steering=v.steering,
-            length=v.length, width=v.width, lane=v.lane, target_lane=v.target_lane,
-            active=v.active, crashed=v.crashed, platoon=self.platoon,
+            time=self.time, step=self.step_count, dt=self.dt, x=v.x.copy(), y=v.y.copy(),
+            heading=v.heading.copy(), speed=v.speed.copy(), accel=v.accel.copy(),
+            steering=v.steering.copy(), length=v.length.copy(), width=v.width.copy(),
+            lane=v.lane.copy(), target_lane=v.target_lane.copy(), active=v.active.copy(),
+            crashed=v.crashed.copy(), platoon=self.platoon,
             lanes_count=cfg.road.lanes_count, lane_width=cfg.road.lane_width,
             rear_overhang=cfg.platoon.rear_overhang, wheelbase=cfg.platoon.wheelbase,
         )
@@ -199,7 +207,7 @@ class Simulator:
     # ------------------------------------------------------------------- step
     def _update_lanes(self) -> None:
         v = self.v
-        v.lane = self.road.closest_lane(v.x, v.y)
+        v.lane[:] = self.road.closest_lane(v.x, v.y)
 
     def step(
         self,
@@ -208,74 +216,8 @@ class Simulator:
         cav_target_lane: np.ndarray | None = None,
     ) -> StepInfo:
         """Advance one step; CAV commands are given leader first."""
-        cfg, v, road, dt = self.config, self.v, self.road, self.dt
-        p = cfg.platoon
-        events: list[Event] = []
-        self._trigger_hard_brake(events)
-        occ = lane_occupancy(v.x, v.y, v.active, road.lane_y, road.lane_width,
-                             road.lane_x_min, road.lane_x_max)
-        is_hdv = v.active & (v.kind == HDV) & ~v.crashed
-        scripted = v.brake_decel != 0.0
-        # --- abort conflicting lane changes (highway-env's rule)
-        changing = np.flatnonzero(is_hdv & (v.target_lane != v.lane) & ~scripted)
-        if changing.size > 1:
-            abort = changing[abort_conflicting_changes(v, changing)]
-            v.target_lane[abort] = v.lane[abort]
-        # --- one neighbour table and one IDM batch for every slot, then MOBIL
-        table = driver_table(v, occ)
-        due = is_hdv & ~scripted & (v.timer > v.lane_change_delay) & (v.target_lane == v.lane)
-        v.timer = np.where(due, 0.0, v.timer)
-        due &= np.abs(v.speed) >= 1.0
-        if due.any():
-            new_target = np.where(due, mobil_from_table(v, road, table),
-                                  v.target_lane)
-            starters = np.flatnonzero(new_target != v.target_lane)
-            v.target_lane = new_target
-            if starters.size:
-                self._cut_in_events(starters, events)
-        # --- HDV commands (CAV slots are overwritten below)
-        acc = idm_from_table(v, road, table)
-        forced = scripted & (v.brake_decel > 0)
-        if forced.any():
-            braking = v.speed > v.brake_speed + 1e-9
-            acc = np.where(forced, np.where(braking, -v.brake_decel, np.minimum(acc, 0.0)), acc)
-        v.accel = acc
-        v.steering = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
-                                      v.wheelbase)
-        # --- CAV commands
-        pl = self.platoon
-        v.accel[pl] = clamp(np.asarray(cav_accel, dtype=float), -p.max_decel, p.max_accel)
-        v.steering[pl] = clamp(np.asarray(cav_steering, dtype=float), -p.max_steering,
-                               p.max_steering)
-        if cav_target_lane is not None:
-            v.target_lane[pl] = np.asarray(cav_target_lane, dtype=np.int64)
-        # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
-        v.accel = np.where(v.crashed, -v.speed, np.where(v.active, v.accel, 0.0))
-        v.steering = np.where(v.crashed | ~v.active, 0.0, v.steering)
-        self._integrate(dt)
-        self.time = (self.step_count + 1) * dt
-        self.step_count += 1
-        self._update_lanes()
-        self._lane_change_events(events)
-        hit = self._collisions(events)
-        self._maintain_traffic()
-        self._prev_lane = v.lane.copy()
-        self.events.extend(events)
-        return StepInfo(self.time, hit, events)
-
-    def _integrate(self, dt: float) -> None:
-        """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order."""
-        # Inactive slots have zero speed and acceleration, so updating every slot is harmless.
-        v = self.v
-        spd, hdg = v.speed, v.heading
-        acc = np.where(spd > MAX_SPEED, np.minimum(v.accel, MAX_SPEED - spd), v.accel)
-        # No reversing: a stopped car stays stopped (highway-env would back up slowly).
-        v.accel = np.maximum(acc, -spd / dt)
-        v.x = v.x + spd * np.cos(hdg) * dt
-        v.y = v.y + spd * np.sin(hdg) * dt
-        v.heading = hdg + spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
-        v.speed = np.maximum(spd + v.accel * dt, 0.0)
-        v.timer = v.timer + dt
+        return step_episodes(self.v, self._prev_lane, None, [self],
+                             [(cav_accel, cav_steering, cav_target_lane)])[0]
 
     def _trigger_hard_brake(self, events: list[Event]) -> None:
         if self._brake is None:
@@ -289,18 +231,6 @@ class Simulator:
             events.append(Event(self.time, "hard_brake", int(self.v.vid[slot]), -1,
                                 f"decel {dec:.2f} m/s^2 to {v_end:.2f} m/s"))
             self._brake = None
-
-    def _lane_change_events(self, events: list[Event]) -> None:
-        """An event for every HDV whose closest lane changed in this step."""
-        v, road = self.v, self.road
-        moved = np.flatnonzero(v.active & (v.kind == HDV) & (v.lane != self._prev_lane)
-                               & (v.lane < road.lanes_count))
-        if moved.size == 0:
-            return
-        v.ramp[moved] = False
-        for i in moved:  # lane changes are rare events, not the step's hot path
-            events.append(Event(self.time, "lane_change", int(v.vid[i]), -1,
-                                f"from {int(self._prev_lane[i])} to {int(v.lane[i])}"))
 
     def _cut_in_events(self, starters: np.ndarray, events: list[Event]) -> None:
         """A "cut_in" event for every HDV that starts a lane change into a lane of platoon
@@ -328,26 +258,6 @@ class Simulator:
                     detail = f"between {int(v.vid[members[a]])}-{int(v.vid[members[a + 1]])}"
             if detail:
                 events.append(Event(self.time, "cut_in", int(v.vid[i]), -1, detail))
-
-    def _collisions(self, events: list[Event]) -> bool:
-        v = self.v
-        act = np.flatnonzero(v.active)
-        i, j = find_collisions(v.x[act], v.y[act], v.heading[act], v.length[act], v.width[act],
-                               v.rear_overhang[act])
-        if i.size == 0:
-            return False
-        gi, gj = act[i], act[j]
-        new = ~(v.crashed[gi] & v.crashed[gj])
-        v.crashed[gi] = True
-        v.crashed[gj] = True
-        hit_platoon = False
-        for a, b in zip(gi[new], gj[new]):
-            events.append(Event(self.time, "collision", int(v.vid[a]), int(v.vid[b]),
-                                f"kinds {int(v.kind[a])}-{int(v.kind[b])}"))
-            if v.kind[a] == CAV or v.kind[b] == CAV:
-                hit_platoon = True
-        self.platoon_crashed |= hit_platoon
-        return hit_platoon
 
     # ----------------------------------------------------------------- traffic
     def _maintain_traffic(self) -> None:
@@ -393,3 +303,156 @@ class Simulator:
                         self._next_vid, np.array([tr.ramp_aggressive_share]))
                     self._ramp_pending -= 1
             self._ramp_pending = min(self._ramp_pending, 5)
+
+
+# ---------------------------------------------------------------------- the step
+Commands = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]  # accel, steering, target lane
+
+
+def step_episodes(
+    v: VehicleArrays,
+    prev_lane: np.ndarray,
+    group: np.ndarray | None,
+    episodes: Sequence[Simulator],
+    commands: Sequence[Commands],
+) -> list[StepInfo]:
+    """Advance episodes that share the vehicle arrays ``v`` by one step.
+
+    Episode ``b`` holds the slots ``b * C : (b + 1) * C`` of ``v`` (C its capacity) and
+    ``group`` says which episode every slot belongs to (None for a single episode).
+    Everything per vehicle (neighbours, IDM, MOBIL, steering, integration, collisions)
+    runs once over all slots; what is per episode (scripted brakes, events, traffic
+    upkeep) runs per episode, so each episode evolves exactly as it would alone.
+    """
+    first = episodes[0]
+    road, dt, pcfg = first.road, first.dt, first.config.platoon
+    cap = first.v.capacity
+    events: list[list[Event]] = [[] for _ in episodes]
+    for ep, ev in zip(episodes, events):
+        ep._trigger_hard_brake(ev)
+    starters = hdv_commands(v, road, group)
+    for b, local in _by_episode(starters, cap, len(episodes)):
+        episodes[b]._cut_in_events(local, events[b])
+    # --- CAV commands
+    for b, (ep, (acc, steer, target)) in enumerate(zip(episodes, commands)):
+        pl = b * cap + ep.platoon
+        v.accel[pl] = clamp(np.asarray(acc, dtype=float), -pcfg.max_decel, pcfg.max_accel)
+        v.steering[pl] = clamp(np.asarray(steer, dtype=float), -pcfg.max_steering,
+                               pcfg.max_steering)
+        if target is not None:
+            v.target_lane[pl] = np.asarray(target, dtype=np.int64)
+    # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
+    v.accel[:] = np.where(v.crashed, -v.speed, np.where(v.active, v.accel, 0.0))
+    v.steering[:] = np.where(v.crashed | ~v.active, 0.0, v.steering)
+    integrate(v, dt)
+    for ep in episodes:
+        ep.time = (ep.step_count + 1) * dt
+        ep.step_count += 1
+    v.lane[:] = road.closest_lane(v.x, v.y)
+    # --- lane changes of HDVs (rare events: a loop over them is not the hot path)
+    moved = np.flatnonzero(v.active & (v.kind == HDV) & (v.lane != prev_lane)
+                           & (v.lane < road.lanes_count))
+    if moved.size:
+        v.ramp[moved] = False
+        for i in moved:
+            b = int(i) // cap
+            events[b].append(Event(episodes[b].time, "lane_change", int(v.vid[i]), -1,
+                                   f"from {int(prev_lane[i])} to {int(v.lane[i])}"))
+    hits = _collisions(v, group, cap, episodes, events)
+    for ep in episodes:
+        ep._maintain_traffic()
+    prev_lane[:] = v.lane
+    infos = []
+    for b, ep in enumerate(episodes):
+        ep.events.extend(events[b])
+        infos.append(StepInfo(ep.time, hits[b], events[b]))
+    return infos
+
+
+def _by_episode(slots: np.ndarray, cap: int, n: int) -> list[tuple[int, np.ndarray]]:
+    """Split global slot indices into (episode, local slots) for the non-empty episodes."""
+    if slots.size == 0:
+        return []
+    if n == 1:
+        return [(0, slots)]
+    b = slots // cap
+    return [(int(k), slots[b == k] - int(k) * cap) for k in np.unique(b)]
+
+
+def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None) -> np.ndarray:
+    """Set every HDV's acceleration, steering and target lane for this step (IDM, MOBIL,
+    highway-env's abort rule, scripted hard brakes); returns the slots that start a
+    lane change.  CAV slots get values too; the caller overwrites them."""
+    occ = lane_occupancy(v.x, v.y, v.active, road.lane_y, road.lane_width,
+                         road.lane_x_min, road.lane_x_max, group=group)
+    is_hdv = v.active & (v.kind == HDV) & ~v.crashed
+    scripted = v.brake_decel != 0.0
+    # --- abort conflicting lane changes (highway-env's rule)
+    changing = np.flatnonzero(is_hdv & (v.target_lane != v.lane) & ~scripted)
+    if changing.size > 1:
+        abort = changing[abort_conflicting_changes(v, changing, group)]
+        v.target_lane[abort] = v.lane[abort]
+    # --- one neighbour table and one IDM batch for every slot, then MOBIL
+    table = driver_table(v, occ)
+    due = is_hdv & ~scripted & (v.timer > v.lane_change_delay) & (v.target_lane == v.lane)
+    v.timer[due] = 0.0
+    due &= np.abs(v.speed) >= 1.0
+    starters = np.zeros(0, dtype=np.int64)
+    if due.any():
+        new_target = np.where(due, mobil_from_table(v, road, table), v.target_lane)
+        starters = np.flatnonzero(new_target != v.target_lane)
+        v.target_lane[:] = new_target
+    # --- longitudinal and lateral commands
+    acc = idm_from_table(v, road, table)
+    forced = scripted & (v.brake_decel > 0)
+    if forced.any():
+        braking = v.speed > v.brake_speed + 1e-9
+        acc = np.where(forced, np.where(braking, -v.brake_decel, np.minimum(acc, 0.0)), acc)
+    v.accel[:] = acc
+    v.steering[:] = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
+                                     v.wheelbase)
+    return starters
+
+
+def integrate(v: VehicleArrays, dt: float) -> None:
+    """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order."""
+    # Inactive slots have zero speed and acceleration, so updating every slot is harmless.
+    spd, hdg = v.speed.copy(), v.heading.copy()
+    acc = np.where(spd > MAX_SPEED, np.minimum(v.accel, MAX_SPEED - spd), v.accel)
+    # No reversing: a stopped car stays stopped (highway-env would back up slowly).
+    v.accel[:] = np.maximum(acc, -spd / dt)
+    v.x += spd * np.cos(hdg) * dt
+    v.y += spd * np.sin(hdg) * dt
+    v.heading += spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
+    v.speed[:] = np.maximum(spd + v.accel * dt, 0.0)
+    v.timer += dt
+
+
+def _collisions(
+    v: VehicleArrays,
+    group: np.ndarray | None,
+    cap: int,
+    episodes: Sequence[Simulator],
+    events: list[list[Event]],
+) -> list[bool]:
+    """Mark crashed vehicles, record collision events; per episode, whether a platoon
+    vehicle was hit in this step."""
+    hits = [False] * len(episodes)
+    act = np.flatnonzero(v.active)
+    i, j = find_collisions(v.x[act], v.y[act], v.heading[act], v.length[act], v.width[act],
+                           v.rear_overhang[act], None if group is None else group[act])
+    if i.size == 0:
+        return hits
+    gi, gj = act[i], act[j]
+    new = ~(v.crashed[gi] & v.crashed[gj])
+    v.crashed[gi] = True
+    v.crashed[gj] = True
+    for a, b in zip(gi[new], gj[new]):
+        k = int(a) // cap
+        events[k].append(Event(episodes[k].time, "collision", int(v.vid[a]), int(v.vid[b]),
+                               f"kinds {int(v.kind[a])}-{int(v.kind[b])}"))
+        if v.kind[a] == CAV or v.kind[b] == CAV:
+            hits[k] = True
+    for k, ep in enumerate(episodes):
+        ep.platoon_crashed |= hits[k]
+    return hits

@@ -72,6 +72,21 @@ class VehicleArrays:
                 kw[f.name] = np.full(capacity, EMPTY_SLOT_DEFAULTS.get(f.name, 0.0))
         return cls(**kw)
 
+    def clear(self) -> None:
+        """Make every slot empty again, in place (views into a batch stay views)."""
+        for f in fields(self):
+            arr = getattr(self, f.name)
+            if f.name in ("active", "crashed", "ramp"):
+                arr[:] = False
+            elif f.name in ("kind", "vid", "lane", "target_lane", "style"):
+                arr[:] = 0
+            else:
+                arr[:] = EMPTY_SLOT_DEFAULTS.get(f.name, 0.0)
+
+    def block(self, start: int, stop: int) -> VehicleArrays:
+        """Slots ``start:stop`` as views: writing to the block writes to these arrays."""
+        return VehicleArrays(**{f.name: getattr(self, f.name)[start:stop] for f in fields(self)})
+
     @property
     def capacity(self) -> int:
         """Number of slots."""

@@ -259,7 +259,7 @@ def _grdf_sim_with(road: HERoad, duration: float) -> tuple[Simulator, np.ndarray
     fill_hdv_slots(v, slots, road.vehicles, physical_rear_axle=True)
     v.lane[slots] = sim.road.closest_lane(v.x[slots], v.y[slots])
     v.target_lane[slots] = v.lane[slots]
-    sim._prev_lane = v.lane.copy()  # no spurious "lane_change" events on the first step
+    sim._prev_lane[:] = v.lane  # no spurious "lane_change" events on the first step
     return sim, slots
 
 

@@ -1,0 +1,79 @@
+"""Several independent episodes stepped together in one set of vehicle arrays.
+
+NumPy's cost per call is fixed, so one road of 30 vehicles spends most of its step
+in call overhead.  A :class:`SimulatorBatch` lays B episodes of one configuration
+side by side in one :class:`~grdf.sim.state.VehicleArrays` (episode ``b`` owns the
+slots ``b * C : (b + 1) * C``) and runs every per-vehicle computation of a step once
+for all of them: each sort, IDM batch and collision sweep sees B roads but never
+lets a vehicle of one see a vehicle of another (:mod:`grdf.sim.neighbours`,
+:mod:`grdf.sim.collision` take a ``group``).  Each episode keeps its own random
+generator, clock, events and traffic upkeep, so episode ``b`` reset with seed ``s``
+is bit for bit the episode a lone :class:`~grdf.sim.simulator.Simulator` gives for
+``s`` (tests/sim/test_batch.py).  This is the vectorised form for many rollouts:
+evaluation sweeps and vectorised RL environments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from grdf.errors import ConfigError
+from grdf.sim.config import SimConfig
+from grdf.sim.interface import ControlInput
+from grdf.sim.simulator import Simulator, StepInfo, step_episodes
+from grdf.sim.state import VehicleArrays
+
+
+class SimulatorBatch:
+    """``size`` episodes of ``config`` in one array set; ``episodes[b]`` is a full
+    :class:`Simulator` whose ``v`` is a view of its slots."""
+
+    def __init__(self, config: SimConfig, size: int) -> None:
+        if not isinstance(size, (int, np.integer)) or size < 1:
+            raise ConfigError("size", size, "an integer >= 1")
+        self.config = config
+        self.size = int(size)
+        cap = config.traffic.capacity
+        self.capacity = cap  # [-] slots per episode
+        self.v = VehicleArrays.empty(self.size * cap)
+        self.prev_lane = np.zeros(self.size * cap, dtype=np.int64)
+        # The road of every slot; one episode needs no grouping.
+        self.group = np.repeat(np.arange(self.size), cap) if self.size > 1 else None
+        self.episodes = [
+            Simulator(config, _block=(self.v.block(b * cap, (b + 1) * cap),
+                                      self.prev_lane[b * cap:(b + 1) * cap]))
+            for b in range(self.size)
+        ]
+
+    def reset(self, seeds: Sequence[int | None]) -> list[ControlInput]:
+        """Reset every episode, episode ``b`` from ``seeds[b]``; their first inputs."""
+        if len(seeds) != self.size:
+            raise ConfigError("seeds", f"{len(seeds)} seeds",
+                              f"exactly {self.size} (one per episode)")
+        return [ep.reset(s) for ep, s in zip(self.episodes, seeds)]
+
+    def reset_episode(self, b: int, seed: int | None) -> ControlInput:
+        """Start a new episode in place of episode ``b`` (the others go on)."""
+        return self.episodes[b].reset(seed)
+
+    def control_inputs(self) -> list[ControlInput]:
+        """The platoon controller's input of every episode."""
+        return [ep.control_input() for ep in self.episodes]
+
+    def step(
+        self,
+        cav_accel: np.ndarray,
+        cav_steering: np.ndarray,
+        cav_target_lane: np.ndarray | None = None,
+    ) -> list[StepInfo]:
+        """Advance every episode one step; commands have shape (size, platoon size)."""
+        n = self.config.platoon.size
+        accel = np.asarray(cav_accel, dtype=float).reshape(self.size, n)
+        steer = np.asarray(cav_steering, dtype=float).reshape(self.size, n)
+        target = (None if cav_target_lane is None
+                  else np.asarray(cav_target_lane, dtype=np.int64).reshape(self.size, n))
+        commands = [(accel[b], steer[b], None if target is None else target[b])
+                    for b in range(self.size)]
+        return step_episodes(self.v, self.prev_lane, self.group, self.episodes, commands)
