@@ -412,6 +412,12 @@ def main(argv: list[str] | None = None) -> None:
               f"(1 = linear growth; < 1: a fixed per-step cost dominates); step time ratio "
               f"{t1 / t0:.2f} for {n1 / n0:.1f}x the vehicles; marginal cost "
               f"{1e6 * (t1 - t0) / (n1 - n0):.2f} us per added vehicle")
+    if len(per_vehicle) >= 3:
+        ns, ts = np.array(per_vehicle).T
+        b, a = np.polyfit(ns, ts, 1)
+        dev = np.max(np.abs(a + b * ns - ts) / ts)
+        print(f"least-squares line: step time = {1e6 * a:.0f} us + {1e6 * b:.2f} us x vehicles; "
+              f"largest deviation of a measured point from it {100 * dev:.1f} %")
 
     if args.profile:
         n = max(args.counts)

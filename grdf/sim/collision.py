@@ -104,14 +104,19 @@ def find_collisions(
     width: np.ndarray,
     rear_overhang: np.ndarray,
     group: np.ndarray | None = None,
+    settled: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """All pairs (i, j), i != j, of overlapping bodies among the given vehicles (of the
-    same ``group`` when groups are given)."""
+    same ``group`` when groups are given), leaving out pairs of two ``settled`` bodies
+    (e.g. two cars that have both crashed already)."""
     cx, cy = body_centres(x, y, heading, length, rear_overhang)
     c, s = np.abs(np.cos(heading)), np.abs(np.sin(heading))
     rx = 0.5 * (length * c + width * s) + 1e-9
     ry = 0.5 * (length * s + width * c) + 1e-9
     i, j = candidate_pairs(cx, cy, rx, ry, group)
+    if settled is not None and i.size:
+        keep = ~(settled[i] & settled[j])
+        i, j = i[keep], j[keep]
     if i.size == 0:
         return i, j
     ci = rectangle_corners(cx[i], cy[i], heading[i], length[i], width[i])

@@ -440,7 +440,8 @@ def _collisions(
     hits = [False] * len(episodes)
     act = np.flatnonzero(v.active)
     i, j = find_collisions(v.x[act], v.y[act], v.heading[act], v.length[act], v.width[act],
-                           v.rear_overhang[act], None if group is None else group[act])
+                           v.rear_overhang[act], None if group is None else group[act],
+                           settled=v.crashed[act])
     if i.size == 0:
         return hits
     gi, gj = act[i], act[j]

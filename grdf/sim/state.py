@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -124,19 +125,32 @@ def draw_drivers(
     style = rng.choice(len(styles), size=n, p=w / w.sum())
     z = np.clip(rng.standard_normal((4, n)), -2.0, 2.0)
     u = rng.random(n)
+    table = _style_table(styles)
     out: dict[str, np.ndarray] = {}
-    get = np.vectorize(lambda k, attr: getattr(styles[k], attr), otypes=[float])
-    spread = get(style, "spread")
-    scale = np.clip(1.0 + spread * z, 0.5, 1.5)
-    out["comfort_acc_max"] = get(style, "comfort_acc_max") * scale[0]
-    out["comfort_acc_min"] = get(style, "comfort_acc_min") * scale[1]
-    out["jam_distance"] = get(style, "jam_distance") * scale[2]
-    out["time_headway"] = get(style, "time_headway") * scale[3]
-    lo = np.array([styles[k].delta_range[0] for k in style])
-    hi = np.array([styles[k].delta_range[1] for k in style])
+    scale = np.clip(1.0 + table["spread"][style] * z, 0.5, 1.5)
+    out["comfort_acc_max"] = table["comfort_acc_max"][style] * scale[0]
+    out["comfort_acc_min"] = table["comfort_acc_min"][style] * scale[1]
+    out["jam_distance"] = table["jam_distance"][style] * scale[2]
+    out["time_headway"] = table["time_headway"][style] * scale[3]
+    lo, hi = table["delta_lo"][style], table["delta_hi"][style]
     out["delta"] = lo + (hi - lo) * u
-    for attr in ("politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
-                 "forced_decel", "forced_time", "forced_gap", "forced_below",
-                 "desired_speed_factor"):
-        out[attr] = get(style, attr)
+    for attr in _COPIED:
+        out[attr] = table[attr][style]
     return style.astype(np.int64), out
+
+
+_COPIED = ("politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+           "forced_decel", "forced_time", "forced_gap", "forced_below", "desired_speed_factor")
+
+
+@functools.lru_cache(maxsize=32)
+def _style_table(styles: tuple[DriverStyle, ...]) -> dict[str, np.ndarray]:
+    """Each style parameter as an array over the styles (styles are frozen, so cached)."""
+    names = ("spread", "comfort_acc_max", "comfort_acc_min", "jam_distance", "time_headway",
+             *_COPIED)
+    table = {a: np.array([float(getattr(s, a)) for s in styles]) for a in names}
+    table["delta_lo"] = np.array([float(s.delta_range[0]) for s in styles])
+    table["delta_hi"] = np.array([float(s.delta_range[1]) for s in styles])
+    for arr in table.values():
+        arr.flags.writeable = False
+    return table

@@ -63,8 +63,11 @@ def place_hdvs(
         weights = np.where(from_ramp[:, None],
                            np.stack([(1 - a) * 0.25, (1 - a) * 0.75, a], axis=1), weights)
     # One draw per distinct weight vector, in a fixed order, so the seed fixes the result.
-    keys, inverse = np.unique(weights, axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
+    if n == 1:  # the usual spawn: one group, no need to sort rows
+        keys, inverse = weights, np.zeros(1, dtype=np.int64)
+    else:
+        keys, inverse = np.unique(weights, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
     for k in range(keys.shape[0]):
         sel = np.flatnonzero(inverse == k)
         st, pr = draw_drivers(rng, sel.size, styles, keys[k])
