@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.errors import check_range
+from grdf.risk.ttc import ttc_to_front
 from grdf.sim.interface import ControlInput
 from grdf.sim.neighbours import on_lane
 
@@ -128,18 +129,9 @@ def gap_is_safe(inp: ControlInput, lane: int, x_front: float, x_rear: float, spe
 
 def member_ttc(inp: ControlInput, lane: np.ndarray) -> np.ndarray:
     """TTC [s] of each member to the nearest vehicle ahead in ``lane[k]`` (inf if not closing)."""
-    out = np.full(inp.platoon.size, np.inf)
-    for k, i in enumerate(inp.platoon.tolist()):
-        m = inp.active & on_lane(inp.y, lane[k] * inp.lane_width, inp.lane_width)
-        m[i] = False
-        m &= inp.x > inp.x[i]
-        if not m.any():
-            continue
-        j = np.flatnonzero(m)[np.argmin(inp.x[m])]
-        closing = inp.speed[i] - inp.speed[j]
-        if closing > 1e-6:
-            out[k] = max(inp.x[j] - inp.x[i] - inp.length[i], 0.0) / closing
-    return out
+    pl = inp.platoon
+    return ttc_to_front(inp.x, inp.y, inp.speed, inp.active, pl,
+                        np.asarray(lane) * inp.lane_width, inp.lane_width, inp.length[pl])
 
 
 def free_distance(inp: ControlInput, lane: int, x: float, look_ahead: float) -> tuple[float, float]:

@@ -24,8 +24,8 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.game.coalitions import detect_subplatoons
+from grdf.risk.ttc import ttc_to_front
 from grdf.sim.episode import EpisodeLog
-from grdf.sim.neighbours import on_lane
 
 TTC_CAP = 20.0  # [s] min TTC is reported as at most this
 SUCCESS_WINDOW = 15.0  # [s] a split must be restored within this to count as success
@@ -53,17 +53,7 @@ def min_ttc_series(
     lane_width/2 + 1 m of the member's lane centre line (the simulator's neighbour rule).
     """
     lane_c = np.round(y[:, platoon] / lane_width) * lane_width  # (T, n)
-    in_lane = active[:, None, :] & on_lane(y[:, None, :], lane_c[:, :, None], lane_width)
-    dx = x[:, None, :] - x[:, platoon][:, :, None]  # (T, n, N)
-    ahead = in_lane & (dx > 0)
-    ahead[:, np.arange(platoon.size), platoon] = False
-    d = np.where(ahead, dx, np.inf)
-    j = np.argmin(d, axis=2)  # (T, n)
-    has = np.isfinite(np.take_along_axis(d, j[:, :, None], axis=2)[:, :, 0])
-    gap = np.take_along_axis(dx, j[:, :, None], axis=2)[:, :, 0] - length
-    closing = speed[:, platoon] - np.take_along_axis(speed, j, axis=1)
-    ok = has & (closing > 1e-6)
-    ttc = np.where(ok, np.maximum(gap, 0.0) / np.where(ok, closing, 1.0), cap)
+    ttc = ttc_to_front(x, y, speed, active, platoon, lane_c, lane_width, length)
     return np.minimum(ttc.min(axis=1), cap)
 
 
