@@ -6,11 +6,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.planning.prediction import Boxes, _half_extents
+from grdf.planning.prediction import Boxes, half_extents
 from grdf.planning.types import FrenetState, LatticeParams, Surroundings
 
 
-def _dynamics_ok(
+def dynamics_ok(
     lon_v: np.ndarray, lon_a: np.ndarray, lon_j: np.ndarray, p: LatticeParams
 ) -> np.ndarray:
     """Longitudinal part of the stability checker: speed, accel, jerk limits, (M,)."""
@@ -21,7 +21,7 @@ def _dynamics_ok(
     return np.asarray(ok.all(axis=1))
 
 
-def _lateral_dynamics_ok(
+def lateral_dynamics_ok(
     s_d: np.ndarray, s_dd: np.ndarray, d_d: np.ndarray, d_dd: np.ndarray, p: LatticeParams
 ) -> np.ndarray:
     """Combined part of the checker: curvature, lateral accel and heading, (C,)."""
@@ -49,7 +49,7 @@ def starts_behind(state: FrenetState, others: Surroundings, p: LatticeParams) ->
     return np.asarray(front_o < state.s - p.rear_overhang)
 
 
-def _ego_extents(
+def ego_extents(
     s: np.ndarray, d: np.ndarray, s_d: np.ndarray, d_d: np.ndarray, p: LatticeParams
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x_lo, x_hi, y_lo, y_hi), each (C, K), of the ego's axis-aligned box on its paths.
@@ -63,7 +63,7 @@ def _ego_extents(
     hyp = np.sqrt(s_f * s_f + d_d * d_d)  # (np.hypot is several times slower)
     ce, se = s_f / hyp, d_d / hyp
     off = 0.5 * p.ego_length - p.rear_overhang  # rear axle -> body centre
-    hx, hy = _half_extents(p.ego_length, p.ego_width, ce, se)
+    hx, hy = half_extents(p.ego_length, p.ego_width, ce, se)
     cx, cy = s + off * ce, d + off * se
     return cx - hx, cx + hx, cy - hy, cy + hy
 
@@ -88,7 +88,7 @@ class _Pairs(NamedTuple):
     n_veh: int  # [-] N
 
 
-def _make_pairs(
+def make_pairs(
     boxes: Boxes,
     k: np.ndarray,
     n: np.ndarray,
@@ -113,13 +113,13 @@ def _make_pairs(
     )  # fmt: skip
 
 
-def _ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
+def ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
     """(C, K) bool: the ego's body is inside its current lane (that of d[:, 0])."""
     centre = round(float(d[0, 0]) / p.lane_width) * p.lane_width
     return np.asarray(np.abs(d - centre) <= 0.5 * (p.lane_width - p.ego_width) + p.tolerance)
 
 
-def _collision_terms(
+def collision_terms(
     ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     s_d: np.ndarray,
     in_lane: np.ndarray | None,
@@ -217,8 +217,8 @@ def check_collisions(
     """
     n_k, n_o = boxes.cx.shape
     kk, nn = np.nonzero(np.ones((n_k, n_o), dtype=bool))
-    pr = _make_pairs(boxes, kk, nn, behind, None)
-    in_lane = _ego_in_lane(d, p) if behind is not None and s.shape[0] else None
-    ext = _ego_extents(s, d, s_d, d_d, p)
-    collide, risk, _ = _collision_terms(ext, s_d, in_lane, pr, p)
+    pr = make_pairs(boxes, kk, nn, behind, None)
+    in_lane = ego_in_lane(d, p) if behind is not None and s.shape[0] else None
+    ext = ego_extents(s, d, s_d, d_d, p)
+    collide, risk, _ = collision_terms(ext, s_d, in_lane, pr, p)
     return collide, risk

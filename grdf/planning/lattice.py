@@ -78,25 +78,25 @@ import numpy as np
 
 from grdf.errors import ConfigError
 from grdf.planning.checks import (
-    _collision_terms,
-    _dynamics_ok,
-    _ego_extents,
-    _ego_in_lane,
-    _lateral_dynamics_ok,
-    _make_pairs,
+    collision_terms,
+    dynamics_ok,
+    ego_extents,
+    ego_in_lane,
+    lateral_dynamics_ok,
+    make_pairs,
     starts_behind,
 )
 from grdf.planning.polynomials import evaluate, quintic_coeffs
 from grdf.planning.prediction import (
     Boxes,
-    _drop_followers,
-    _near_pairs,
+    drop_followers,
+    near_pairs,
     predict_boxes,
     predict_constant_accel,
 )
 from grdf.planning.types import (
-    _DEFAULT_PARAMS,
-    _EPS,
+    DEFAULT_PARAMS,
+    EPS,
     Decision,
     FrenetState,
     LatticeParams,
@@ -354,7 +354,7 @@ def brake_profiles(
     t3 = b / j  # ramp out, losing 0.5 b t3
     t2 = (v1 - 0.5 * b * t3 - vt) / b  # hold
     v_peak = v0 + max(a0, 0.0) ** 2 / (2.0 * j)  # an accelerating car first speeds up
-    valid = (t2 >= -1e-9) & (vt < v0 - _EPS) & (b > _EPS) & (b <= p.max_decel + p.tolerance)
+    valid = (t2 >= -1e-9) & (vt < v0 - EPS) & (b > EPS) & (b <= p.max_decel + p.tolerance)
     valid &= v_peak <= p.max_speed + p.tolerance
     t2 = t1 + np.maximum(t2, 0.0)
     t3 = t2 + t3
@@ -475,10 +475,10 @@ def _check_candidates(
     if ctx.empty:  # nothing to collide with
         return base.copy(), np.ones(n_c, dtype=bool)
     cs, cd, csd = ep[mi], ep[li], evel[mi]
-    ext = _ego_extents(cs, cd, csd, evel[li], p)
-    kk, nn = _near_pairs(ctx.boxes, cs, cd, csd, p)
-    pr = _make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
-    in_lane = _ego_in_lane(cd, p) if pr.behind.size else None
+    ext = ego_extents(cs, cd, csd, evel[li], p)
+    kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p)
+    pr = make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
+    in_lane = ego_in_lane(cd, p) if pr.behind.size else None
     order = np.argsort(base, kind="stable")
     first = must.copy()
     first[order[: p.check_batch]] = True
@@ -486,7 +486,7 @@ def _check_candidates(
     size, best_total = p.check_batch, np.inf
     while batch.size:
         checked[batch] = True
-        col, risk, headway = _collision_terms(
+        col, risk, headway = collision_terms(
             tuple(e[batch] for e in ext), csd[batch],  # type: ignore[arg-type]
             None if in_lane is None else in_lane[batch], pr, p,
         )  # fmt: skip
@@ -508,7 +508,7 @@ def plan(
     params: LatticeParams | None = None,
 ) -> PlanResult:
     """Plan the cheapest feasible trajectory (or an emergency stop) for one vehicle."""
-    p = params if params is not None else _DEFAULT_PARAMS
+    p = params if params is not None else DEFAULT_PARAMS
     _check_inputs(state, decision, others)
     if state.s_d + min(state.s_dd, 0.0) * p.dt <= 1e-3:
         # at (or, braking, within one grid step of) standstill a braking command no longer
@@ -525,7 +525,7 @@ def plan(
     centre = round(state.d / p.lane_width) * p.lane_width
     centres = np.array(sorted({float(decision.target_d), centre}))
     lat_d = np.array(sorted({c + o for c in centres.tolist() for o in p.lateral_offsets}))
-    others = _drop_followers(state, others, p)
+    others = drop_followers(state, others, p)
     n_o = others.x.size
     pred = _predict_all(others, decision, t)
     boxes = predict_boxes(others, t, p, pred[0][:, :n_o])
@@ -559,7 +559,7 @@ def plan(
     # rows end with d' = d'' = 0 and so continue at constant d
     ep, evel, eacc, ejerk = _evaluate_rows(coeffs, rows_h, grid)
     jerk2 = _jerk2(coeffs, rows_T)
-    lon_ok = _dynamics_ok(evel[n_lat:], eacc[n_lat:], ejerk[n_lat:], p)
+    lon_ok = dynamics_ok(evel[n_lat:], eacc[n_lat:], ejerk[n_lat:], p)
     if decision.stop_s is not None:  # stop mode: the stop position is a virtual wall
         lon_ok &= ep[n_lat:, -1] <= float(decision.stop_s) + p.tolerance
 
@@ -581,7 +581,7 @@ def plan(
     )
     chk = np.flatnonzero(~calm[li])
     if chk.size:
-        bad = chk[~_lateral_dynamics_ok(evel[mi[chk]], eacc[mi[chk]], evel[li[chk]],
+        bad = chk[~lateral_dynamics_ok(evel[mi[chk]], eacc[mi[chk]], evel[li[chk]],
                                         eacc[li[chk]], p)]  # fmt: skip
         if bad.size:
             ok = np.ones(li.size, dtype=bool)
@@ -615,8 +615,8 @@ def plan(
         # keeping to the current lane, as the emergency trajectory does
         v0 = max(state.s_d, 0.0)
         v_lead = float(ends.lead_v[int(np.argmin(np.abs(centres - centre)))])
-        vt = np.array([0.0] if not 0.0 < v_lead < v0 - _EPS else [0.0, v_lead])
-        vt = vt[vt < v0 - _EPS]
+        vt = np.array([0.0] if not 0.0 < v_lead < v0 - EPS else [0.0, v_lead])
+        vt = vt[vt < v0 - EPS]
         lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
         decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
         v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
@@ -637,7 +637,7 @@ def plan(
                 li = np.full(n_b, l_cur)
                 mi = r0 + np.arange(n_b)
                 if not calm[l_cur]:
-                    ok = _lateral_dynamics_ok(evel[mi], eacc[mi], evel[li], eacc[li], p)
+                    ok = lateral_dynamics_ok(evel[mi], eacc[mi], evel[li], eacc[li], p)
                     li, mi = li[ok], mi[ok]
                 base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
                 total, checked = _check_candidates(ep, evel, li, mi, base,

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.planning.types import _EPS, FrenetState, LatticeParams, Surroundings
+from grdf.planning.types import EPS, FrenetState, LatticeParams, Surroundings
 
 
 def predict_constant_accel(
@@ -18,7 +18,7 @@ def predict_constant_accel(
     v0 = np.maximum(vx, 0.0)[None, :]
     a = np.asarray(ax, dtype=float)[None, :]
     # time at which a braking vehicle stops; it then stays put (no reversing)
-    t_stop = np.where(a < 0.0, v0 / np.maximum(-a, _EPS), np.inf)
+    t_stop = np.where(a < 0.0, v0 / np.maximum(-a, EPS), np.inf)
     te = np.minimum(t[:, None], t_stop)
     pos = x[None, :] + v0 * te + 0.5 * a * te * te
     vel = np.maximum(v0 + a * te, 0.0)
@@ -26,7 +26,7 @@ def predict_constant_accel(
     return pos, vel, acc
 
 
-def _drop_followers(state: FrenetState, others: Surroundings, p: LatticeParams) -> Surroundings:
+def drop_followers(state: FrenetState, others: Surroundings, p: LatticeParams) -> Surroundings:
     """Drop vehicles behind the ego that overlap it laterally now (its own followers)."""
     front_o = others.x - p.rear_overhang + others.length
     behind = front_o < state.s - p.rear_overhang
@@ -105,16 +105,16 @@ def predict_boxes(
         co, so = np.cos(others.heading), np.sin(others.heading)
     else:
         sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
-        moving = sp > _EPS
+        moving = sp > EPS
         co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
         so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
     co_k = np.where(oriented, co[None, :], 1.0)
     so_k = np.where(oriented, so[None, :], 0.0)
-    hx, hy = _half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
+    hx, hy = half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
     return Boxes(x_pred + off * co_k, oy + off * so_k, hx, hy, v_end)
 
 
-def _near_pairs(
+def near_pairs(
     boxes: Boxes, s: np.ndarray, d: np.ndarray, s_d: np.ndarray, p: LatticeParams
 ) -> tuple[np.ndarray, np.ndarray]:
     """(sample, vehicle) pairs (k, n), sorted by k, touching the envelope of the ego paths.
@@ -139,7 +139,7 @@ def _near_pairs(
     k, n = np.divmod(flat, hit.shape[1])
     return k, n
 
-def _half_extents(
+def half_extents(
     length: np.ndarray | float, width: np.ndarray | float, c: np.ndarray, s: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Half extents (x, y) of the axis-aligned box around an oriented rectangle."""

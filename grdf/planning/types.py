@@ -9,7 +9,7 @@ import numpy as np
 
 from grdf.errors import ConfigError, check_range
 
-_EPS = 1e-9
+EPS = 1e-9  # [-] numerical tolerance of the planner (speeds, times, decelerations)
 
 
 class FrenetState(NamedTuple):
@@ -180,4 +180,4 @@ class LatticeParams:
         return max(self.horizons)
 
 
-_DEFAULT_PARAMS = LatticeParams()  # immutable (frozen) default
+DEFAULT_PARAMS = LatticeParams()  # immutable (frozen) default
