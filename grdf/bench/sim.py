@@ -297,10 +297,10 @@ def profile_grdf(pl: Placement, steps: int) -> None:
         setattr(owner, name, timed)
 
     for name in ("lane_occupancy", "abort_conflicting_changes", "driver_table",
-                 "mobil_from_table", "idm_from_table", "steering_cascade"):
+                 "mobil_from_table", "idm_from_table", "steering_cascade", "integrate",
+                 "_collisions"):
         wrap(simmod, name)
-    for name in ("_integrate", "_update_lanes", "_lane_change_events", "_collisions",
-                 "_maintain_traffic"):
+    for name in ("_trigger_hard_brake", "_cut_in_events", "_maintain_traffic"):
         wrap(simmod.Simulator, name)
     try:
         sim, _ = grdf_sim_with(pl, steps)
