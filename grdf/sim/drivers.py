@@ -169,17 +169,35 @@ def mobil_decisions(
 
 
 def abort_conflicting_changes(
-    v: VehicleArrays, changing: np.ndarray, group: np.ndarray | None = None
+    v: VehicleArrays,
+    changing: np.ndarray,
+    group: np.ndarray | None = None,
+    others: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Which ongoing lane changes to abort (highway-env's rule).
+    """Which of the lane changes of ``changing`` to abort (highway-env's rule).
 
-    A vehicle changing lane aborts when another vehicle, not yet in that lane but also
-    changing into it, is ahead of it closer than the desired gap.  With ``group`` (the
+    A vehicle changing lane aborts when another vehicle of ``others`` (default: the
+    same set), not yet in that lane but also changing into it, is ahead of it closer
+    than its desired gap.  highway-env counts every controlled vehicle there, so the
+    simulator passes all vehicles changing lane, CAVs included.  With ``group`` (the
     road of every slot, for a batch of episodes) only vehicles of one road interact.
     """
-    abort = np.zeros(changing.shape, dtype=bool)
-    if changing.size < 2:
-        return abort
+    o = changing if others is None else others
+    if changing.size == 0 or o.size == 0:
+        return np.zeros(changing.shape, dtype=bool)
+    e = changing
+    tgt = v.target_lane[e]
+    # Pairs (changer, other) with the same target lane; changers are few, so pairwise is cheap.
+    same = (tgt[:, None] == v.target_lane[o][None, :]) & (e[:, None] != o[None, :])
+    if group is not None:
+        same &= group[e][:, None] == group[o][None, :]
+    other_not_in = v.lane[o][None, :] != tgt[:, None]
+    d = v.x[o][None, :] - v.x[e][:, None]
+    col = (slice(None), None)  # row vehicle judges the column vehicle ahead of it
+    params = IDMParams(*(a[col] for a in v.idm(e)))
+    dv = v.speed[e][col] - v.speed[o][None, :] * np.cos(v.heading[o][None, :] - v.heading[e][col])
+    d_star = desired_gap(v.speed[e][col], dv, v.length[e][col], v.length[o][None, :], params)
+    return (same & other_not_in & (d > 0) & (d < d_star)).any(axis=1)
     tgt = v.target_lane[changing]
     # Pairs among changers with the same target lane; changers are few, so pairwise is cheap.
     same = (tgt[:, None] == tgt[None, :]) & ~np.eye(changing.size, dtype=bool)

@@ -388,13 +388,19 @@ def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None) -> np.n
     is_hdv = v.active & (v.kind == HDV) & ~v.crashed
     scripted = v.brake_decel != 0.0
     # --- abort conflicting lane changes (highway-env's rule)
-    changing = np.flatnonzero(is_hdv & (v.target_lane != v.lane) & ~scripted)
-    if changing.size > 1:
-        abort = changing[abort_conflicting_changes(v, changing, group)]
+    # Every vehicle changing lane, CAVs too, makes HDVs changing into the same lane
+    # abort; an HDV that aborts, like one still changing, skips MOBIL in this step.
+    all_changing = np.flatnonzero(v.active & (v.target_lane != v.lane))
+    changing = all_changing[is_hdv[all_changing] & ~scripted[all_changing]]
+    aborted = np.zeros(v.capacity, dtype=bool)
+    if changing.size and all_changing.size > 1:
+        abort = changing[abort_conflicting_changes(v, changing, group, all_changing)]
         v.target_lane[abort] = v.lane[abort]
+        aborted[abort] = True
     # --- one neighbour table and one IDM batch for every slot, then MOBIL
     table = driver_table(v, occ)
-    due = is_hdv & ~scripted & (v.timer > v.lane_change_delay) & (v.target_lane == v.lane)
+    due = (is_hdv & ~scripted & ~aborted & (v.timer > v.lane_change_delay)
+           & (v.target_lane == v.lane))
     v.timer[due] = 0.0
     due &= np.abs(v.speed) >= 1.0
     starters = np.zeros(0, dtype=np.int64)

@@ -35,13 +35,13 @@ def test_batch_with_lane_changing_controllers_and_early_ends() -> None:
     # SiPLC sets target lanes; with stop_on_platoon_collision some episodes end early
     # while the others go on: each log still equals its lone run.
     cfg = scenario_config("cut-in", duration=10.0)
-    seeds = [3, 4, 5]  # with SiPLC, 4 crashes at 6.4 s and 5 at 8.7 s; 3 runs to the end
+    seeds = [3, 4, 7]  # with SiPLC, 4 crashes at 6.4 s and 7 at 7.3 s; 3 runs to the end
     logs = run_batch(SimulatorBatch(cfg, len(seeds)),
                      [make_controller("siplc", cfg) for _ in seeds], seeds)
     for seed, log in zip(seeds, logs):
         alone = run_episode(Simulator(cfg), make_controller("siplc", cfg), seed=seed)
         assert log.digest() == alone.digest()
-    assert [round(float(log.time[-1]), 1) for log in logs] == [10.0, 6.4, 8.7]
+    assert [round(float(log.time[-1]), 1) for log in logs] == [10.0, 6.4, 7.3]
 
 
 def test_reset_one_episode_mid_batch() -> None:

@@ -32,6 +32,7 @@ pytest.importorskip("highway_env")
 from highway_env.road.road import Road as HERoad  # noqa: E402
 from highway_env.road.road import RoadNetwork  # noqa: E402
 from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
+from highway_env.vehicle.controller import ControlledVehicle  # noqa: E402
 
 from grdf.sim.config import (  # noqa: E402
     LaneTraffic,
@@ -40,12 +41,16 @@ from grdf.sim.config import (  # noqa: E402
     SimConfig,
     TrafficConfig,
 )
-from grdf.sim.drivers import mobil_decisions, pair_acceleration  # noqa: E402
+from grdf.sim.drivers import (  # noqa: E402
+    abort_conflicting_changes,
+    mobil_decisions,
+    pair_acceleration,
+)
 from grdf.sim.idm import NOT_ZERO_EPS, IDMParams, idm_acceleration  # noqa: E402
 from grdf.sim.neighbours import lane_occupancy  # noqa: E402
 from grdf.sim.road import Road  # noqa: E402
 from grdf.sim.simulator import Simulator  # noqa: E402
-from grdf.sim.state import HDV, VehicleArrays  # noqa: E402
+from grdf.sim.state import CAV, HDV, VehicleArrays  # noqa: E402
 
 LANE_WIDTH = 4.0  # [m] highway-env StraightLane.DEFAULT_WIDTH, grdf RoadConfig default
 CENTRE_TO_REAR_AXLE = 1.5  # [m] length/2 - rear_overhang of grdf's 5 m HDVs
@@ -238,6 +243,36 @@ def test_mobil_decisions_with_physical_rear_axle() -> None:
 
 # -------------------------------------------------------------------- trajectories
 Spec = tuple[float, int, float, float, float]  # centre x [m], lane, speed, target speed, delta
+
+
+def test_abort_rule_matches_highway_env_with_a_cav_changing_lane() -> None:
+    # An HDV changing from lane 0 to 1 and a controlled vehicle (a CAV) changing from
+    # lane 2 to 1, 30 m behind to 70 m ahead of it: highway-env's IDMVehicle aborts when
+    # the CAV is ahead closer than its desired gap; grdf must decide the same.
+    rng = np.random.default_rng(3)
+    groad = Road(RoadConfig(lanes_count=3))
+    n_abort, n = 0, 400
+    for _ in range(n):
+        road = he_road()
+        x_h, dx = rng.uniform(50.0, 100.0), rng.uniform(-30.0, 70.0)
+        h = he_vehicle(road, x_h, 0.3, 0.02, rng.uniform(15, 30), 30.0, 4.0)
+        c = ControlledVehicle(road, [x_h + dx, 2 * LANE_WIDTH - 0.3], heading=-0.02,
+                              speed=rng.uniform(15, 30))
+        c.DELTA, c.timer = 4.0, 0.0  # read by fill_hdv_slots only
+        road.vehicles.append(c)
+        h.target_lane_index = ("0", "1", 1)
+        c.target_lane_index = ("0", "1", 1)
+        h.change_lane_policy()
+        he_abort = h.target_lane_index[2] == 0
+        va = VehicleArrays.empty(2)
+        fill_hdv_slots(va, np.arange(2), [h, c])
+        va.kind[1] = CAV
+        va.lane[:] = groad.closest_lane(va.x, va.y)
+        va.target_lane[:] = 1
+        grdf_abort = abort_conflicting_changes(va, np.array([0]), None, np.array([0, 1]))[0]
+        assert grdf_abort == he_abort, (dx, h.speed, c.speed)
+        n_abort += he_abort
+    assert 0.2 * n < n_abort < 0.8 * n  # both outcomes are exercised
 
 
 def _grdf_sim_with(road: HERoad, duration: float) -> tuple[Simulator, np.ndarray]:
