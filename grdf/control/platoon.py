@@ -173,6 +173,7 @@ class ExecutionController:
             self.lattice = replace(
                 self.lattice,
                 lane_width=float(inp.lane_width),
+                lanes_count=int(inp.lanes_count),
                 rear_overhang=float(inp.rear_overhang),
                 ego_length=float(inp.length[plat[0]]),
                 ego_width=float(inp.width[plat[0]]),

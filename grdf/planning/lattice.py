@@ -501,6 +501,23 @@ def _check_candidates(
     return total, checked
 
 
+def overshoot(d: np.ndarray, d0: float, centre: np.ndarray) -> np.ndarray:
+    """Largest distance [m] each lateral row ``d`` (rows x grid) goes past its end
+    ``centre`` on the far side from the start ``d0`` (0 for a row starting on it)."""
+    side = np.sign(centre - d0)
+    return np.maximum((side[:, None] * (d - centre[:, None])).max(axis=1), 0.0)
+
+
+def road_ok(d: np.ndarray, d0: float, p: LatticeParams) -> np.ndarray:
+    """Which lateral rows ``d`` (rows x grid) keep the ego's body on the main road:
+    its centre line within half a width of the road's edges at every grid time, or no
+    farther over an edge than it starts (``d0``)."""
+    lo = -0.5 * p.lane_width + 0.5 * p.ego_width
+    hi = (p.lanes_count - 0.5) * p.lane_width - 0.5 * p.ego_width
+    tol = p.tolerance
+    return (d.min(axis=1) >= min(lo, d0) - tol) & (d.max(axis=1) <= max(hi, d0) + tol)
+
+
 def plan(
     state: FrenetState,
     decision: Decision,
@@ -587,6 +604,11 @@ def plan(
             ok = np.ones(li.size, dtype=bool)
             ok[bad] = False
             li, mi = li[ok], mi[ok]
+    # the body stays on the road (or, when it is already over an edge, goes no farther)
+    road = road_ok(ep[:n_lat], state.d, p)
+    if not road.all():
+        ok = road[li]
+        li, mi = li[ok], mi[ok]
     n_ok = li.size
     behind = starts_behind(state, others, p)
     exempt = None
@@ -597,6 +619,9 @@ def plan(
 
     # --- cost without the collision terms (all >= 0 are added on top)
     base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
+    if p.w_overshoot > 0:
+        base = base + p.w_overshoot * overshoot(ep[:n_lat], state.d,
+                                                np.tile(lat_d, n_h))[li] ** 2
     # the first len(follow_gap_offsets) quintic columns follow the reference vehicle
     is_follow = np.zeros(n_ok, dtype=bool)
     if decision.follow is not None:

@@ -110,6 +110,7 @@ class LatticeParams:
     follow_gap_offsets: tuple[float, ...] = (-3.0, 0.0, 2.0)  # [m] + = closer than the gap
     lateral_offsets: tuple[float, ...] = (0.0,)  # [m] offsets around each target centre
     lane_width: float = 4.0  # [m]
+    lanes_count: int = 3  # [-] main-road lanes: a candidate's body must stay on the road
     max_speed: float = 40.0  # [m/s]
     max_accel: float = 3.0  # [m/s^2]
     max_decel: float = 6.0  # [m/s^2] (positive number)
@@ -135,6 +136,9 @@ class LatticeParams:
     w_efficiency: float = 1.0  # [s^2/m^2] mean squared speed error
     w_comfort: float = 0.1  # [s^5/m^2] integral of squared jerk (lon + lat)
     w_lateral: float = 2.0  # [1/m^2] mean squared offset from the target centre
+    # a long lateral profile entered with speed overshoots its centre (a braking leader
+    # chose 8 s profiles 1 m past it, to the road's edge); this prices the overshoot
+    w_overshoot: float = 20.0  # [1/m^2] squared largest overshoot past the row's centre
     w_gap: float = 0.5  # [1/m^2] squared end gap error to the reference vehicle
     w_safety: float = 5.0  # [-] peak 1/(gap + 1 m) to vehicles in the corridor
     w_headway: float = 0.5  # [1/m^2] mean squared shortfall below the time-gap distance
@@ -164,12 +168,14 @@ class LatticeParams:
             check_range(name, getattr(self, name), 0.0, None, low_open=True)
         check_range("max_heading", self.max_heading, 0.0, np.pi / 2, low_open=True, high_open=True)
         check_range("rear_overhang", self.rear_overhang, 0.0, self.ego_length)
+        check_range("lanes_count", self.lanes_count, 1, 10)
         check_range("reach_fraction", self.reach_fraction, 0.0, 1.0)
         check_range("emergency_decel", self.emergency_decel, self.max_decel, None)
         check_range("emergency_jerk", self.emergency_jerk, self.max_jerk, None)
         for name in (
             "margin_lon", "margin_lat", "lateral_prediction_cap", "lane_centre_tol", "still_speed",
             "obstacle_gap", "obstacle_time_gap", "w_efficiency", "w_comfort", "w_lateral",
+            "w_overshoot",
             "w_gap", "w_safety", "w_headway", "w_time", "tolerance",
         ):  # fmt: skip
             check_range(name, getattr(self, name), 0.0, None)

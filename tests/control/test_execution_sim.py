@@ -84,3 +84,25 @@ def test_lane_change_in_traffic() -> None:
         if k >= k_done:
             assert np.all(np.abs(inp.y[pl]) < 0.3), (inp.time, inp.y[pl])
     assert np.all(inp.speed[pl] > 15.0)
+
+
+def test_lane_change_while_braking_does_not_overshoot_to_the_road_edge() -> None:
+    # free, seed 4, decision at t = 0: the leader changes into lane 0 (the leftmost) while
+    # closing on a slower car there.  Without the overshoot cost it chose 8 s lateral
+    # profiles that carried it 1.0-1.2 m past the lane centre, to the road's edge.
+    cfg = scenario_config("free", duration=12.0)
+    sim = Simulator(cfg)
+    inp = sim.reset(4)
+    ctrl = ExecutionController()
+    ctrl.reset(inp, np.random.default_rng(0))
+    pl = inp.platoon
+    ctrl.set_decisions(np.zeros(pl.size, dtype=int), np.concatenate([[-1], pl[:-1]]))
+    ys = []
+    for _ in range(cfg.steps):
+        accel, steer = ctrl.act(inp)
+        assert not sim.step(accel, steer).platoon_collision
+        inp = sim.control_input()
+        ys.append(inp.y[pl].copy())
+    ys = np.array(ys)
+    assert ys.min() > -0.4  # measured -0.28 (before: -1.2)
+    np.testing.assert_allclose(ys[-1], 0.0, atol=0.15)
