@@ -1,1 +1,26 @@
-"""grdf.rl package."""
+"""grdf.rl: the simulator as a Gymnasium environment (observation, reward, env).
+
+Importing the package registers ``grdf/Platoon-v0`` with Gymnasium, so
+``gymnasium.make("grdf/Platoon-v0", config=PlatoonEnvConfig(...))`` works.
+"""
+
+import gymnasium
+
+from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig
+from grdf.rl.observation import FEATURES, ObservationParams
+from grdf.rl.reward import RewardParams, RewardTerms, platoon_reward
+
+ENV_ID = "grdf/Platoon-v0"
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="grdf.rl.env:PlatoonEnv")
+
+__all__ = [
+    "ENV_ID",
+    "FEATURES",
+    "ObservationParams",
+    "PlatoonEnv",
+    "PlatoonEnvConfig",
+    "RewardParams",
+    "RewardTerms",
+    "platoon_reward",
+]

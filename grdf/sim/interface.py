@@ -45,6 +45,7 @@ class ControlInput(NamedTuple):
     lane_width: float  # [m]
     rear_overhang: float  # [m] rear bumper to rear axle
     wheelbase: float  # [m] CAV wheelbase of the kinematic bicycle
+    vid: np.ndarray | None = None  # int id of the vehicle in each slot (a slot is reused)
 
 
 class PlatoonController(Protocol):

@@ -80,8 +80,9 @@ class Simulator:
         self._brake: tuple[int, float, float, float] | None = None  # (slot, t, decel, v_end)
 
     # ------------------------------------------------------------------ reset
-    def reset(self, seed: int | None = None) -> ControlInput:
-        """Start a new episode drawn from ``seed``; returns the first control input."""
+    def reset(self, seed: int | np.random.Generator | None = None) -> ControlInput:
+        """Start a new episode drawn from ``seed`` (or from a Generator, which the episode
+        then draws from); returns the first control input."""
         cfg = self.config
         self.rng = np.random.default_rng(seed)
         self.v.clear()
@@ -202,6 +203,7 @@ class Simulator:
             crashed=v.crashed.copy(), platoon=self.platoon,
             lanes_count=cfg.road.lanes_count, lane_width=cfg.road.lane_width,
             rear_overhang=cfg.platoon.rear_overhang, wheelbase=cfg.platoon.wheelbase,
+            vid=v.vid.copy(),
         )
 
     # ------------------------------------------------------------------- step

@@ -1,0 +1,193 @@
+"""The simulator as a Gymnasium environment: one agent drives the whole platoon.
+
+``PlatoonEnv`` wraps a scenario of :mod:`grdf.sim` with the leader's observation
+(:mod:`grdf.rl.observation`) and the platoon reward (:mod:`grdf.rl.reward`).  Two
+action types:
+
+- ``"lanes"`` (default): ``MultiDiscrete([3] * n)``, per CAV 0 = keep, 1 = change left,
+  2 = change right, as the paper's lower layer decides; the execution layer
+  (:class:`grdf.control.platoon.ExecutionController`, lattice planner + LQR/PID) drives
+  the cars.  Each CAV follows the nearest member ahead that targets the same lane.
+- ``"continuous"``: ``Box(-1, 1, (n, 2))``, per CAV acceleration and steering scaled to
+  the platoon's limits, held for the decision period.
+
+One env step is ``decision_period`` simulation steps (default 3: 5 Hz at 15 Hz).  The
+episode terminates when a platoon vehicle collides and is truncated at the scenario's
+duration.  ``reset(seed=s)`` seeds the env's ``np_random``, and that one generator draws
+the traffic and the observation noise, so a seed fixes the episode bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from grdf.control.platoon import ExecutionController
+from grdf.errors import ConfigError, check_range
+from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
+from grdf.rl.reward import RewardParams, platoon_reward
+from grdf.sim.config import SimConfig
+from grdf.sim.interface import ControlInput
+from grdf.sim.scenarios import SCENARIOS, scenario_config
+from grdf.sim.simulator import Simulator
+
+ACTION_TYPES = ("lanes", "continuous")
+KEEP, LEFT, RIGHT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class PlatoonEnvConfig:
+    """Scenario, action type, timing, observation and reward of a ``PlatoonEnv``."""
+
+    scenario: str = "cut-in"  # one of grdf.sim.scenarios.SCENARIOS
+    duration: float = 40.0  # [s] simulated time before truncation
+    action_type: str = "lanes"  # "lanes" or "continuous"
+    decision_period: int = 3  # [steps] simulation steps per env step
+    observation: ObservationParams = field(default_factory=ObservationParams)
+    reward: RewardParams = field(default_factory=RewardParams)
+    sim: SimConfig | None = None  # replaces scenario_config(scenario, duration=duration)
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)}")
+        if self.action_type not in ACTION_TYPES:
+            raise ConfigError("action_type", self.action_type, f"one of {', '.join(ACTION_TYPES)}")
+        check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
+        check_range("decision_period", self.decision_period, 1, 150)
+
+    def sim_config(self) -> SimConfig:
+        """The simulator's configuration."""
+        if self.sim is not None:
+            return self.sim
+        return scenario_config(self.scenario, duration=self.duration)
+
+
+def lane_targets(action: np.ndarray, lane: np.ndarray, target: np.ndarray,
+                 lanes_count: int) -> np.ndarray:
+    """New target lane per CAV: a CAV in the middle of a change keeps its target; one in
+    its lane moves by the action (0 keep, 1 left = lane - 1, 2 right = lane + 1), never
+    off the road."""
+    shift = np.select([action == LEFT, action == RIGHT], [-1, 1], 0)
+    settled = target == lane
+    return np.where(settled, np.clip(lane + shift, 0, lanes_count - 1), target)
+
+
+def references_for(targets: np.ndarray, platoon: np.ndarray) -> np.ndarray:
+    """Reference vehicle of each CAV: the nearest member ahead (platoon order) with the
+    same target lane, -1 for none."""
+    ref = np.full(targets.size, -1, dtype=np.int64)
+    for i in range(1, targets.size):  # a platoon has a handful of members
+        ahead = np.flatnonzero(targets[:i] == targets[i])
+        if ahead.size:
+            ref[i] = platoon[ahead[-1]]
+    return ref
+
+
+class PlatoonEnv(gymnasium.Env):
+    """Gymnasium environment of one platoon in a grdf scenario (see the module doc)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(self, config: PlatoonEnvConfig | None = None,
+                 render_mode: str | None = None) -> None:
+        self.config = config if config is not None else PlatoonEnvConfig()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError("render_mode", render_mode, "None or 'rgb_array'")
+        self.render_mode = render_mode
+        self.sim = Simulator(self.config.sim_config())
+        n = self.sim.config.platoon.size
+        rows = n + self.config.observation.k_nearest
+        self.observation_space = spaces.Box(-1.0, 1.0, (rows, len(FEATURES)), np.float32)
+        if self.config.action_type == "lanes":
+            self.action_space: spaces.Space = spaces.MultiDiscrete([3] * n)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, (n, 2), np.float32)
+        self.controller = ExecutionController()
+        self._inp: ControlInput | None = None
+        self._kin: Kinematics | None = None
+        self._targets = np.zeros(n, dtype=np.int64)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode; ``seed`` seeds ``np_random``, which draws the traffic."""
+        super().reset(seed=seed)
+        inp = self.sim.reset(self.np_random)
+        self.controller.reset(inp, self.np_random)
+        self._targets = inp.lane[inp.platoon].astype(np.int64)
+        self._inp = inp
+        self._kin = Kinematics(inp)
+        return self._observation(), self._info(None)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply ``action`` for one decision period."""
+        if self._inp is None or self._kin is None:
+            raise RuntimeError("call reset() before step()")
+        cfg, sim = self.config, self.sim
+        inp = self._inp
+        pl = inp.platoon
+        if cfg.action_type == "lanes":
+            act = np.asarray(action, dtype=np.int64).reshape(pl.size)
+            self._targets = lane_targets(act, inp.lane[pl], self._targets, inp.lanes_count)
+            self.controller.set_decisions(self._targets, references_for(self._targets, pl))
+        else:
+            a = np.clip(np.asarray(action, dtype=float).reshape(pl.size, 2), -1.0, 1.0)
+            p = sim.config.platoon
+            accel = np.where(a[:, 0] >= 0, a[:, 0] * p.max_accel, a[:, 0] * p.max_decel)
+            steer = a[:, 1] * p.max_steering
+        collided, steps = False, 0
+        for _ in range(cfg.decision_period):
+            if cfg.action_type == "lanes":
+                accel, steer = self.controller.act(inp)
+                info = sim.step(accel, steer, self._targets)
+            else:
+                info = sim.step(accel, steer)
+            inp = sim.control_input()
+            steps += 1
+            collided |= info.platoon_collision
+            if collided or sim.step_count >= sim.config.steps:
+                break
+        self._inp = inp
+        self._kin.update(inp, steps)
+        terms = platoon_reward(inp, collided, cfg.reward)
+        terminated = bool(collided)
+        truncated = bool(not terminated and sim.step_count >= sim.config.steps)
+        return self._observation(), terms.total, terminated, truncated, self._info(terms)
+
+    def render(self) -> np.ndarray | None:
+        """An RGB top-down picture of the road around the platoon (``rgb_array`` mode)."""
+        if self.render_mode != "rgb_array" or self._inp is None:
+            return None
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        from grdf.viz.snapshot import draw_frame
+
+        inp, road = self._inp, self.sim.config.road
+        fig = Figure(figsize=(8, 0.45 * (road.lanes_count + road.ramp) + 0.8), dpi=100)
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.add_subplot(1, 1, 1)
+        xc = float(inp.x[inp.platoon[0]])
+        arrays = {k: getattr(inp, k) for k in ("x", "y", "heading", "length", "width",
+                                               "active", "crashed")}
+        draw_frame(ax, road, arrays, inp.platoon, self.sim.v.style == 2, (xc - 80.0, xc + 120.0),
+                   inp.rear_overhang)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    # -------------------------------------------------------------- helpers
+    def _observation(self) -> np.ndarray:
+        assert self._inp is not None and self._kin is not None
+        return observe(self._inp, self._kin, self.config.observation, self.np_random)
+
+    def _info(self, terms: Any) -> dict[str, Any]:
+        sim = self.sim
+        info: dict[str, Any] = {"time": sim.time, "platoon_crashed": sim.platoon_crashed,
+                                "target_lanes": self._targets.copy()}
+        if terms is not None:
+            info["reward_terms"] = terms._asdict()
+        return info

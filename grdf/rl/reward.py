@@ -1,0 +1,93 @@
+"""The platoon's reward (SPEC, "Upper layer"): R = ws Rs + we Re + wd Rd.
+
+- Rs = wcol rcol + wris rris: rcol = -1 in the step a platoon vehicle collides, else 0
+  (the penalty form of Eq. 11); rris = -r_ris, the risk field's platoon risk (Eq. 12).
+- Re = mean of v_i / v_max over the platoon.
+- Rd = -(|spacing error to d_target| / d_target + |lateral offset| / lane width +
+  |speed difference| / v_max), each averaged over consecutive members and capped at 1
+  (the paper writes signed errors; SPEC reads them as a penalty on their size).
+
+The reorganisation terms Rr belong to the upper layer's configuration choice and are
+not part of this reward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from grdf.errors import check_range
+from grdf.risk.field import RiskFieldParams, platoon_risk
+from grdf.sim.interface import ControlInput
+
+
+@dataclass(frozen=True)
+class RewardParams:
+    """Weights and scales of the platoon reward."""
+
+    w_safety: float = 1.0  # [-] ws
+    w_efficiency: float = 0.5  # [-] we
+    w_discipline: float = 0.5  # [-] wd
+    w_collision: float = 1.0  # [-] wcol
+    w_risk: float = 0.5  # [-] wris
+    d_target: float = 10.0  # [m] spacing between rear axles of consecutive members
+    v_max: float = 40.0  # [m/s] speed normaliser of Re and of the speed differences
+    risk: RiskFieldParams = RiskFieldParams()
+
+    def __post_init__(self) -> None:
+        for name in ("w_safety", "w_efficiency", "w_discipline", "w_collision", "w_risk"):
+            check_range(name, getattr(self, name), 0.0, 100.0)
+        check_range("d_target", self.d_target, 0.0, 100.0, low_open=True)
+        check_range("v_max", self.v_max, 0.0, None, low_open=True)
+
+
+class RewardTerms(NamedTuple):
+    """The reward of one step and its parts."""
+
+    total: float
+    safety: float  # Rs
+    efficiency: float  # Re
+    discipline: float  # Rd
+    risk: float  # r_ris in [0, 1]
+
+
+def formation_errors(inp: ControlInput, d_target: float) -> tuple[float, float, float]:
+    """Mean |spacing error| [m], |lateral offset| [m] and |speed difference| [m/s] between
+    consecutive platoon members (zeros for a single vehicle)."""
+    pl = np.asarray(inp.platoon)
+    if pl.size < 2:
+        return 0.0, 0.0, 0.0
+    front, back = pl[:-1], pl[1:]
+    spacing = np.abs(inp.x[front] - inp.x[back] - d_target)
+    lateral = np.abs(inp.y[front] - inp.y[back])
+    speed = np.abs(inp.speed[front] - inp.speed[back])
+    return float(spacing.mean()), float(lateral.mean()), float(speed.mean())
+
+
+def _points(x: np.ndarray, y: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    return np.stack([x[idx], y[idx]], 1)
+
+
+def _velocities(inp: ControlInput, idx: np.ndarray) -> np.ndarray:
+    h = inp.heading[idx]
+    return np.stack([inp.speed[idx] * np.cos(h), inp.speed[idx] * np.sin(h)], 1)
+
+
+def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams) -> RewardTerms:
+    """R = ws Rs + we Re + wd Rd for the platoon in ``inp``; ``collided``: a platoon
+    vehicle collided in this step."""
+    p = params
+    pl = np.asarray(inp.platoon)
+    others = np.flatnonzero(inp.active)
+    others = others[~np.isin(others, pl)]
+    r_ris = platoon_risk(_points(inp.x, inp.y, pl), _velocities(inp, pl),
+                         _points(inp.x, inp.y, others), _velocities(inp, others), p.risk)
+    safety = p.w_collision * (-1.0 if collided else 0.0) - p.w_risk * r_ris
+    efficiency = float(np.mean(inp.speed[pl])) / p.v_max
+    e_s, e_l, e_v = formation_errors(inp, p.d_target)
+    discipline = -(min(e_s / p.d_target, 1.0) + min(e_l / inp.lane_width, 1.0)
+                   + min(e_v / p.v_max, 1.0))
+    total = p.w_safety * safety + p.w_efficiency * efficiency + p.w_discipline * discipline
+    return RewardTerms(float(total), float(safety), efficiency, float(discipline), r_ris)
