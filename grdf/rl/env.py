@@ -181,7 +181,8 @@ class PlatoonEnv(gymnasium.Env):
 
     # -------------------------------------------------------------- helpers
     def _observation(self) -> np.ndarray:
-        assert self._inp is not None and self._kin is not None
+        if self._inp is None or self._kin is None:
+            raise RuntimeError("call reset() before step()")
         return observe(self._inp, self._kin, self.config.observation, self.np_random)
 
     def _info(self, terms: Any) -> dict[str, Any]:
