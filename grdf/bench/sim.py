@@ -300,7 +300,7 @@ def profile_grdf(pl: Placement, steps: int) -> None:
                  "mobil_from_table", "idm_from_table", "steering_cascade", "integrate",
                  "_collisions"):
         wrap(simmod, name)
-    for name in ("_trigger_hard_brake", "_cut_in_events", "_maintain_traffic"):
+    for name in ("_trigger_hard_brake", "_cut_in_events", "_top_up_traffic"):
         wrap(simmod.Simulator, name)
     try:
         sim, _ = grdf_sim_with(pl, steps)

@@ -262,19 +262,14 @@ class Simulator:
                 events.append(Event(self.time, "cut_in", int(v.vid[i]), -1, detail))
 
     # ----------------------------------------------------------------- traffic
-    def _maintain_traffic(self) -> None:
+    def _top_up_traffic(self, counts: np.ndarray) -> None:
+        """Spawn HDVs at the window's edges and from the ramp, drawing from this episode's
+        generator; ``counts`` are the HDVs now on each main lane (the window upkeep of all
+        episodes is :func:`maintain_traffic`)."""
         cfg, v, rng, road = self.config, self.v, self.rng, self.road
         tr = cfg.traffic
         x_ref = float(v.x[self.platoon[0]])
         lo, hi = x_ref - tr.window_behind, x_ref + tr.window_ahead
-        out = v.active & (v.kind == HDV) & ((v.x < lo) | (v.x > hi))
-        if self._brake is not None:
-            out[self._brake[0]] = False
-        v.active[out] = False
-        v.speed[out] = 0.0
-        v.accel[out] = 0.0
-        hdv_main = v.active & (v.kind == HDV) & (v.lane < road.lanes_count)
-        counts = np.bincount(v.lane[hdv_main], minlength=road.lanes_count)
         span_km = (tr.window_behind + tr.window_ahead) / 1000.0
         u = rng.random(road.lanes_count)
         for k, lt in enumerate(tr.lanes):
@@ -361,14 +356,36 @@ def step_episodes(
             events[b].append(Event(episodes[b].time, "lane_change", int(v.vid[i]), -1,
                                    f"from {int(prev_lane[i])} to {int(v.lane[i])}"))
     hits = _collisions(v, group, cap, episodes, events)
-    for ep in episodes:
-        ep._maintain_traffic()
+    maintain_traffic(v, cap, episodes)
     prev_lane[:] = v.lane
     infos = []
     for b, ep in enumerate(episodes):
         ep.events.extend(events[b])
         infos.append(StepInfo(ep.time, hits[b], events[b]))
     return infos
+
+
+def maintain_traffic(v: VehicleArrays, cap: int, episodes: Sequence[Simulator]) -> None:
+    """Remove the HDVs that left their episode's window (vectorised over all episodes),
+    then let each episode top its lanes up from its own generator."""
+    first = episodes[0]
+    tr, lanes = first.config.traffic, first.road.lanes_count
+    n = len(episodes)
+    slot_episode = np.arange(n * cap) // cap
+    x_ref = v.x[slot_episode * cap + np.repeat([ep.platoon[0] for ep in episodes], cap)]
+    out = v.active & (v.kind == HDV) & ((v.x < x_ref - tr.window_behind)
+                                        | (v.x > x_ref + tr.window_ahead))
+    for b, ep in enumerate(episodes):
+        if ep._brake is not None:  # the scripted braking car stays, wherever it is
+            out[b * cap + ep._brake[0]] = False
+    v.active[out] = False
+    v.speed[out] = 0.0
+    v.accel[out] = 0.0
+    hdv_main = v.active & (v.kind == HDV) & (v.lane < lanes)
+    counts = np.bincount(slot_episode[hdv_main] * lanes + v.lane[hdv_main],
+                         minlength=n * lanes).reshape(n, lanes)
+    for b, ep in enumerate(episodes):
+        ep._top_up_traffic(counts[b])
 
 
 def _by_episode(slots: np.ndarray, cap: int, n: int) -> list[tuple[int, np.ndarray]]:
