@@ -1,4 +1,4 @@
-"""grdf.rl: the simulator as a Gymnasium environment (observation, reward, env).
+"""grdf.rl: the simulator as a Gymnasium environment (observation, reward, env, vector env).
 
 Importing the package registers ``grdf/Platoon-v0`` with Gymnasium, so
 ``gymnasium.make("grdf/Platoon-v0", config=PlatoonEnvConfig(...))`` works.
@@ -9,6 +9,7 @@ import gymnasium
 from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig
 from grdf.rl.observation import FEATURES, ObservationParams
 from grdf.rl.reward import RewardParams, RewardTerms, platoon_reward
+from grdf.rl.vector import PlatoonVectorEnv
 
 ENV_ID = "grdf/Platoon-v0"
 if ENV_ID not in gymnasium.registry:
@@ -20,6 +21,7 @@ __all__ = [
     "ObservationParams",
     "PlatoonEnv",
     "PlatoonEnvConfig",
+    "PlatoonVectorEnv",
     "RewardParams",
     "RewardTerms",
     "platoon_reward",

@@ -87,6 +87,89 @@ def references_for(targets: np.ndarray, platoon: np.ndarray) -> np.ndarray:
     return ref
 
 
+class PlatoonDriver:
+    """The agent's side of one episode: turns actions into CAV commands for every
+    simulation step of a decision period, then observes and scores the result.
+    :class:`PlatoonEnv` drives one simulator with it, :class:`grdf.rl.vector.PlatoonVectorEnv`
+    one per episode of a batch."""
+
+    def __init__(self, config: PlatoonEnvConfig, sim_config: SimConfig) -> None:
+        self.config = config
+        self.sim_config = sim_config
+        self.controller = ExecutionController()
+        self.inp: ControlInput | None = None
+        self.kin: Kinematics | None = None
+        n = sim_config.platoon.size
+        self.targets = np.zeros(n, dtype=np.int64)
+        self._held = (np.zeros(n), np.zeros(n))
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """Start an episode at ``inp``."""
+        self.controller.reset(inp, rng)
+        self.targets = inp.lane[inp.platoon].astype(np.int64)
+        self.inp = inp
+        self.kin = Kinematics(inp)
+
+    def begin(self, action: Any) -> None:
+        """Take the action of a decision period."""
+        inp = self.current()
+        pl = inp.platoon
+        if self.config.action_type == "lanes":
+            act = np.asarray(action, dtype=np.int64).reshape(pl.size)
+            self.targets = lane_targets(act, inp.lane[pl], self.targets, inp.lanes_count)
+            self.controller.set_decisions(self.targets, references_for(self.targets, pl))
+        else:
+            a = np.clip(np.asarray(action, dtype=float).reshape(pl.size, 2), -1.0, 1.0)
+            p = self.sim_config.platoon
+            accel = np.where(a[:, 0] >= 0, a[:, 0] * p.max_accel, a[:, 0] * p.max_decel)
+            self._held = (accel, a[:, 1] * p.max_steering)
+
+    def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Acceleration, steering and target lane of every CAV for the next simulation step."""
+        if self.config.action_type == "lanes":
+            accel, steer = self.controller.act(self.current())
+            return accel, steer, self.targets
+        return self._held[0], self._held[1], None
+
+    def observe(self, inp: ControlInput, steps: int, rng: np.random.Generator) -> np.ndarray:
+        """Move to ``inp`` (``steps`` simulation steps later) and observe it."""
+        self.inp = inp
+        kin = self._kinematics()
+        kin.update(inp, steps)
+        return observe(inp, kin, self.config.observation, rng)
+
+    def first_observation(self, rng: np.random.Generator) -> np.ndarray:
+        """The observation at the start of the episode."""
+        return observe(self.current(), self._kinematics(), self.config.observation, rng)
+
+    def score(self, collided: bool, ended: bool) -> tuple[float, bool, bool, dict[str, Any]]:
+        """Reward, terminated, truncated and info of the period just simulated."""
+        terms = platoon_reward(self.current(), collided, self.config.reward)
+        terminated = bool(collided)
+        truncated = bool(not terminated and ended)
+        return terms.total, terminated, truncated, self.info(terms)
+
+    def info(self, terms: Any = None) -> dict[str, Any]:
+        """Time, crash flag, target lanes and (after a step) the reward's parts."""
+        inp = self.current()
+        info: dict[str, Any] = {"time": inp.time, "platoon_crashed": bool(
+            np.any(inp.crashed[inp.platoon])), "target_lanes": self.targets.copy()}
+        if terms is not None:
+            info["reward_terms"] = terms._asdict()
+        return info
+
+    def current(self) -> ControlInput:
+        """The episode's latest input (after ``reset``)."""
+        if self.inp is None:
+            raise RuntimeError("call reset() before step()")
+        return self.inp
+
+    def _kinematics(self) -> Kinematics:
+        if self.kin is None:
+            raise RuntimeError("call reset() before step()")
+        return self.kin
+
+
 class PlatoonEnv(gymnasium.Env):
     """Gymnasium environment of one platoon in a grdf scenario (see the module doc)."""
 
@@ -106,68 +189,50 @@ class PlatoonEnv(gymnasium.Env):
             self.action_space: spaces.Space = spaces.MultiDiscrete([3] * n)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (n, 2), np.float32)
-        self.controller = ExecutionController()
-        self._inp: ControlInput | None = None
-        self._kin: Kinematics | None = None
-        self._targets = np.zeros(n, dtype=np.int64)
+        self.driver = PlatoonDriver(self.config, self.sim.config)
+
+    @property
+    def controller(self) -> ExecutionController:
+        """The execution layer that drives the CAVs in ``"lanes"`` mode."""
+        return self.driver.controller
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``seed`` seeds ``np_random``, which draws the traffic."""
         super().reset(seed=seed)
-        inp = self.sim.reset(self.np_random)
-        self.controller.reset(inp, self.np_random)
-        self._targets = inp.lane[inp.platoon].astype(np.int64)
-        self._inp = inp
-        self._kin = Kinematics(inp)
-        return self._observation(), self._info(None)
+        self.driver.reset(self.sim.reset(self.np_random), self.np_random)
+        return self.driver.first_observation(self.np_random), self.driver.info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply ``action`` for one decision period."""
-        if self._inp is None or self._kin is None:
-            raise RuntimeError("call reset() before step()")
-        cfg, sim = self.config, self.sim
-        inp = self._inp
-        pl = inp.platoon
-        if cfg.action_type == "lanes":
-            act = np.asarray(action, dtype=np.int64).reshape(pl.size)
-            self._targets = lane_targets(act, inp.lane[pl], self._targets, inp.lanes_count)
-            self.controller.set_decisions(self._targets, references_for(self._targets, pl))
-        else:
-            a = np.clip(np.asarray(action, dtype=float).reshape(pl.size, 2), -1.0, 1.0)
-            p = sim.config.platoon
-            accel = np.where(a[:, 0] >= 0, a[:, 0] * p.max_accel, a[:, 0] * p.max_decel)
-            steer = a[:, 1] * p.max_steering
+        sim, driver = self.sim, self.driver
+        driver.begin(action)
         collided, steps = False, 0
-        for _ in range(cfg.decision_period):
-            if cfg.action_type == "lanes":
-                accel, steer = self.controller.act(inp)
-                info = sim.step(accel, steer, self._targets)
-            else:
-                info = sim.step(accel, steer)
-            inp = sim.control_input()
+        inp = driver.inp
+        for _ in range(self.config.decision_period):
+            step = sim.step(*driver.commands())
+            driver.inp = inp = sim.control_input()
             steps += 1
-            collided |= info.platoon_collision
+            collided |= step.platoon_collision
             if collided or sim.step_count >= sim.config.steps:
                 break
-        self._inp = inp
-        self._kin.update(inp, steps)
-        terms = platoon_reward(inp, collided, cfg.reward)
-        terminated = bool(collided)
-        truncated = bool(not terminated and sim.step_count >= sim.config.steps)
-        return self._observation(), terms.total, terminated, truncated, self._info(terms)
+        assert inp is not None  # begin() has checked that the episode was reset
+        obs = driver.observe(inp, steps, self.np_random)
+        reward, terminated, truncated, info = driver.score(
+            collided, sim.step_count >= sim.config.steps)
+        return obs, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """An RGB top-down picture of the road around the platoon (``rgb_array`` mode)."""
-        if self.render_mode != "rgb_array" or self._inp is None:
+        if self.render_mode != "rgb_array" or self.driver.inp is None:
             return None
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         from grdf.viz.snapshot import draw_frame
 
-        inp, road = self._inp, self.sim.config.road
+        inp, road = self.driver.inp, self.sim.config.road
         fig = Figure(figsize=(8, 0.45 * (road.lanes_count + road.ramp) + 0.8), dpi=100)
         canvas = FigureCanvasAgg(fig)
         ax = fig.add_subplot(1, 1, 1)
@@ -178,17 +243,3 @@ class PlatoonEnv(gymnasium.Env):
                    inp.rear_overhang)
         canvas.draw()
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
-
-    # -------------------------------------------------------------- helpers
-    def _observation(self) -> np.ndarray:
-        if self._inp is None or self._kin is None:
-            raise RuntimeError("call reset() before step()")
-        return observe(self._inp, self._kin, self.config.observation, self.np_random)
-
-    def _info(self, terms: Any) -> dict[str, Any]:
-        sim = self.sim
-        info: dict[str, Any] = {"time": sim.time, "platoon_crashed": sim.platoon_crashed,
-                                "target_lanes": self._targets.copy()}
-        if terms is not None:
-            info["reward_terms"] = terms._asdict()
-        return info

@@ -47,14 +47,14 @@ class SimulatorBatch:
             for b in range(self.size)
         ]
 
-    def reset(self, seeds: Sequence[int | None]) -> list[ControlInput]:
+    def reset(self, seeds: Sequence[int | np.random.Generator | None]) -> list[ControlInput]:
         """Reset every episode, episode ``b`` from ``seeds[b]``; their first inputs."""
         if len(seeds) != self.size:
             raise ConfigError("seeds", f"{len(seeds)} seeds",
                               f"exactly {self.size} (one per episode)")
         return [ep.reset(s) for ep, s in zip(self.episodes, seeds)]
 
-    def reset_episode(self, b: int, seed: int | None) -> ControlInput:
+    def reset_episode(self, b: int, seed: int | np.random.Generator | None) -> ControlInput:
         """Start a new episode in place of episode ``b`` (the others go on)."""
         return self.episodes[b].reset(seed)
 
