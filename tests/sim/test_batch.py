@@ -100,3 +100,14 @@ def test_grouped_queries_equal_per_group_queries(n: int, groups: int, seed: int)
         np.testing.assert_array_equal(i_all[mine], i + g * n)
         np.testing.assert_array_equal(j_all[mine], j + g * n)
         assert np.all(j_all[mine] // n == g)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.lists(st.integers(0, 10_000), min_size=1, max_size=4),
+       st.sampled_from(["cut-in", "hard-brake", "free"]))
+def test_any_batch_of_seeds_equals_its_lone_runs(seeds: list[int], scenario: str) -> None:
+    cfg = scenario_config(scenario, duration=3.0)
+    logs = run_batch(SimulatorBatch(cfg, len(seeds)), [ReferenceController() for _ in seeds],
+                     seeds)
+    for seed, log in zip(seeds, logs):
+        assert log.digest() == run_episode(Simulator(cfg), ReferenceController(), seed).digest()
