@@ -330,14 +330,15 @@ def step_episodes(
     starters = hdv_commands(v, road, group)
     for b, local in _by_episode(starters, cap, len(episodes)):
         episodes[b]._cut_in_events(local, events[b])
-    # --- CAV commands
-    for b, (ep, (acc, steer, target)) in enumerate(zip(episodes, commands)):
-        pl = b * cap + ep.platoon
-        v.accel[pl] = clamp(np.asarray(acc, dtype=float), -pcfg.max_decel, pcfg.max_accel)
-        v.steering[pl] = clamp(np.asarray(steer, dtype=float), -pcfg.max_steering,
-                               pcfg.max_steering)
+    # --- CAV commands, all episodes at once
+    pl = np.concatenate([b * cap + ep.platoon for b, ep in enumerate(episodes)])
+    acc = np.concatenate([np.asarray(c[0], dtype=float).reshape(-1) for c in commands])
+    steer = np.concatenate([np.asarray(c[1], dtype=float).reshape(-1) for c in commands])
+    v.accel[pl] = clamp(acc, -pcfg.max_decel, pcfg.max_accel)
+    v.steering[pl] = clamp(steer, -pcfg.max_steering, pcfg.max_steering)
+    for b, (ep, (_, _, target)) in enumerate(zip(episodes, commands)):
         if target is not None:
-            v.target_lane[pl] = np.asarray(target, dtype=np.int64)
+            v.target_lane[b * cap + ep.platoon] = np.asarray(target, dtype=np.int64)
     # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
     v.accel[:] = np.where(v.crashed, -v.speed, np.where(v.active, v.accel, 0.0))
     v.steering[:] = np.where(v.crashed | ~v.active, 0.0, v.steering)
