@@ -20,6 +20,15 @@ EMPTY_SLOT_DEFAULTS = {
 }
 
 
+_BOOL_FIELDS = ("active", "crashed", "ramp")
+_INT_FIELDS = ("kind", "vid", "lane", "target_lane", "style")
+
+
+def _dtype(name: str) -> type:
+    """Array dtype of a VehicleArrays field."""
+    return bool if name in _BOOL_FIELDS else np.int64 if name in _INT_FIELDS else np.float64
+
+
 @dataclass
 class VehicleArrays:
     """All vehicles of the simulation; slot ``i`` is in use when ``active[i]``."""
@@ -63,26 +72,16 @@ class VehicleArrays:
     @classmethod
     def empty(cls, capacity: int) -> VehicleArrays:
         """``capacity`` inactive slots."""
-        kw = {}
-        for f in fields(cls):
-            if f.name in ("active", "crashed", "ramp"):
-                kw[f.name] = np.zeros(capacity, dtype=bool)
-            elif f.name in ("kind", "vid", "lane", "target_lane", "style"):
-                kw[f.name] = np.zeros(capacity, dtype=np.int64)
-            else:
-                kw[f.name] = np.full(capacity, EMPTY_SLOT_DEFAULTS.get(f.name, 0.0))
-        return cls(**kw)
+        kw: dict[str, np.ndarray] = {f.name: np.empty(capacity, dtype=_dtype(f.name))
+                                     for f in fields(cls)}
+        v = cls(**kw)
+        v.clear()
+        return v
 
     def clear(self) -> None:
         """Make every slot empty again, in place (views into a batch stay views)."""
         for f in fields(self):
-            arr = getattr(self, f.name)
-            if f.name in ("active", "crashed", "ramp"):
-                arr[:] = False
-            elif f.name in ("kind", "vid", "lane", "target_lane", "style"):
-                arr[:] = 0
-            else:
-                arr[:] = EMPTY_SLOT_DEFAULTS.get(f.name, 0.0)
+            getattr(self, f.name)[:] = EMPTY_SLOT_DEFAULTS.get(f.name, 0)
 
     def block(self, start: int, stop: int) -> VehicleArrays:
         """Slots ``start:stop`` as views: writing to the block writes to these arrays."""
