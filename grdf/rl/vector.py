@@ -82,20 +82,11 @@ class PlatoonVectorEnv(VectorEnv):
         collided = np.zeros(n, dtype=bool)
         ended = np.zeros(n, dtype=bool)  # reached the episode's duration
         steps = np.zeros(n, dtype=np.int64)
-        npl = self.batch.config.platoon.size
-        accel, steer = np.zeros((n, npl)), np.zeros((n, npl))
-        target = np.zeros((n, npl), dtype=np.int64)
         for _ in range(period):
             if not running.any():
                 break
-            for b, ep in enumerate(self.batch.episodes):
-                target[b] = ep.v.target_lane[ep.platoon]
-                if running[b]:
-                    a, s_, t = self.drivers[b].commands()
-                    accel[b], steer[b] = a, s_
-                    if t is not None:
-                        target[b] = t
-            infos = self.batch.step(accel, steer, target)
+            infos = self.batch.step_driven(
+                [d.commands() if live_b else None for d, live_b in zip(self.drivers, running)])
             inputs = self.batch.control_inputs()
             for k in np.flatnonzero(running).tolist():
                 self.drivers[k].inp = inputs[k]

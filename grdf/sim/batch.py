@@ -22,7 +22,7 @@ import numpy as np
 from grdf.errors import ConfigError
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
-from grdf.sim.simulator import Simulator, StepInfo, step_episodes
+from grdf.sim.simulator import Commands, Simulator, StepInfo, step_episodes
 from grdf.sim.state import VehicleArrays
 
 
@@ -74,6 +74,13 @@ class SimulatorBatch:
         steer = np.asarray(cav_steering, dtype=float).reshape(self.size, n)
         target = (None if cav_target_lane is None
                   else np.asarray(cav_target_lane, dtype=np.int64).reshape(self.size, n))
-        commands = [(accel[b], steer[b], None if target is None else target[b])
-                    for b in range(self.size)]
-        return step_episodes(self.v, self.prev_lane, self.group, self.episodes, commands)
+        return self.step_driven([(accel[b], steer[b], None if target is None else target[b])
+                                 for b in range(self.size)])
+
+    def step_driven(self, commands: Sequence[Commands | None]) -> list[StepInfo]:
+        """Advance every episode one step with its own (acceleration, steering, target
+        lanes or None) commands; None for an episode nobody drives any more (it has
+        ended): its CAVs get zero commands and keep their target lanes."""
+        idle = np.zeros(self.config.platoon.size)
+        return step_episodes(self.v, self.prev_lane, self.group, self.episodes,
+                             [(idle, idle, None) if c is None else c for c in commands])

@@ -12,7 +12,7 @@ import numpy as np
 from grdf.errors import ConfigError
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.interface import PlatoonController
-from grdf.sim.simulator import Event, Simulator
+from grdf.sim.simulator import Commands, Event, Simulator
 
 RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lane", "target_lane",
             "crashed")
@@ -119,18 +119,15 @@ def run_batch(
     steps = batch.config.steps if max_steps is None else max_steps
     recs = [_Recorder(ep, record) for ep in batch.episodes]
     running = [True] * batch.size
-    n = batch.config.platoon.size
-    accel, steer = np.zeros((batch.size, n)), np.zeros((batch.size, n))
-    target = np.zeros((batch.size, n), dtype=np.int64)
     for _ in range(steps):
-        for b, (ep, ctl, inp) in enumerate(zip(batch.episodes, controllers, inputs)):
-            target[b] = ep.v.target_lane[ep.platoon]
-            if running[b]:
-                accel[b], steer[b] = ctl.act(inp)
-                lanes = getattr(ctl, "target_lanes", None)
-                if lanes is not None:
-                    target[b] = lanes
-        infos = batch.step(accel, steer, target)
+        commands: list[Commands | None] = []
+        for ctl, inp, live in zip(controllers, inputs, running):
+            if live:
+                accel, steer = ctl.act(inp)
+                commands.append((accel, steer, getattr(ctl, "target_lanes", None)))
+            else:
+                commands.append(None)
+        infos = batch.step_driven(commands)
         inputs = batch.control_inputs()
         for b, (ep, info) in enumerate(zip(batch.episodes, infos)):
             if not running[b]:
