@@ -44,6 +44,12 @@ class ObservationParams:
         check_range("speed_noise", self.speed_noise, 0.0, 10.0)
 
 
+def velocities(inp: ControlInput, idx: np.ndarray | slice = slice(None)) -> np.ndarray:
+    """(vx, vy) [m/s] of the vehicles ``idx`` in the road frame, shape (n, 2)."""
+    h = inp.heading[idx]
+    return np.stack([inp.speed[idx] * np.cos(h), inp.speed[idx] * np.sin(h)], 1)
+
+
 class Kinematics:
     """Velocities, accelerations and jerks of every vehicle slot by finite differences."""
 
@@ -58,7 +64,7 @@ class Kinematics:
     def update(self, inp: ControlInput, steps: int = 1) -> None:
         """Advance to ``inp``, ``steps`` simulation steps after the last update.  A slot
         whose vehicle id changed (a new vehicle) starts with zero acceleration and jerk."""
-        vel = np.stack([inp.speed * np.cos(inp.heading), inp.speed * np.sin(inp.heading)], 1)
+        vel = velocities(inp)
         vid = np.zeros(inp.x.size, dtype=np.int64) if inp.vid is None else inp.vid
         h = steps * self.dt
         same = (vid == self.vid) & inp.active

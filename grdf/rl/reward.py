@@ -20,6 +20,7 @@ import numpy as np
 
 from grdf.errors import check_range
 from grdf.risk.field import RiskFieldParams, platoon_risk
+from grdf.rl.observation import velocities
 from grdf.sim.interface import ControlInput
 
 
@@ -70,11 +71,6 @@ def _points(x: np.ndarray, y: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.stack([x[idx], y[idx]], 1)
 
 
-def _velocities(inp: ControlInput, idx: np.ndarray) -> np.ndarray:
-    h = inp.heading[idx]
-    return np.stack([inp.speed[idx] * np.cos(h), inp.speed[idx] * np.sin(h)], 1)
-
-
 def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams) -> RewardTerms:
     """R = ws Rs + we Re + wd Rd for the platoon in ``inp``; ``collided``: a platoon
     vehicle collided in this step."""
@@ -82,8 +78,8 @@ def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams) -> R
     pl = np.asarray(inp.platoon)
     others = np.flatnonzero(inp.active)
     others = others[~np.isin(others, pl)]
-    r_ris = platoon_risk(_points(inp.x, inp.y, pl), _velocities(inp, pl),
-                         _points(inp.x, inp.y, others), _velocities(inp, others), p.risk)
+    r_ris = platoon_risk(_points(inp.x, inp.y, pl), velocities(inp, pl),
+                         _points(inp.x, inp.y, others), velocities(inp, others), p.risk)
     safety = p.w_collision * (-1.0 if collided else 0.0) - p.w_risk * r_ris
     efficiency = float(np.mean(inp.speed[pl])) / p.v_max
     e_s, e_l, e_v = formation_errors(inp, p.d_target)
