@@ -9,13 +9,18 @@ execution layer (:mod:`grdf.control.platoon`) and the baselines.
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 
-class ControlInput(NamedTuple):
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ControlInput:
     """Snapshot of the road handed to a platoon controller each step.
+
+    Built with keyword arguments only, so that a new field cannot silently shift the others;
+    a modified copy is ``dataclasses.replace(inp, field=value)``.
 
     Arrays are indexed by vehicle (all vehicles on the road, HDVs and CAVs);
     ``platoon`` lists the indices of the platoon's CAVs, front (leader) first.

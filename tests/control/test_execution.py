@@ -35,10 +35,12 @@ class World:
         n = self.x.size
         lane = np.clip(np.rint(self.y / LW), 0, 2).astype(int)
         return ControlInput(
-            self.step * DT, self.step, DT, self.x.copy(), self.y.copy(), self.psi.copy(),
-            self.v.copy(), self.a.copy(), self.delta.copy(), np.full(n, 5.0), np.full(n, 2.0),
-            lane, lane, np.ones(n, bool), np.zeros(n, bool), self.platoon, 3, LW, 1.0, 3.0,
-        )  # fmt: skip
+            time=self.step * DT, step=self.step, dt=DT, x=self.x.copy(), y=self.y.copy(),
+            heading=self.psi.copy(), speed=self.v.copy(), accel=self.a.copy(),
+            steering=self.delta.copy(), length=np.full(n, 5.0), width=np.full(n, 2.0),
+            lane=lane, target_lane=lane, active=np.ones(n, bool), crashed=np.zeros(n, bool),
+            platoon=self.platoon, lanes_count=3, lane_width=LW, rear_overhang=1.0, wheelbase=3.0,
+        )
 
     def advance(self, a: np.ndarray, delta: np.ndarray) -> None:
         """Apply the commands and step everyone with the bicycle model."""

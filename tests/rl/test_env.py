@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium
 import numpy as np
 import pytest
@@ -93,7 +95,7 @@ def test_finite_differences_give_acceleration_and_jerk() -> None:
     # A reused slot (new vehicle id) starts from zero.
     vid = inp.vid.copy()
     vid[lead] += 1000
-    kin.update(inp._replace(vid=vid))
+    kin.update(dataclasses.replace(inp, vid=vid))
     assert kin.acc[lead, 0] == 0.0
 
 
