@@ -98,6 +98,7 @@ from grdf.planning.types import (
     DEFAULT_PARAMS,
     EPS,
     Decision,
+    FollowTarget,
     FrenetState,
     LatticeParams,
     PlanResult,
@@ -221,6 +222,98 @@ class _EndStates(NamedTuple):
     # longest horizon (NaN: no leader)
 
 
+def _velocity_keeping_ends(
+    state: FrenetState, decision: Decision, h_idx: np.ndarray, p: LatticeParams
+) -> np.ndarray:
+    """End speeds (H, Q) of the velocity-keeping quartics: around the reference, the
+    current speed, a stop and, per horizon, the strongest reachable speed change."""
+    n_h = h_idx.size
+    v0 = min(max(state.s_d, 0.0), p.max_speed)
+    v_end = {min(max(decision.ref_speed + o, 0.0), p.max_speed) for o in p.speed_offsets}
+    v_end.add(v0)
+    if p.include_stop:
+        v_end.add(0.0)
+    samples = sorted(v_end)
+    if p.reach_fraction <= 0.0:
+        return np.tile(np.array(samples), (n_h, 1))
+    # plus, per horizon, the strongest speed change within the limits when a sampled
+    # end speed is out of reach at the shortest one (so a CAV far from v_ref, e.g. at
+    # standstill, can always speed up or slow down towards it)
+    T = h_idx * p.dt
+    t_min = float(T.min())
+    up = v0 + p.reach_fraction * p.max_accel * T
+    down = v0 - p.reach_fraction * p.max_decel * T
+    extra = []
+    if samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min:
+        extra.append(np.minimum(up, p.max_speed))
+    moving = [v for v in samples if v > 0.0]  # (the stop has its own candidates)
+    if moving and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min:
+        extra.append(np.maximum(down, 0.0))
+    vk_v = np.empty((n_h, len(samples) + len(extra)))
+    vk_v[:, : len(samples)] = samples
+    for i, e in enumerate(extra):
+        vk_v[:, len(samples) + i] = e
+    return vk_v
+
+
+_Ends = tuple[np.ndarray, np.ndarray, np.ndarray]  # quintic end (s1, v1, a1), each (H, columns)
+
+
+def _reference_follow_ends(
+    follow: FollowTarget, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, p: LatticeParams
+) -> _Ends:
+    """Quintic following of the reference vehicle (last prediction column): s_lead(T) - gap
+    (+ offsets), at its speed and acceleration."""
+    offs = np.asarray(p.follow_gap_offsets)[None, :]
+    return (pos[:, -1:] - follow.gap + offs, np.repeat(vel[:, -1:], offs.size, axis=1),
+            np.repeat(acc[:, -1:], offs.size, axis=1))  # fmt: skip
+
+
+def _lane_leader_ends(
+    state: FrenetState,
+    others: Surroundings,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    boxes: Boxes,
+    centres: np.ndarray,
+    p: LatticeParams,
+) -> tuple[list[_Ends], np.ndarray]:
+    """Quintic following of each lateral target lane's leader at a time-gap distance, and
+    that leader's speed at the longest horizon per lane (Z,) (NaN: no leader).
+
+    Lane leaders are the vehicles ahead whose predicted box enters the corridor of a
+    lateral target's lane at any time (vehicles in it and vehicles cutting into it); per
+    horizon the most constraining one is followed; lanes with the same leaders share one
+    column.
+    """
+    n, n_h = others.x.size, pos.shape[0]
+    lead_v = np.full(centres.size, np.nan)
+    ends: list[_Ends] = []
+    if not n:
+        return ends, lead_v
+    # a box drifts monotonically to its lane: the union of its lateral extents over the
+    # horizon is one interval, which must reach into the corridor of the centre
+    pad = 0.5 * p.ego_width + p.margin_lat
+    y_lo = (boxes.cy - boxes.hy).min(axis=0) - pad  # (N,)
+    y_hi = (boxes.cy + boxes.hy).max(axis=0) + pad
+    cand = (y_lo[None, :] < centres[:, None]) & (y_hi[None, :] > centres[:, None])
+    cand &= (others.x > state.s)[None, :]  # (Z, N)
+    s_end = pos[:, :n] - p.ego_length - p.obstacle_gap - p.obstacle_time_gap * vel[:, :n]
+    seen: list[np.ndarray] = []
+    hh = np.arange(n_h)
+    for z, row in enumerate(cand):  # (at most two lateral target lanes)
+        if not row.any():
+            continue
+        j = np.where(row[None, :], s_end, np.inf).argmin(axis=1)  # (H,)
+        lead_v[z] = vel[-1, j[-1]]
+        if any((j == q).all() for q in seen):
+            continue
+        seen.append(j)
+        ends.append((s_end[hh, j][:, None], vel[hh, j][:, None], acc[hh, j][:, None]))
+    return ends, lead_v
+
+
 def _longitudinal_targets(
     state: FrenetState,
     decision: Decision,
@@ -238,80 +331,22 @@ def _longitudinal_targets(
     predicted boxes; ``h_idx`` are the grid indices of the horizons.
     """
     n_h = h_idx.size
-    # velocity keeping (quartic): end speeds around the reference, the current speed, a stop
-    v0 = min(max(state.s_d, 0.0), p.max_speed)
-    v_end = {min(max(decision.ref_speed + o, 0.0), p.max_speed) for o in p.speed_offsets}
-    v_end.add(v0)
-    if p.include_stop:
-        v_end.add(0.0)
-    samples = sorted(v_end)
-    if p.reach_fraction > 0.0:
-        # plus, per horizon, the strongest speed change within the limits when a sampled
-        # end speed is out of reach at the shortest one (so a CAV far from v_ref, e.g. at
-        # standstill, can always speed up or slow down towards it)
-        T = h_idx * p.dt
-        t_min = float(T.min())
-        up = v0 + p.reach_fraction * p.max_accel * T
-        down = v0 - p.reach_fraction * p.max_decel * T
-        extra = []
-        if samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min:
-            extra.append(np.minimum(up, p.max_speed))
-        moving = [v for v in samples if v > 0.0]  # (the stop has its own candidates)
-        if moving and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min:
-            extra.append(np.maximum(down, 0.0))
-        vk_v = np.empty((n_h, len(samples) + len(extra)))
-        vk_v[:, : len(samples)] = samples
-        for i, e in enumerate(extra):
-            vk_v[:, len(samples) + i] = e
-    else:
-        vk_v = np.tile(np.array(samples), (n_h, 1))
+    vk_v = _velocity_keeping_ends(state, decision, h_idx, p)
     pos, vel, acc = (a[h_idx] for a in pred)  # (H, N [+1])
-    n = others.x.size
-    s1: list[np.ndarray] = []
-    v1: list[np.ndarray] = []
-    a1: list[np.ndarray] = []
-    lead_v = np.full(centres.size, np.nan)
+    ends: list[_Ends] = []
     if decision.follow is not None:
-        # quintic following of the reference vehicle: s_lead(T) - gap (+ offsets)
-        offs = np.asarray(p.follow_gap_offsets)[None, :]
-        s1.append(pos[:, n : n + 1] - decision.follow.gap + offs)
-        v1.append(np.repeat(vel[:, n : n + 1], offs.size, axis=1))
-        a1.append(np.repeat(acc[:, n : n + 1], offs.size, axis=1))
-    if n:
-        # lane leaders: vehicles ahead whose predicted box enters the corridor of a
-        # lateral target's lane at any time (vehicles in it and vehicles cutting into it);
-        # per horizon, follow the most constraining one at a time-gap distance
-        # a box drifts monotonically to its lane: the union of its lateral extents over the
-        # horizon is one interval, which must reach into the corridor of the centre
-        pad = 0.5 * p.ego_width + p.margin_lat
-        y_lo = (boxes.cy - boxes.hy).min(axis=0) - pad  # (N,)
-        y_hi = (boxes.cy + boxes.hy).max(axis=0) + pad
-        cand = (y_lo[None, :] < centres[:, None]) & (y_hi[None, :] > centres[:, None])
-        cand &= (others.x > state.s)[None, :]  # (Z, N)
-        s_end = pos[:, :n] - p.ego_length - p.obstacle_gap - p.obstacle_time_gap * vel[:, :n]
-        seen: list[np.ndarray] = []
-        hh = np.arange(n_h)
-        for z, row in enumerate(cand):  # (at most two lateral target lanes)
-            if not row.any():
-                continue
-            j = np.where(row[None, :], s_end, np.inf).argmin(axis=1)  # (H,)
-            lead_v[z] = vel[-1, j[-1]]
-            if any((j == q).all() for q in seen):
-                continue
-            seen.append(j)
-            s1.append(s_end[hh, j][:, None])
-            v1.append(vel[hh, j][:, None])
-            a1.append(acc[hh, j][:, None])
-    if decision.stop_s is not None:
-        s1.append(np.full((n_h, 1), float(decision.stop_s)))
-        v1.append(np.zeros((n_h, 1)))
-        a1.append(np.zeros((n_h, 1)))
-    if not s1:
+        ends.append(_reference_follow_ends(decision.follow, pos, vel, acc, p))
+    leaders, lead_v = _lane_leader_ends(state, others, pos, vel, acc, boxes, centres, p)
+    ends += leaders
+    if decision.stop_s is not None:  # a quintic stop at stop_s
+        ends.append((np.full((n_h, 1), float(decision.stop_s)), np.zeros((n_h, 1)),
+                     np.zeros((n_h, 1))))  # fmt: skip
+    if not ends:
         e = np.zeros((n_h, 0))
         return _EndStates(vk_v, e, e, e, lead_v)
-    if len(s1) == 1:
-        return _EndStates(vk_v, s1[0], v1[0], a1[0], lead_v)
-    s_c, v_c, a_c = (np.concatenate(e, axis=1) for e in (s1, v1, a1))
+    if len(ends) == 1:
+        return _EndStates(vk_v, *ends[0], lead_v)
+    s_c, v_c, a_c = (np.concatenate(col, axis=1) for col in zip(*ends))
     return _EndStates(vk_v, s_c, v_c, a_c, lead_v)
 
 
@@ -518,15 +553,39 @@ def road_ok(d: np.ndarray, d0: float, p: LatticeParams) -> np.ndarray:
     return (d.min(axis=1) >= min(lo, d0) - tol) & (d.max(axis=1) <= max(hi, d0) + tol)
 
 
-def plan(
-    state: FrenetState,
-    decision: Decision,
-    others: Surroundings,
-    params: LatticeParams | None = None,
-) -> PlanResult:
-    """Plan the cheapest feasible trajectory (or an emergency stop) for one vehicle."""
-    p = params if params is not None else DEFAULT_PARAMS
-    _check_inputs(state, decision, others)
+class _Setting(NamedTuple):
+    """What the candidates of one plan call are sampled for and checked against."""
+
+    centre: float  # [m] centre line of the current lane
+    centres: np.ndarray  # [m] (Z,) lateral target lines: target and current lane centres
+    lat_d: np.ndarray  # [m] (L,) lateral end positions (the centres plus offsets)
+    others: Surroundings  # the surrounding vehicles without the ego's followers
+    pred: tuple[np.ndarray, np.ndarray, np.ndarray]  # (pos, vel, acc) (K, N [+1] follow target)
+    boxes: Boxes  # predicted boxes of the others
+    ends: _EndStates  # longitudinal end states
+
+
+class _Rows(NamedTuple):
+    """Trajectory rows on the grid: lateral rows h * L + l first, then longitudinal rows
+    n_lat + h * M + m (quintics m < Q, then quartics), then any braking profiles."""
+
+    pos: np.ndarray  # [m] (R, K)
+    vel: np.ndarray  # [m/s] (R, K)
+    acc: np.ndarray  # [m/s^2] (R, K)
+    jerk2: np.ndarray  # [m^2/s^5] (R,) integral of the squared jerk
+    T: np.ndarray  # [s] (R,) horizon of each row
+    n_h: int  # horizons
+    n_l: int  # lateral rows per horizon
+    n_m: int  # longitudinal rows per horizon
+
+    @property
+    def n_lat(self) -> int:
+        """Number of lateral rows."""
+        return self.n_h * self.n_l
+
+
+def _start_states(state: FrenetState, p: LatticeParams) -> tuple[FrenetState, FrenetState]:
+    """(state the candidates start from, state the emergency trajectory starts from)."""
     if state.s_d + min(state.s_dd, 0.0) * p.dt <= 1e-3:
         # at (or, braking, within one grid step of) standstill a braking command no longer
         # decelerates the car: it stops and stays (no polynomial from (v0, a0 < 0) would
@@ -537,32 +596,39 @@ def plan(
         # (during or after an emergency stop) the candidates start within the ordinary
         # limits -- braking less than the car does, so conservatively
         state = state._replace(s_dd=min(max(state.s_dd, -p.max_decel), p.max_accel))
-    grid = _grid(tuple(p.horizons), float(p.dt))
-    t, T, h_grid = grid.t, grid.T, grid.h_idx  # h_grid: grid index of each horizon
+    return state, actual
+
+
+def _setting(
+    state: FrenetState, decision: Decision, others: Surroundings, g: _Grid, p: LatticeParams
+) -> _Setting:
+    """Lateral targets, predictions of the others and the longitudinal end states."""
     centre = round(state.d / p.lane_width) * p.lane_width
     centres = np.array(sorted({float(decision.target_d), centre}))
     lat_d = np.array(sorted({c + o for c in centres.tolist() for o in p.lateral_offsets}))
     others = drop_followers(state, others, p)
-    n_o = others.x.size
-    pred = _predict_all(others, decision, t)
-    boxes = predict_boxes(others, t, p, pred[0][:, :n_o])
-    ends = _longitudinal_targets(state, decision, others, pred, boxes, h_grid, centres, p)
+    pred = _predict_all(others, decision, g.t)
+    boxes = predict_boxes(others, g.t, p, pred[0][:, : others.x.size])
+    ends = _longitudinal_targets(state, decision, others, pred, boxes, g.h_idx, centres, p)
+    return _Setting(centre, centres, lat_d, others, pred, boxes, ends)
 
-    # --- all polynomials at once; rows: lateral (h, l), quintic lon (h, q), quartic lon (h, v)
-    n_h, n_l = T.size, lat_d.size
+
+def _sample_rows(state: FrenetState, st: _Setting, g: _Grid) -> tuple[_Rows, np.ndarray]:
+    """Werling's sampling: every lateral quintic and longitudinal quintic / quartic of every
+    horizon, evaluated at once; returns the rows and their jerk (R, K)."""
+    T, ends = g.T, st.ends
+    n_h, n_l = T.size, st.lat_d.size
     n_q, n_v = ends.s1.shape[1], ends.vk_v.shape[1]
     n_m = n_q + n_v
     n_lat = n_h * n_l
-    # rows: lateral h * L + l, then longitudinal n_lat + h * M + m (quintics m < Q, quartics)
     n_rows = n_lat + n_h * n_m
     coeffs = np.empty((n_rows, 6))
     rows_h = np.empty(n_rows, dtype=int)
     rows_h[:n_lat] = np.repeat(np.arange(n_h), n_l)
     rows_h[n_lat:] = np.repeat(np.arange(n_h), n_m)
     rows_T = T[rows_h]
-    T_lat = rows_T[:n_lat]
-    _quintic_into(coeffs[:n_lat], state.d, state.d_d, state.d_dd, np.tile(lat_d, n_h), 0.0,
-                  0.0, T_lat)  # fmt: skip
+    _quintic_into(coeffs[:n_lat], state.d, state.d_d, state.d_dd, np.tile(st.lat_d, n_h), 0.0,
+                  0.0, rows_T[:n_lat])  # fmt: skip
     lon = coeffs[n_lat:].reshape(n_h, n_m, 6)
     if n_q:
         q = np.empty((n_h * n_q, 6))
@@ -574,128 +640,231 @@ def plan(
     lon[:, n_q:] = qa.reshape(n_h, n_v, 6)
     # longitudinal rows continue past T at their end acceleration until they stop; lateral
     # rows end with d' = d'' = 0 and so continue at constant d
-    ep, evel, eacc, ejerk = _evaluate_rows(coeffs, rows_h, grid)
-    jerk2 = _jerk2(coeffs, rows_T)
-    lon_ok = dynamics_ok(evel[n_lat:], eacc[n_lat:], ejerk[n_lat:], p)
-    if decision.stop_s is not None:  # stop mode: the stop position is a virtual wall
-        lon_ok &= ep[n_lat:, -1] <= float(decision.stop_s) + p.tolerance
+    pos, vel, acc, jerk = _evaluate_rows(coeffs, rows_h, g)
+    rows = _Rows(pos, vel, acc, _jerk2(coeffs, rows_T), rows_T, n_h, n_l, n_m)
+    return rows, jerk
 
-    # --- candidates: lateral x longitudinal of the same horizon (H * L * M)
-    k = np.arange(n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
+
+def _longitudinal_ok(
+    rows: _Rows, jerk: np.ndarray, decision: Decision, p: LatticeParams
+) -> np.ndarray:
+    """Which longitudinal rows are within the dynamic limits (and, in stop mode, do not
+    pass the stop position, a virtual wall)."""
+    n_lat = rows.n_lat
+    ok = dynamics_ok(rows.vel[n_lat:], rows.acc[n_lat:], jerk[n_lat:], p)
+    if decision.stop_s is not None:
+        ok &= rows.pos[n_lat:, -1] <= float(decision.stop_s) + p.tolerance
+    return ok
+
+
+def _combinations(rows: _Rows, lon_ok: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Candidates: every lateral row with every admissible longitudinal row of the same
+    horizon, as row indices (li, mi); and the number of combinations (H * L * M)."""
+    n_l, n_m, n_lat = rows.n_l, rows.n_m, rows.n_lat
+    k = np.arange(rows.n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
     li = k // n_m  # lateral row h * L + l
     mi = n_lat + (k // (n_l * n_m)) * n_m + k % n_m  # longitudinal row
-    n_cand = li.size
     pre = np.flatnonzero(lon_ok[mi - n_lat])
-    li, mi = li[pre], mi[pre]
-    # lateral rows (nearly) without lateral motion pass the combined check whatever the
-    # longitudinal profile: |a_lat| <= (|s'| |d''| + |d'| |s''|) / v, v >= speed_floor
-    vd = np.abs(evel[:n_lat]).max(axis=1)
-    ad = np.abs(eacc[:n_lat]).max(axis=1)
+    return li[pre], mi[pre], int(k.size)
+
+
+def _calm_rows(rows: _Rows, p: LatticeParams) -> np.ndarray:
+    """Lateral rows (n_lat,) (nearly) without lateral motion: they pass the combined check
+    whatever the longitudinal profile, |a_lat| <= (|s'| |d''| + |d'| |s''|) / v, v >= floor."""
+    vd = np.abs(rows.vel[: rows.n_lat]).max(axis=1)
+    ad = np.abs(rows.acc[: rows.n_lat]).max(axis=1)
     fl = p.speed_floor
     cross = p.max_speed * ad + vd * max(p.max_accel, p.max_decel)
-    calm = (cross <= min(p.max_lat_accel * fl, p.max_curvature * fl**3)) & (
+    return (cross <= min(p.max_lat_accel * fl, p.max_curvature * fl**3)) & (
         vd <= math.tan(p.max_heading) * fl
     )
+
+
+def _keep_lateral_ok(
+    rows: _Rows, li: np.ndarray, mi: np.ndarray, calm: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates within the combined limits (lateral acceleration, curvature, heading)."""
     chk = np.flatnonzero(~calm[li])
     if chk.size:
-        bad = chk[~lateral_dynamics_ok(evel[mi[chk]], eacc[mi[chk]], evel[li[chk]],
-                                        eacc[li[chk]], p)]  # fmt: skip
+        v, a = rows.vel, rows.acc
+        bad = chk[~lateral_dynamics_ok(v[mi[chk]], a[mi[chk]], v[li[chk]], a[li[chk]], p)]
         if bad.size:
             ok = np.ones(li.size, dtype=bool)
             ok[bad] = False
             li, mi = li[ok], mi[ok]
-    # the body stays on the road (or, when it is already over an edge, goes no farther)
-    road = road_ok(ep[:n_lat], state.d, p)
+    return li, mi
+
+
+def _keep_on_road(
+    rows: _Rows, li: np.ndarray, mi: np.ndarray, d0: float, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates whose body stays on the road (or, already over an edge, goes no farther)."""
+    road = road_ok(rows.pos[: rows.n_lat], d0, p)
     if not road.all():
         ok = road[li]
         li, mi = li[ok], mi[ok]
-    n_ok = li.size
-    behind = starts_behind(state, others, p)
+    return li, mi
+
+
+def _check_context(
+    state: FrenetState, decision: Decision, st: _Setting, p: LatticeParams
+) -> _CheckContext:
+    """Boxes, vehicles starting behind and the exempt reference vehicle for the checks."""
+    others = st.others
     exempt = None
     if decision.follow is not None:  # the reference vehicle, recognised by its state
         f = decision.follow
         exempt = (np.abs(others.x - f.s) <= 1e-6) & (np.abs(others.vx - f.speed) <= 1e-6)
-    ctx = _CheckContext(boxes, behind, exempt, n_o == 0, p)
+    return _CheckContext(st.boxes, starts_behind(state, others, p), exempt, others.x.size == 0, p)
 
-    # --- cost without the collision terms (all >= 0 are added on top)
-    base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
+
+def _polynomial_costs(
+    rows: _Rows,
+    li: np.ndarray,
+    mi: np.ndarray,
+    state: FrenetState,
+    decision: Decision,
+    st: _Setting,
+    p: LatticeParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cost of the candidates without the collision terms (all >= 0, added on top), and which
+    follow the reference vehicle (the first len(follow_gap_offsets) quintic columns)."""
+    n_lat = rows.n_lat
+    base = _base_cost(rows.pos, rows.vel, rows.jerk2, rows.T, li, mi, decision, p)
     if p.w_overshoot > 0:
-        base = base + p.w_overshoot * overshoot(ep[:n_lat], state.d,
-                                                np.tile(lat_d, n_h))[li] ** 2
-    # the first len(follow_gap_offsets) quintic columns follow the reference vehicle
-    is_follow = np.zeros(n_ok, dtype=bool)
+        base = base + p.w_overshoot * overshoot(rows.pos[:n_lat], state.d,
+                                                np.tile(st.lat_d, rows.n_h))[li] ** 2  # fmt: skip
+    is_follow = np.zeros(li.size, dtype=bool)
     if decision.follow is not None:
-        s_ref_end = pred[0][-1, n_o] - decision.follow.gap
-        base = base + p.w_gap * (ep[mi, -1] - s_ref_end) ** 2
-        is_follow = (mi - n_lat) % n_m < len(p.follow_gap_offsets)
-    total, checked = _check_candidates(ep, evel, li, mi, base, is_follow, ctx)
-    free = np.isfinite(total)
-    n_feasible = int(free.sum())
-    n_collide = int(checked.sum()) - n_feasible
-    stage = "ok"
-    if n_feasible == 0:
-        # --- no polynomial is feasible: brake (jerk-limited, constant deceleration) for the
-        # vehicle ahead in the current lane (or a stop): to a stop and to its speed, at the
-        # fixed levels and the quickest profile (no hold: also a smooth stop from a crawl);
-        # keeping to the current lane, as the emergency trajectory does
-        v0 = max(state.s_d, 0.0)
-        v_lead = float(ends.lead_v[int(np.argmin(np.abs(centres - centre)))])
-        vt = np.array([0.0] if not 0.0 < v_lead < v0 - EPS else [0.0, v_lead])
-        vt = vt[vt < v0 - EPS]
-        lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
-        decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
-        v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
-        use = np.flatnonzero(np.isfinite(decel))
-        if use.size:
-            bpos, bvel, bacc, bj2, bvalid = brake_profiles(state, v_tgt[use], decel[use], t, p)
-            keep = np.flatnonzero(bvalid)
-            n_b = keep.size
-            n_cand += n_b
-            if n_b:
-                l_cur = n_lat - n_l + int(np.argmin(np.abs(lat_d - centre)))
-                r0 = ep.shape[0]  # braking rows after the polynomial ones
-                ep = np.concatenate([ep, bpos[keep]])
-                evel = np.concatenate([evel, bvel[keep]])
-                jerk2 = np.concatenate([jerk2, bj2[keep]])
-                rows_T = np.concatenate([rows_T, np.full(n_b, p.t_max)])
-                eacc = np.concatenate([eacc, bacc[keep]])
-                li = np.full(n_b, l_cur)
-                mi = r0 + np.arange(n_b)
-                if not calm[l_cur]:
-                    ok = lateral_dynamics_ok(evel[mi], eacc[mi], evel[li], eacc[li], p)
-                    li, mi = li[ok], mi[ok]
-                base = _base_cost(ep, evel, jerk2, rows_T, li, mi, decision, p)
-                total, checked = _check_candidates(ep, evel, li, mi, base,
-                                                   np.zeros(li.size, dtype=bool), ctx)  # fmt: skip
-                free = np.isfinite(total)
-                n_feasible = int(free.sum())
-                n_collide += li.size - n_feasible
-                is_follow = np.zeros(li.size, dtype=bool)
-                stage = "ok (braking)"
-    if n_feasible == 0:
-        pos, vel, acc, d, d_d, d_dd = emergency_trajectory(actual, t, p)
-        reason = (
-            f"no feasible candidate: {n_cand - n_collide} of {n_cand} break the dynamic "
-            f"limits, {n_collide} collide"
-        )
-        return PlanResult(
-            t, pos, vel, acc, d, d_d, d_dd, float("inf"), True, reason, n_cand, 0, False
-        )
-    follow_ok = bool(np.any(free & is_follow))
-    best = int(np.argmin(total))
-    lb, mb = li[best], mi[best]
-    return PlanResult(
-        t,
-        ep[mb],
-        evel[mb],
-        eacc[mb],
-        ep[lb],
-        evel[lb],
-        eacc[lb],
-        float(total[best]),
-        False,
-        stage,
-        n_cand,
-        n_feasible,
-        follow_ok,
+        s_ref_end = st.pred[0][-1, st.others.x.size] - decision.follow.gap
+        base = base + p.w_gap * (rows.pos[mi, -1] - s_ref_end) ** 2
+        is_follow = (mi - n_lat) % rows.n_m < len(p.follow_gap_offsets)
+    return base, is_follow
+
+
+def _braking_profiles(
+    state: FrenetState, st: _Setting, t: np.ndarray, p: LatticeParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Jerk-limited constant-deceleration profiles (pos, vel, acc (B, K), jerk2 (B,)) for the
+    vehicle ahead in the current lane (or a stop): to a stop and to its speed, at the fixed
+    levels and the quickest profile (no hold: also a smooth stop from a crawl)."""
+    v0 = max(state.s_d, 0.0)
+    v_lead = float(st.ends.lead_v[int(np.argmin(np.abs(st.centres - st.centre)))])
+    vt = np.array([0.0] if not 0.0 < v_lead < v0 - EPS else [0.0, v_lead])
+    vt = vt[vt < v0 - EPS]
+    lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
+    decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
+    v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
+    use = np.flatnonzero(np.isfinite(decel))
+    if not use.size:
+        e = np.zeros((0, t.size))
+        return e, e, e, np.zeros(0)
+    bpos, bvel, bacc, bj2, bvalid = brake_profiles(state, v_tgt[use], decel[use], t, p)
+    keep = np.flatnonzero(bvalid)
+    return bpos[keep], bvel[keep], bacc[keep], bj2[keep]
+
+
+def _with_braking_rows(
+    rows: _Rows, braking: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], p: LatticeParams
+) -> _Rows:
+    """The rows with the braking profiles appended (horizon: the longest)."""
+    bpos, bvel, bacc, bj2 = braking
+    return rows._replace(
+        pos=np.concatenate([rows.pos, bpos]), vel=np.concatenate([rows.vel, bvel]),
+        acc=np.concatenate([rows.acc, bacc]), jerk2=np.concatenate([rows.jerk2, bj2]),
+        T=np.concatenate([rows.T, np.full(bpos.shape[0], p.t_max)]),
+    )  # fmt: skip
+
+
+class _Checked(NamedTuple):
+    """Checked candidates (li, mi) of one stage, their total cost and the tallies."""
+
+    rows: _Rows
+    li: np.ndarray
+    mi: np.ndarray
+    total: np.ndarray  # (C,) inf: collides or unchecked
+    is_follow: np.ndarray  # (C,) follows the reference vehicle
+    n_cand: int  # candidates generated so far
+    n_feasible: int
+    n_collide: int  # collision-checked and colliding so far
+    stage: str
+
+
+def _braking_stage(
+    prev: _Checked, state: FrenetState, decision: Decision, st: _Setting, calm: np.ndarray,
+    ctx: _CheckContext, t: np.ndarray, p: LatticeParams,
+) -> _Checked:  # fmt: skip
+    """No polynomial is feasible: brake for the vehicle ahead, keeping to the current lane
+    (as the emergency trajectory does)."""
+    braking = _braking_profiles(state, st, t, p)
+    n_b = braking[0].shape[0]
+    if not n_b:
+        return prev
+    rows = _with_braking_rows(prev.rows, braking, p)
+    l_cur = prev.rows.n_lat - rows.n_l + int(np.argmin(np.abs(st.lat_d - st.centre)))
+    li = np.full(n_b, l_cur)
+    mi = prev.rows.pos.shape[0] + np.arange(n_b)  # braking rows after the polynomial ones
+    if not calm[l_cur]:
+        ok = lateral_dynamics_ok(rows.vel[mi], rows.acc[mi], rows.vel[li], rows.acc[li], p)
+        li, mi = li[ok], mi[ok]
+    base = _base_cost(rows.pos, rows.vel, rows.jerk2, rows.T, li, mi, decision, p)
+    total, _ = _check_candidates(rows.pos, rows.vel, li, mi, base,
+                                 np.zeros(li.size, dtype=bool), ctx)  # fmt: skip
+    n_feasible = int(np.isfinite(total).sum())
+    return _Checked(rows, li, mi, total, np.zeros(li.size, dtype=bool), prev.n_cand + n_b,
+                    n_feasible, prev.n_collide + li.size - n_feasible, "ok (braking)")  # fmt: skip
+
+
+def _emergency_result(actual: FrenetState, res: _Checked, t: np.ndarray,
+                      p: LatticeParams) -> PlanResult:  # fmt: skip
+    """The explicit emergency stop in the current lane, flagged, with why nothing was feasible."""
+    pos, vel, acc, d, d_d, d_dd = emergency_trajectory(actual, t, p)
+    reason = (
+        f"no feasible candidate: {res.n_cand - res.n_collide} of {res.n_cand} break the dynamic "
+        f"limits, {res.n_collide} collide"
     )
+    return PlanResult(t, pos, vel, acc, d, d_d, d_dd, float("inf"), True, reason, res.n_cand, 0,
+                      False)  # fmt: skip
+
+
+def _cheapest(res: _Checked, t: np.ndarray) -> PlanResult:
+    """The cheapest feasible candidate as the plan."""
+    follow_ok = bool(np.any(np.isfinite(res.total) & res.is_follow))
+    best = int(np.argmin(res.total))
+    lb, mb = res.li[best], res.mi[best]
+    r = res.rows
+    return PlanResult(t, r.pos[mb], r.vel[mb], r.acc[mb], r.pos[lb], r.vel[lb], r.acc[lb],
+                      float(res.total[best]), False, res.stage, res.n_cand, res.n_feasible,
+                      follow_ok)  # fmt: skip
+
+
+def plan(
+    state: FrenetState,
+    decision: Decision,
+    others: Surroundings,
+    params: LatticeParams | None = None,
+) -> PlanResult:
+    """Plan the cheapest feasible trajectory (or an emergency stop) for one vehicle."""
+    p = params if params is not None else DEFAULT_PARAMS
+    _check_inputs(state, decision, others)
+    state, actual = _start_states(state, p)
+    grid = _grid(tuple(p.horizons), float(p.dt))
+    st = _setting(state, decision, others, grid, p)
+    # sampling, then the checks that need no other vehicle
+    rows, jerk = _sample_rows(state, st, grid)
+    li, mi, n_cand = _combinations(rows, _longitudinal_ok(rows, jerk, decision, p))
+    calm = _calm_rows(rows, p)
+    li, mi = _keep_lateral_ok(rows, li, mi, calm, p)
+    li, mi = _keep_on_road(rows, li, mi, state.d, p)
+    # cost, then the collision checks, cheapest first
+    ctx = _check_context(state, decision, st, p)
+    base, is_follow = _polynomial_costs(rows, li, mi, state, decision, st, p)
+    total, checked = _check_candidates(rows.pos, rows.vel, li, mi, base, is_follow, ctx)
+    n_feasible = int(np.isfinite(total).sum())
+    res = _Checked(rows, li, mi, total, is_follow, n_cand, n_feasible,
+                   int(checked.sum()) - n_feasible, "ok")  # fmt: skip
+    if res.n_feasible == 0:
+        res = _braking_stage(res, state, decision, st, calm, ctx, grid.t, p)
+    if res.n_feasible == 0:
+        return _emergency_result(actual, res, grid.t, p)
+    return _cheapest(res, grid.t)
