@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -163,6 +164,180 @@ def _lateral_edges(
     return a, b
 
 
+class _Window(NamedTuple):
+    """The platoon's stretch of road and the lane stride of the node sort key."""
+
+    lo: float  # [m] x of the window's rear end
+    hi: float  # [m] x of its front end
+    span: float  # [m] window length hi - lo
+    big: float  # [m] sort key = lane * big + (x - lo)
+
+
+class _Occupied(NamedTuple):
+    """Occupied nodes: the platoon vehicles, then the other vehicles inside the window."""
+
+    x: NDArray[np.float64]  # [m] (n_p + n_o,) exact positions
+    y: NDArray[np.float64]  # [m] (n_p + n_o,)
+    lane: NDArray[np.float64]  # (n_p + n_o,) lane index (as float, for the sort key)
+    others: NDArray[np.int64]  # (n_o,) index into others_* of each other occupied node
+    n_p: int  # platoon vehicles
+
+
+class _Nodes(NamedTuple):
+    """Nodes in (lane, x) order."""
+
+    key: NDArray[np.float64]  # (N,) sort key lane * big + (x - lo)
+    x: NDArray[np.float64]  # [m] (N,)
+    y: NDArray[np.float64]  # [m] (N,)
+    lane: NDArray[np.int64]  # (N,)
+    kind: NDArray[np.int8]  # (N,) NODE_FREE / NODE_PLATOON / NODE_OTHER
+    vehicle: NDArray[np.int64]  # (N,) platoon or other index, -1 for free nodes
+    occupied: NDArray[np.int64]  # (n_p + n_o,) node of every occupied position
+
+
+def _checked_inputs(
+    platoon_x: ArrayLike, platoon_y: ArrayLike, others_x: ArrayLike | None,
+    others_y: ArrayLike | None, lanes_count: int, lane_width: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(px, py, ox, oy) as float vectors, or ConfigError naming the bad field."""  # fmt: skip
+    check_range("lanes_count", lanes_count, 1, 8)
+    check_range("lane_width", lane_width, 0.0, None, low_open=True)
+    px, py = _as_vec("platoon_x", platoon_x), _as_vec("platoon_y", platoon_y)
+    if px.size < 1 or py.shape != px.shape:
+        raise ConfigError("platoon_y", py.shape, f"non-empty, same shape as platoon_x {px.shape}")
+    if not (np.isfinite(px).all() and np.isfinite(py).all()):
+        raise ConfigError("platoon_x", "non-finite", "finite positions")
+    ox, oy = _as_vec("others_x", others_x), _as_vec("others_y", others_y)
+    if oy.shape != ox.shape:
+        raise ConfigError("others_y", oy.shape, f"same shape as others_x {ox.shape}")
+    return px, py, ox, oy
+
+
+def _window(px: NDArray[np.float64], prm: PDIParams) -> _Window:
+    """[x_last - margin, x_leader + margin] and the key stride: keys of different lanes
+    differ by more than span + 10 d_n_max, same-lane keys by at most span."""
+    lo = float(px.min()) - prm.margin
+    hi = float(px.max()) + prm.margin
+    span = hi - lo
+    return _Window(lo, hi, span, 2.0 * span + 10.0 * prm.d_n_max + 1.0)
+
+
+def _occupied(
+    px: NDArray[np.float64], py: NDArray[np.float64], ox: NDArray[np.float64],
+    oy: NDArray[np.float64], lanes_count: int, lane_width: float, win: _Window,
+) -> _Occupied:
+    """Platoon vehicles (lanes clipped to the road) and the others inside the window and
+    on the road (nearest lane centre)."""  # fmt: skip
+    top = lanes_count - 1
+    p_lane = np.minimum(np.maximum(np.floor(py / lane_width + 0.5), 0), top)
+    o_lane_f = np.floor(oy / lane_width + 0.5)
+    o_idx = ((ox >= win.lo) & (ox <= win.hi) & (o_lane_f >= 0) & (o_lane_f <= top)).nonzero()[0]
+    return _Occupied(np.concatenate([px, ox[o_idx]]), np.concatenate([py, oy[o_idx]]),
+                     np.concatenate([p_lane, o_lane_f[o_idx]]), o_idx, px.size)  # fmt: skip
+
+
+def _anchors(
+    occ: _Occupied, lanes_count: int, win: _Window
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+    """Anchors (occupied nodes + the window ends of every lane, unless occupied there) sorted
+    by key: (key, lane, index of each sorted anchor; < n_occ: that occupied node)."""
+    occ_x = occ.x - win.lo
+    lanes = np.arange(lanes_count, dtype=np.float64)
+    at_lo = np.zeros(lanes_count, dtype=bool)
+    at_hi = np.zeros(lanes_count, dtype=bool) if win.span > _TIE else np.ones(lanes_count, bool)
+    at_lo[occ.lane[occ_x <= _TIE].astype(np.int64)] = True
+    at_hi[occ.lane[occ_x >= win.span - _TIE].astype(np.int64)] = True
+    end_lane = np.concatenate([lanes[~at_lo], lanes[~at_hi]])
+    end_x = np.concatenate([np.zeros(lanes_count)[~at_lo],
+                            np.full(lanes_count, win.span)[~at_hi]])  # fmt: skip
+    alane = np.concatenate([occ.lane, end_lane])
+    akey = alane * win.big + np.concatenate([occ_x, end_x])
+    aorder = np.argsort(akey, kind="stable")
+    return akey[aorder], alane[aorder].astype(np.int64), aorder
+
+
+def _fill(
+    akey: NDArray[np.float64], alane: NDArray[np.int64], win: _Window, prm: PDIParams
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+    """Fill rule: floor(gap / d_n_max) evenly spaced free nodes in every same-lane gap
+    between anchors.  Returns (node keys, node lanes, node index of each anchor)."""
+    gaps = np.diff(akey)
+    k = np.floor(gaps / prm.d_n_max + _TIE).astype(np.int64)
+    k[gaps > win.span + _TIE] = 0  # consecutive anchors in different lanes
+    before = np.concatenate([[0], np.cumsum(k)])  # free nodes inserted before anchor s
+    n_nodes = akey.size + int(before[-1])
+    apos = np.arange(akey.size) + before  # anchor s -> its node index in sorted order
+    skey = np.empty(n_nodes)
+    skey[apos] = akey
+    node_lane = np.empty(n_nodes, dtype=np.int64)
+    node_lane[apos] = alane
+    seg = np.repeat(np.arange(gaps.size), k)
+    if seg.size:
+        rank = np.arange(seg.size) - before[seg] + 1  # 1..k within each gap
+        ins = apos[seg] + rank
+        skey[ins] = akey[seg] + gaps[seg] * rank / (k[seg] + 1)
+        node_lane[ins] = alane[seg]
+    return skey, node_lane, apos
+
+
+def _nodes(
+    occ: _Occupied, lanes_count: int, lane_width: float, win: _Window, prm: PDIParams
+) -> _Nodes:
+    """All nodes: the anchors, the free nodes between them, their kinds and positions."""
+    akey, alane, aorder = _anchors(occ, lanes_count, win)
+    skey, node_lane, apos = _fill(akey, alane, win, prm)
+    n_nodes, n_occ, n_p = skey.size, occ.x.size, occ.n_p
+    node_x = skey - node_lane * win.big + win.lo
+    # nodes are in (lane, x) order; anchor aorder[s] (< n_occ: an occupied node) sits at apos[s]
+    occ_node = np.empty(n_occ, dtype=np.int64)
+    is_occ = aorder < n_occ
+    occ_node[aorder[is_occ]] = apos[is_occ]
+    node_kind = np.zeros(n_nodes, dtype=np.int8)
+    node_kind[occ_node[:n_p]] = NODE_PLATOON
+    node_kind[occ_node[n_p:]] = NODE_OTHER
+    node_vehicle = np.full(n_nodes, -1, dtype=np.int64)
+    node_vehicle[occ_node[:n_p]] = np.arange(n_p)
+    node_vehicle[occ_node[n_p:]] = occ.others
+    node_x[occ_node] = occ.x  # exact positions of occupied nodes
+    node_y = np.multiply(node_lane, float(lane_width), dtype=np.float64)
+    if not prm.snap_to_lane:
+        node_y[occ_node] = occ.y
+    return _Nodes(skey, node_x, node_y, node_lane, node_kind, node_vehicle, occ_node)
+
+
+def _edges(
+    nodes: _Nodes, win: _Window, prm: PDIParams
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Directed edges (tail, head) in CSR order, both directions, none touching an
+    infeasible node: lane-consecutive nodes closer than d_n_max, and each feasible node
+    to its nearest feasible node(s) in the adjacent lanes."""
+    feasible = nodes.kind != NODE_OTHER
+    n_nodes = nodes.key.size
+    # same lane: consecutive among all nodes of the lane (no jumping over an infeasible node)
+    same = (np.diff(nodes.key) < prm.d_n_max).nonzero()[0]  # other lanes: >= 10 d_n_max apart
+    a_lat, b_lat = _lateral_edges(nodes.key, nodes.lane, feasible, win.big)
+    a = np.concatenate([same, a_lat])
+    b = np.concatenate([same + 1, b_lat])
+    ok = feasible[a] & feasible[b]
+    a, b = a[ok], b[ok]
+    # both directions, deduplicated (lateral pairs may be found from both ends), CSR order
+    key = np.concatenate([a * n_nodes + b, b * n_nodes + a])
+    key.sort()
+    if key.size:
+        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
+    return key // n_nodes, key % n_nodes
+
+
+def _weights(
+    nodes: _Nodes, ei: NDArray[np.int64], ej: NDArray[np.int64], prm: PDIParams
+) -> NDArray[np.float64]:
+    """Eq. 27: ED = d / D + k_l |L_i - L_j| (floored at min_weight)."""
+    d = np.hypot(nodes.x[ei] - nodes.x[ej], nodes.y[ei] - nodes.y[ej])
+    return np.maximum(
+        d / prm.length_scale + prm.k_l * np.abs(nodes.lane[ei] - nodes.lane[ej]), prm.min_weight
+    )
+
+
 def build_pdi_graph(
     platoon_x: ArrayLike,
     platoon_y: ArrayLike,
@@ -178,112 +353,25 @@ def build_pdi_graph(
     those outside the window or off the road are ignored.  Platoon lanes are clipped to the road.
     """
     prm = PDIParams() if params is None else params
-    check_range("lanes_count", lanes_count, 1, 8)
-    check_range("lane_width", lane_width, 0.0, None, low_open=True)
-    px, py = _as_vec("platoon_x", platoon_x), _as_vec("platoon_y", platoon_y)
-    if px.size < 1 or py.shape != px.shape:
-        raise ConfigError("platoon_y", py.shape, f"non-empty, same shape as platoon_x {px.shape}")
-    if not (np.isfinite(px).all() and np.isfinite(py).all()):
-        raise ConfigError("platoon_x", "non-finite", "finite positions")
-    ox, oy = _as_vec("others_x", others_x), _as_vec("others_y", others_y)
-    if oy.shape != ox.shape:
-        raise ConfigError("others_y", oy.shape, f"same shape as others_x {ox.shape}")
-
-    n_p = px.size
-    lo = float(px.min()) - prm.margin
-    hi = float(px.max()) + prm.margin
-    span = hi - lo
-    # lane stride of the sort key lane * big + (x - lo): keys of different lanes differ by more
-    # than span + 10 d_n_max, same-lane keys by at most span
-    big = 2.0 * span + 10.0 * prm.d_n_max + 1.0
-    top = lanes_count - 1
-    p_lane = np.minimum(np.maximum(np.floor(py / lane_width + 0.5), 0), top)
-    o_lane_f = np.floor(oy / lane_width + 0.5)
-    o_idx = ((ox >= lo) & (ox <= hi) & (o_lane_f >= 0) & (o_lane_f <= top)).nonzero()[0]
-    n_o = o_idx.size
-    n_occ = n_p + n_o
-
-    # anchors: occupied nodes + the window ends of every lane (unless occupied there)
-    occ_x = np.concatenate([px, ox[o_idx]]) - lo
-    occ_lane = np.concatenate([p_lane, o_lane_f[o_idx]])
-    lanes = np.arange(lanes_count, dtype=np.float64)
-    at_lo = np.zeros(lanes_count, dtype=bool)
-    at_hi = np.zeros(lanes_count, dtype=bool) if span > _TIE else np.ones(lanes_count, bool)
-    at_lo[occ_lane[occ_x <= _TIE].astype(np.int64)] = True
-    at_hi[occ_lane[occ_x >= span - _TIE].astype(np.int64)] = True
-    end_lane = np.concatenate([lanes[~at_lo], lanes[~at_hi]])
-    end_x = np.concatenate([np.zeros(lanes_count)[~at_lo], np.full(lanes_count, span)[~at_hi]])
-    alane = np.concatenate([occ_lane, end_lane])
-    akey = alane * big + np.concatenate([occ_x, end_x])
-    aorder = np.argsort(akey, kind="stable")
-    akey, alane = akey[aorder], alane[aorder].astype(np.int64)
-
-    # fill rule: floor(gap / d_n_max) evenly spaced free nodes in every same-lane gap
-    gaps = np.diff(akey)
-    k = np.floor(gaps / prm.d_n_max + _TIE).astype(np.int64)
-    k[gaps > span + _TIE] = 0  # consecutive anchors in different lanes
-    before = np.concatenate([[0], np.cumsum(k)])  # free nodes inserted before anchor s
-    n_nodes = akey.size + int(before[-1])
-    apos = np.arange(akey.size) + before  # anchor s -> its node index in sorted order
-    skey = np.empty(n_nodes)
-    skey[apos] = akey
-    node_lane = np.empty(n_nodes, dtype=np.int64)
-    node_lane[apos] = alane
-    seg = np.repeat(np.arange(gaps.size), k)
-    if seg.size:
-        rank = np.arange(seg.size) - before[seg] + 1  # 1..k within each gap
-        ins = apos[seg] + rank
-        skey[ins] = akey[seg] + gaps[seg] * rank / (k[seg] + 1)
-        node_lane[ins] = alane[seg]
-    node_x = skey - node_lane * big + lo
-
-    # nodes are in (lane, x) order; anchor aorder[s] (< n_occ: an occupied node) sits at apos[s]
-    occ_node = np.empty(n_occ, dtype=np.int64)
-    is_occ = aorder < n_occ
-    occ_node[aorder[is_occ]] = apos[is_occ]
-    node_kind = np.zeros(n_nodes, dtype=np.int8)
-    node_kind[occ_node[:n_p]] = NODE_PLATOON
-    node_kind[occ_node[n_p:]] = NODE_OTHER
-    node_vehicle = np.full(n_nodes, -1, dtype=np.int64)
-    node_vehicle[occ_node[:n_p]] = np.arange(n_p)
-    node_vehicle[occ_node[n_p:]] = o_idx
-    node_x[occ_node] = np.concatenate([px, ox[o_idx]])  # exact positions of occupied nodes
-    node_y = np.multiply(node_lane, float(lane_width), dtype=np.float64)
-    if not prm.snap_to_lane:
-        node_y[occ_node] = np.concatenate([py, oy[o_idx]])
-    feasible = node_kind != NODE_OTHER
-
-    # same lane: consecutive among all nodes of the lane (no jumping over an infeasible node)
-    dk = np.diff(skey)
-    same = (dk < prm.d_n_max).nonzero()[0]  # different lanes differ by >= 10 d_n_max in key
-    a_lat, b_lat = _lateral_edges(skey, node_lane, feasible, big)
-    a = np.concatenate([same, a_lat])
-    b = np.concatenate([same + 1, b_lat])
-    ok = feasible[a] & feasible[b]
-    a, b = a[ok], b[ok]
-    # both directions, deduplicated (lateral pairs may be found from both ends), CSR order
-    key = np.concatenate([a * n_nodes + b, b * n_nodes + a])
-    key.sort()
-    if key.size:
-        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
-    ei, ej = key // n_nodes, key % n_nodes
-    d = np.hypot(node_x[ei] - node_x[ej], node_y[ei] - node_y[ej])
-    # Eq. 27: ED = d / D + k_l |L_i - L_j|
-    ew = np.maximum(
-        d / prm.length_scale + prm.k_l * np.abs(node_lane[ei] - node_lane[ej]), prm.min_weight
-    )
+    px, py, ox, oy = _checked_inputs(platoon_x, platoon_y, others_x, others_y, lanes_count,
+                                     lane_width)  # fmt: skip
+    win = _window(px, prm)
+    nodes = _nodes(_occupied(px, py, ox, oy, lanes_count, lane_width, win), lanes_count,
+                   lane_width, win, prm)  # fmt: skip
+    ei, ej = _edges(nodes, win, prm)
+    n_nodes, n_p = nodes.key.size, px.size
     indptr = np.zeros(n_nodes + 1, dtype=np.int64)
     np.cumsum(np.bincount(ei, minlength=n_nodes), out=indptr[1:])
-    members = occ_node[:n_p]
+    members = nodes.occupied[:n_p]
     return PDIGraph(
-        node_x=node_x,
-        node_y=node_y,
-        node_lane=node_lane,
-        node_kind=node_kind,
-        node_vehicle=node_vehicle,
+        node_x=nodes.x,
+        node_y=nodes.y,
+        node_lane=nodes.lane,
+        node_kind=nodes.kind,
+        node_vehicle=nodes.vehicle,
         edge_i=ei,
         edge_j=ej,
-        edge_w=ew,
+        edge_w=_weights(nodes, ei, ej, prm),
         indptr=indptr,
         start=int(members[0]),
         end=int(members[-1]),
