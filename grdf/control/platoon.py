@@ -144,7 +144,16 @@ class ExecutionController:
         self.lattice = lattice if lattice is not None else LatticeParams()
         self.lqr = lqr if lqr is not None else LQRParams()
         self.pid = pid if pid is not None else PIDParams()
+        # per-episode state, sized and set by reset() (-1 CAVs: not reset yet)
         self._n = -1
+        self._k_follow = follow_gain(self.lqr)
+        self._k_track = track_gain(self.lqr)
+        self._targets: np.ndarray = np.zeros(0, dtype=int)  # [-] target lane per CAV
+        self._reference: np.ndarray = np.zeros(0, dtype=int)  # [-] reference vehicle per CAV
+        self._ref_speed: np.ndarray = np.zeros(0)  # [m/s] NaN = automatic
+        self._pid_int: np.ndarray = np.zeros(0)  # PID integral per CAV
+        self._speed_int: np.ndarray = np.zeros(0)  # speed-tracking integral per CAV
+        self._plan_step = 0  # [-] simulation step of the latest plans
         self._plans: list[PlanResult] = []
         self._plan_t: np.ndarray = np.zeros(1)
         self._plan_arr: dict[str, np.ndarray] = {}
@@ -215,7 +224,7 @@ class ExecutionController:
         if reference_speed is not None:
             rs = np.broadcast_to(np.asarray(reference_speed, dtype=float), lanes.shape)
             self._ref_speed = rs.copy()
-        elif not hasattr(self, "_ref_speed") or self._ref_speed.size != lanes.size:
+        elif self._ref_speed.size != lanes.size:
             self._ref_speed = np.full(lanes.size, np.nan)
         self._dirty = True
 
