@@ -33,6 +33,7 @@ def test_vector_envs_equal_lone_envs_across_autoresets(action_type: str) -> None
     config = PlatoonEnvConfig(scenario="hard-brake", duration=1.2, action_type=action_type)
     venv = PlatoonVectorEnv(3, config)
     rng = np.random.default_rng(0)
+    venv.action_space.seed(0)  # the same actions, and so the same test, on every run
     actions = [venv.action_space.sample() for _ in range(14)]
     if action_type == "continuous":
         actions = [np.clip(rng.normal(0.2, 0.3, a.shape), -1, 1).astype(np.float32)
@@ -56,7 +57,7 @@ def test_vector_envs_equal_lone_envs_across_autoresets(action_type: str) -> None
 def test_vector_spaces_and_bad_input() -> None:
     venv = PlatoonVectorEnv(2, PlatoonEnvConfig(duration=1.0))
     obs, info = venv.reset(seed=0)
-    assert obs.shape == (2, *venv.single_observation_space.shape)
+    assert obs.shape[0] == 2 and obs.shape[1:] == venv.single_observation_space.shape
     assert venv.observation_space.contains(obs)
     assert "time" in info and info["time"].shape == (2,)
     with pytest.raises(ConfigError, match="num_envs"):
