@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grdf.errors import ConfigError
-from grdf.game import detect_subplatoons, index_from_configuration, lane_of, same_subplatoon_links
+from grdf.game import detect_subplatoons, lane_of, same_subplatoon_links
 
 X = [100.0, 90.0, 80.0]
 Y = [4.0, 4.0, 4.0]
@@ -65,15 +66,52 @@ def test_single_vehicle_and_errors() -> None:
         detect_subplatoons(list(range(9)), [0.0] * 9)
 
 
-@settings(max_examples=100, deadline=None)
-@given(n=st.integers(1, 8), m=st.integers(0, 10), seed=st.integers(0, 2**32 - 1))
-def test_result_is_valid_configuration(n: int, m: int, seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    px = 100.0 - np.cumsum(rng.uniform(5, 35, n))
-    py = rng.integers(0, 3, n) * 4.0 + rng.normal(0, 0.8, n)
-    ox = rng.uniform(-200, 100, m)
-    oy = rng.integers(0, 3, m) * 4.0
-    part = detect_subplatoons(px, py, None, ox, oy)
-    index_from_configuration(part)  # raises if not a contiguous partition
-    links = same_subplatoon_links(px, py, None, ox, oy)
-    assert len(part) == 1 + int((~links).sum())
+def _eq20_by_hand(
+    px: list[float], py: list[float], ox: list[float], oy: list[float]
+) -> tuple[list[bool], tuple[tuple[int, ...], ...]]:
+    """Eq. 20 and Section V's "no other vehicle between them", one pair at a time in plain
+    Python: members k, k+1 stay together iff same lane (nearest centre, ties up),
+    |dx| < 30 m, |dy| < 1.5 m and no other vehicle or member of that lane strictly between."""
+
+    def lane(y: float) -> int:
+        return math.floor(y / 4.0 + 0.5)
+
+    links, groups = [], [[0]]
+    for a in range(len(px) - 1):
+        b = a + 1
+        lo, hi = min(px[a], px[b]), max(px[a], px[b])
+        blockers = list(zip(ox, oy)) + [(px[j], py[j]) for j in range(len(px)) if j not in (a, b)]
+        between = any(lo < x < hi and lane(y) == lane(py[a]) for x, y in blockers)
+        links.append(lane(py[a]) == lane(py[b]) and abs(px[a] - px[b]) < 30.0
+                     and abs(py[a] - py[b]) < 1.5 and not between)  # fmt: skip
+        if links[-1]:
+            groups[-1].append(b)
+        else:
+            groups.append([b])
+    return links, tuple(tuple(g) for g in groups)
+
+
+# positions on a 0.5 m grid, gaps around the 30 m limit, offsets around the 1.5 m limit and
+# the lane boundary (y = 2 m is lane 1): the boundaries of Eq. 20 are hit, not just sampled
+_gap = st.sampled_from([-10.0, 5.0, 10.0, 29.5, 30.0, 30.5, 45.0])
+_y = st.sampled_from([0.0, 0.5, 1.5, 2.0, 3.5, 4.0, 4.5, 5.5, 6.0, 8.0])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    gaps=st.lists(_gap, min_size=0, max_size=7),
+    data=st.data(),
+)
+def test_subplatoons_equal_eq20_by_hand(gaps: list[float], data: st.DataObject) -> None:
+    n = len(gaps) + 1
+    px = [100.0]
+    for g in gaps:
+        px.append(px[-1] - g)  # a negative gap: the member overtook its predecessor
+    py = data.draw(st.lists(_y, min_size=n, max_size=n))
+    m = data.draw(st.integers(0, 6))
+    ox = data.draw(st.lists(st.integers(-300, 260).map(lambda k: k / 2.0), min_size=m,
+                            max_size=m))  # fmt: skip
+    oy = data.draw(st.lists(_y, min_size=m, max_size=m))
+    links, groups = _eq20_by_hand(px, py, ox, oy)
+    assert detect_subplatoons(px, py, None, ox, oy) == groups
+    assert same_subplatoon_links(px, py, None, ox, oy).tolist() == links
