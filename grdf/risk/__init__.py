@@ -8,7 +8,7 @@ from grdf.risk.field import (
     max_risk_per_vehicle,
     platoon_risk,
 )
-from grdf.risk.plot import plot_risk_field
+from grdf.risk.plot import plot_risk_field, risk_field_figure
 
 __all__ = [
     "RiskFieldParams",
@@ -18,4 +18,5 @@ __all__ = [
     "max_risk_per_vehicle",
     "platoon_risk",
     "plot_risk_field",
+    "risk_field_figure",
 ]

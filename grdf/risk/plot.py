@@ -13,11 +13,13 @@ from numpy.typing import ArrayLike
 from grdf.errors import ConfigError, check_range
 from grdf.risk.field import RiskFieldParams, field_at, field_normaliser
 
-__all__ = ["plot_risk_field"]
+__all__ = ["plot_risk_field", "risk_field_figure"]
+
+PLATOON_FACE = "tab:cyan"  # platoon vehicles
+OTHER_FACE = "lightgrey"  # every other vehicle
 
 
-def plot_risk_field(
-    path: str | Path,
+def risk_field_figure(
     obj_pos: ArrayLike,
     obj_vel: ArrayLike,
     obj_length: float | ArrayLike,
@@ -32,8 +34,8 @@ def plot_risk_field(
     include_platoon_sources: bool = True,
     log_scale: bool = True,
     title: str | None = None,
-) -> Path:
-    """Write a PNG heat map of the summed, normalised risk field with lanes and vehicles; return the path.
+) -> Figure:
+    """Heat map of the summed, normalised risk field with lanes and vehicles, as a Figure.
 
     ``obj_pos`` (N, 2) are reference points (rear axles); each body is drawn from
     ``x - rear_overhang`` over ``obj_length`` and centred on ``y``.  The field source sits at
@@ -41,7 +43,8 @@ def plot_risk_field(
     vehicles (highlighted; excluded as field sources when ``include_platoon_sources`` is
     False).  ``ego_vel`` (2,) is the observer velocity (e.g. the leader's).  The colour shows
     the field divided by the r_ris normaliser (log10 when ``log_scale``).  ``resolution`` [m] is
-    the grid step.
+    the grid step.  Both axes are in metres at the same scale (a 5 m x 2 m car is drawn 2.5
+    times longer than wide).
     """
     prm = RiskFieldParams() if params is None else params
     pos = np.asarray(obj_pos, dtype=np.float64).reshape(-1, 2)
@@ -74,11 +77,11 @@ def plot_risk_field(
         z = np.log10(np.maximum(z, 1e-6))
         label = "log10 " + label
 
-    fig = Figure(figsize=(max(6.0, min(16.0, (x1 - x0) / 12.0)), 1.2 + 0.8 * lanes_count), dpi=120)
+    fig = Figure(figsize=_road_figsize(x1 - x0, y1 - y0), dpi=120, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="inferno")
-    fig.colorbar(mesh, ax=ax, label=label, pad=0.01)
+    fig.colorbar(mesh, ax=ax, label=label, orientation="horizontal", shrink=0.5, aspect=40)
     for k in range(lanes_count + 1):
         yk = (k - 0.5) * lane_width
         style = "-" if k in (0, lanes_count) else "--"
@@ -88,7 +91,7 @@ def plot_risk_field(
             (pos[i, 0] - prm.rear_overhang, pos[i, 1] - 0.5 * width[i]),
             length[i],
             width[i],
-            facecolor="tab:cyan" if mask[i] else "lightgrey",
+            facecolor=PLATOON_FACE if mask[i] else OTHER_FACE,
             edgecolor="blue" if mask[i] else "black",
             lw=1.5 if mask[i] else 0.8,
             zorder=3,
@@ -96,10 +99,43 @@ def plot_risk_field(
         ax.add_patch(rect)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y1, y0)  # lane 0 (leftmost) on top
+    ax.set_aspect("equal")  # metres on both axes at one scale: bodies keep their shape
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(title or "Driving risk field (platoon highlighted)")
-    fig.tight_layout()
+    return fig
+
+
+def _road_figsize(x_span: float, y_span: float) -> tuple[float, float]:
+    """Figure size [in] of a road strip drawn at one scale on both axes, plus room for
+    title, x label and a horizontal colour bar."""
+    width = max(6.0, min(16.0, x_span / 12.0))
+    return width, 0.9 * width * y_span / x_span + 1.6
+
+
+def plot_risk_field(
+    path: str | Path,
+    obj_pos: ArrayLike,
+    obj_vel: ArrayLike,
+    obj_length: float | ArrayLike,
+    obj_width: float | ArrayLike,
+    platoon_mask: ArrayLike,
+    lanes_count: int,
+    lane_width: float,
+    x_range: tuple[float, float],
+    ego_vel: ArrayLike,
+    params: RiskFieldParams | None = None,
+    resolution: float = 0.5,
+    include_platoon_sources: bool = True,
+    log_scale: bool = True,
+    title: str | None = None,
+) -> Path:
+    """Write :func:`risk_field_figure` of the same arguments as a PNG; return the path."""
+    fig = risk_field_figure(
+        obj_pos, obj_vel, obj_length, obj_width, platoon_mask, lanes_count, lane_width,
+        x_range, ego_vel, params=params, resolution=resolution,
+        include_platoon_sources=include_platoon_sources, log_scale=log_scale, title=title,
+    )  # fmt: skip
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, format="png")

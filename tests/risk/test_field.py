@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import matplotlib.image as mpimg
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from grdf.errors import ConfigError
 from grdf.risk import (
@@ -18,16 +23,33 @@ from grdf.risk import (
     max_risk_per_vehicle,
     platoon_risk,
     plot_risk_field,
+    risk_field_figure,
 )
+from grdf.risk.plot import OTHER_FACE, PLATOON_FACE
 
 P = RiskFieldParams()
 EMPTY = np.zeros((0, 2))
 
 
-def test_defaults_documented_values() -> None:
-    assert (P.k1, P.k2, P.d_min, P.grm, P.v_max) == (2.0, 0.05, 5.0, 1.0, 40.0)
-    assert P.centre_offset == pytest.approx(1.5)  # 5/2 - 1
-    assert field_normaliser(P) == pytest.approx(math.exp(2.0) / 25.0)
+def test_normaliser_is_the_field_at_d_min_closing_at_v_max() -> None:
+    # Eq. 12 by hand: a car d_min = 5 m behind the ego closing at v_max = 40 m/s has r = 1
+    # exactly; twice as far a quarter (1/d^2); twice as far and not closing exp(-k2 v_max)
+    # less (= e^-2)
+    ego, ev = [[0.0, 4.0]], [[20.0, 0.0]]
+    assert platoon_risk(ego, ev, [[-5.0, 4.0]], [[60.0, 0.0]]) == pytest.approx(1.0, rel=1e-12)
+    assert platoon_risk(ego, ev, [[-10.0, 4.0]], [[60.0, 0.0]]) == pytest.approx(0.25, rel=1e-12)
+    assert platoon_risk(ego, ev, [[-10.0, 4.0]], [[20.0, 0.0]]) == pytest.approx(
+        0.25 * math.exp(-2.0), rel=1e-12)
+    assert field_normaliser(P) == pytest.approx(math.exp(2.0) / 25.0, rel=1e-12)
+
+
+def test_field_source_is_the_body_centre() -> None:
+    # rear axle at x = 0 of a 5 m body with 1 m rear overhang: the body spans [-1, 4], its
+    # centre is x = 1.5.  Without relative motion the field is 1/d^2 about that centre.
+    c = 1.5
+    pts = [[c + 7.0, 0.0], [c - 7.0, 0.0], [c, 7.0], [c + 3.0, 4.0]]
+    e = field_at(pts, [[0.0, 0.0]], [[25.0, 0.0]], [25.0, 0.0])
+    np.testing.assert_allclose(e, [1 / 49, 1 / 49, 1 / 49, 1 / 25], rtol=1e-12)
 
 
 def test_zero_objects_give_zero() -> None:
@@ -93,24 +115,45 @@ def test_field_monotone_along_ray(
     assert np.all(np.diff(e[beyond]) < 0.0)
 
 
+def _kernel_by_hand(px: float, py: float, cx: float, cy: float, vx: float, vy: float) -> float:
+    """Eq. 12 (SPEC's reading) at point p of a source at body centre c moving at (vx, vy)
+    relative to the observer: grm / max(d, d_min)^k1 exp(k2 clip(closing speed))."""
+    rx, ry = px - cx, py - cy
+    d = math.hypot(rx, ry)
+    closing = (vx * rx + vy * ry) / d if d > 0.0 else 0.0
+    closing = max(-P.v_cap, min(P.v_cap, closing))
+    return P.grm / max(d, P.d_min) ** P.k1 * math.exp(P.k2 * closing)
+
+
+def _p_ris_by_hand(ego: np.ndarray, ev: np.ndarray, obj: np.ndarray, ov: np.ndarray) -> list[float]:
+    """Per ego: the largest field of any object at its body centre over the field at d_min
+    closing at v_max, at most 1 (plain Python, one pair at a time).  Ego and objects are
+    5 m bodies, so the shift of both to the body centre leaves their offsets unchanged."""
+    norm = P.grm / P.d_min**P.k1 * math.exp(P.k2 * P.v_max)
+    per = []
+    for (ex, ey), (evx, evy) in zip(ego.tolist(), ev.tolist()):
+        fields = [_kernel_by_hand(ex, ey, ox, oy, ovx - evx, ovy - evy)
+                  for (ox, oy), (ovx, ovy) in zip(obj.tolist(), ov.tolist())]  # fmt: skip
+        per.append(min(max(fields, default=0.0) / norm, 1.0))
+    return per
+
+
 @settings(max_examples=100, deadline=None)
 @given(
     n=st.integers(1, 6),
     m=st.integers(0, 12),
     seed=st.integers(0, 2**32 - 1),
 )
-def test_r_ris_in_unit_interval(n: int, m: int, seed: int) -> None:
+def test_r_ris_equals_eq12_by_hand(n: int, m: int, seed: int) -> None:
+    # closing speeds up to 70 m/s (beyond v_cap), distances from 0 (inside d_min) to 160 m
     rng = np.random.default_rng(seed)
     ego = np.column_stack([rng.uniform(-50, 50, n), rng.integers(0, 3, n) * 4.0])
     ev = np.column_stack([rng.uniform(0, 40, n), rng.normal(0, 1, n)])
     obj = np.column_stack([rng.uniform(-80, 80, m), rng.uniform(-2, 10, m)])
-    ov = np.column_stack([rng.uniform(-10, 60, m), rng.normal(0, 2, m)])
-    per = max_risk_per_vehicle(ego, ev, obj, ov, P)
-    r = platoon_risk(ego, ev, obj, ov, P)
-    assert per.shape == (n,)
-    assert np.all((per >= 0.0) & (per <= 1.0))
-    assert 0.0 <= r <= 1.0
-    assert r == pytest.approx(per.max() if m else 0.0)
+    ov = np.column_stack([rng.uniform(-10, 70, m), rng.normal(0, 2, m)])
+    want = _p_ris_by_hand(ego, ev, obj, ov)
+    np.testing.assert_allclose(max_risk_per_vehicle(ego, ev, obj, ov, P), want, rtol=1e-12)
+    assert platoon_risk(ego, ev, obj, ov, P) == pytest.approx(max(want), rel=1e-12)
 
 
 def test_vectorised_matches_pointwise_and_reduce() -> None:
@@ -140,22 +183,57 @@ def test_bad_input_raises_config_error() -> None:
         field_at([[0.0, 0.0]], [1.0, 0.0, 3.0], [[0.0, 0.0]], [0.0, 0.0], P)
 
 
-def test_plot_risk_field_writes_png(tmp_path) -> None:
-    pos = np.array([[100.0, 4.0], [90.0, 4.0], [80.0, 4.0], [112.0, 8.0], [70.0, 0.0], [95.0, 6.0]])
-    vel = np.array([[25.0, 0.0]] * 3 + [[20.0, 0.0], [30.0, 0.0], [24.0, -1.0]])
-    mask = np.array([True, True, True, False, False, False])
-    out = plot_risk_field(
-        tmp_path / "risk.png",
-        pos,
-        vel,
-        5.0,
-        2.0,
-        mask,
-        3,
-        4.0,
-        (50.0, 150.0),
-        [25.0, 0.0],
-        P,
-        resolution=0.5,
-    )
-    assert out.exists() and out.stat().st_size > 5000
+RISK_POS = np.array([[100.0, 4.0], [90.0, 4.0], [80.0, 4.0], [112.0, 8.0], [70.0, 0.0],
+                     [95.0, 6.0]])  # fmt: skip
+RISK_VEL = np.array([[25.0, 0.0]] * 3 + [[20.0, 0.0], [30.0, 0.0], [24.0, -1.0]])
+RISK_PLATOON = np.array([True, True, True, False, False, False])
+
+
+def _risk_figure() -> Figure:
+    return risk_field_figure(RISK_POS, RISK_VEL, 5.0, 2.0, RISK_PLATOON, 3, 4.0, (50.0, 150.0),
+                             [25.0, 0.0], P, resolution=0.5)  # fmt: skip
+
+
+def test_risk_figure_has_one_body_per_vehicle_in_metres() -> None:
+    fig = _risk_figure()
+    ax = fig.axes[0]
+    got = sorted((r.get_x(), r.get_y(), r.get_width(), r.get_height(),
+                  to_hex(r.get_facecolor())) for r in ax.patches if isinstance(r, Rectangle))
+    # each body: rear bumper 1 m behind the rear axle, 5 m x 2 m, centred on y
+    want = sorted((x - 1.0, y - 1.0, 5.0, 2.0, to_hex(PLATOON_FACE if pl else OTHER_FACE))
+                  for (x, y), pl in zip(RISK_POS.tolist(), RISK_PLATOON))  # fmt: skip
+    assert got == want
+    # on screen a 5 m x 2 m body is 2.5 times as long as it is wide (metres at one scale)
+    fig.canvas.draw()
+    (x0, y0), (x1, y1) = ax.transData.transform([[99.0, 3.0], [104.0, 5.0]])
+    assert abs(x1 - x0) / abs(y1 - y0) == pytest.approx(2.5, rel=1e-6)
+
+
+def _pixel(fig: Figure, img: np.ndarray, x: float, y: float) -> str:
+    """Colour of the rendered pixel at road point (x, y) [m]."""
+    px, py = fig.axes[0].transData.transform((x, y))
+    return to_hex(img[int(img.shape[0] - py), int(px)] / 255.0)
+
+
+def test_risk_figure_pixels_and_heat_values(tmp_path: Path) -> None:
+    fig = _risk_figure()
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())
+    # the leader's body (centre x = 101.5) is filled with the platoon colour, the other
+    # vehicles with theirs, and the road 4 m ahead of the leader's front bumper shows the field
+    assert _pixel(fig, img, 101.5, 4.0) == to_hex(PLATOON_FACE)
+    assert _pixel(fig, img, 113.5, 8.0) == to_hex(OTHER_FACE)
+    assert _pixel(fig, img, 108.0, 4.0) not in (to_hex(PLATOON_FACE), to_hex(OTHER_FACE))
+    # the heat map is log10 of the summed field over the normaliser, Eq. 12 computed by hand
+    # (observer at the leader's velocity; sources at the body centres, x + 1.5 m)
+    z = fig.axes[0].collections[0].get_array().reshape(25, 201)  # y -2..10 m, x 50..150 m
+    norm = math.exp(2.0) / 25.0
+    for gx, gy in ((120.0, 2.0), (85.0, 4.0), (60.0, 9.5)):
+        e = sum(_kernel_by_hand(gx, gy, x + 1.5, y, vx - 25.0, vy)
+                for (x, y), (vx, vy) in zip(RISK_POS.tolist(), RISK_VEL.tolist()))  # fmt: skip
+        ix, iy = round((gx - 50.0) / 0.5), round((gy + 2.0) / 0.5)
+        assert z[iy, ix] == pytest.approx(math.log10(e / norm), rel=1e-9)
+    # and the PNG written is that figure
+    out = plot_risk_field(tmp_path / "risk.png", RISK_POS, RISK_VEL, 5.0, 2.0, RISK_PLATOON, 3,
+                          4.0, (50.0, 150.0), [25.0, 0.0], P, resolution=0.5)  # fmt: skip
+    np.testing.assert_array_equal(np.round(mpimg.imread(out) * 255), img)
