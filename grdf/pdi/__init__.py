@@ -8,7 +8,7 @@ from grdf.pdi.graph import (
     PDIParams,
     build_pdi_graph,
 )
-from grdf.pdi.plot import plot_pdi
+from grdf.pdi.plot import pdi_figure, plot_pdi
 from grdf.pdi.solve import PDIResult, compute_pdi, pdi_dijkstra, pdi_milp
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "build_pdi_graph",
     "compute_pdi",
     "pdi_dijkstra",
+    "pdi_figure",
     "pdi_milp",
     "plot_pdi",
 ]

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from grdf.pdi.graph import NODE_FREE, NODE_OTHER, NODE_PLATOON, PDIGraph
 from grdf.pdi.solve import PDIResult
 
-__all__ = ["plot_pdi"]
+__all__ = ["pdi_figure", "plot_pdi"]
 
 _STYLE = {
     NODE_FREE: dict(c="white", edgecolors="grey", marker="o", s=28, label="free node"),
@@ -23,20 +23,21 @@ _STYLE = {
 }
 
 
-def plot_pdi(
-    path_png: str | Path,
+def pdi_figure(
     graph: PDIGraph,
     result: PDIResult | None = None,
     title: str | None = None,
     show_weights: bool = False,
-) -> Path:
-    """Write a PNG of lanes, nodes (free / platoon / infeasible), faint edges and the bold PDI path."""
+) -> Figure:
+    """Lanes, nodes (free / platoon / infeasible), faint edges and the bold PDI path, with
+    equal metres on both axes."""
     w = graph.lane_width
     x0 = float(graph.node_x.min()) - 5.0
     x1 = float(graph.node_x.max()) + 5.0
-    fig = Figure(
-        figsize=(max(6.0, min(16.0, (x1 - x0) / 8.0)), 1.5 + 0.9 * graph.lanes_count), dpi=120
-    )
+    width = max(6.0, min(16.0, (x1 - x0) / 8.0))
+    y_span = graph.lanes_count * w
+    fig = Figure(figsize=(width, 0.9 * width * y_span / (x1 - x0) + 1.3), dpi=120,
+                 layout="constrained")  # fmt: skip
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     for k in range(graph.lanes_count + 1):
@@ -76,11 +77,24 @@ def plot_pdi(
         label += f"  [{result.solver}]"
     ax.set_xlim(x0, x1)
     ax.set_ylim((graph.lanes_count - 0.5) * w, -0.5 * w)  # lane 0 (leftmost) on top
+    ax.set_aspect("equal")  # metres on both axes at one scale
+    ax.set_yticks(np.arange(graph.lanes_count) * w)  # the lane centres
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(title or label)
-    ax.legend(loc="upper left", fontsize=7, ncol=4, bbox_to_anchor=(0.0, -0.25), frameon=False)
-    fig.tight_layout()
+    fig.legend(loc="outside lower center", fontsize=7, ncol=4, frameon=False)
+    return fig
+
+
+def plot_pdi(
+    path_png: str | Path,
+    graph: PDIGraph,
+    result: PDIResult | None = None,
+    title: str | None = None,
+    show_weights: bool = False,
+) -> Path:
+    """Write :func:`pdi_figure` as a PNG; return the path."""
+    fig = pdi_figure(graph, result, title, show_weights)
     out = Path(path_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, format="png")

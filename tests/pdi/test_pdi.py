@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import matplotlib.image as mpimg
 import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.colors import to_hex
 
 from grdf.errors import ConfigError
 from grdf.pdi import (
@@ -17,6 +23,7 @@ from grdf.pdi import (
     build_pdi_graph,
     compute_pdi,
     pdi_dijkstra,
+    pdi_figure,
     pdi_milp,
     plot_pdi,
 )
@@ -218,11 +225,58 @@ def test_single_vehicle_and_errors() -> None:
         build_pdi_graph([50.0, 40.0], [0.0], None, None, 3)
 
 
-def test_plot_pdi_writes_png(tmp_path) -> None:
+def _points(ax: Axes, label: str) -> set[tuple[float, float]]:
+    """Data positions of the scatter with legend label ``label``, rounded to 1 cm."""
+    (col,) = [c for c in ax.collections if c.get_label() == label]
+    return {(round(x, 2), round(y, 2)) for x, y in col.get_offsets().tolist()}
+
+
+def test_pdi_figure_shows_nodes_path_and_value(tmp_path: Path) -> None:
+    # members at 100, 90, 80 m in lane 1, an intruder at 85 m in lane 1 and a car at 95 m in
+    # lane 0; window [70, 110] m.  By hand (fill rule): free nodes lane 0 at 70, 82.5, 110
+    # (gap 70-95 = 25 m: one node), lane 1 at 70 and 110, lane 2 at 70, 83.33, 96.67, 110
+    # (gap 40 m: two).  Shortest detour 90 -> (83.33, lane 2) -> 80: PDI = 1 + 20 +
+    # (hypot(6.67, 4) + hypot(3.33, 4)) / 10 = 22.298.
     g = build_pdi_graph([100.0, 90.0, 80.0], [4.0] * 3, [85.0, 95.0], [4.0, 0.0], 3)
     r = pdi_dijkstra(g)
+    fig = pdi_figure(g, r, show_weights=True)
+    ax = fig.axes[0]
+    assert _points(ax, "platoon vehicle") == {(100.0, 4.0), (90.0, 4.0), (80.0, 4.0)}
+    assert _points(ax, "infeasible (other)") == {(85.0, 4.0), (95.0, 0.0)}
+    assert _points(ax, "free node") == {(70.0, 0.0), (82.5, 0.0), (110.0, 0.0), (70.0, 4.0),
+                                        (110.0, 4.0), (70.0, 8.0), (83.33, 8.0), (96.67, 8.0),
+                                        (110.0, 8.0)}  # fmt: skip
+    colours = {c.get_label(): to_hex(c.get_facecolor()[0]) for c in ax.collections
+               if c.get_label() in ("platoon vehicle", "infeasible (other)", "free node")}
+    assert colours == {"platoon vehicle": to_hex("tab:blue"),
+                       "infeasible (other)": to_hex("tab:red"), "free node": to_hex("white")}
+    (path,) = [ln for ln in ax.lines if ln.get_label() == "shortest path"]
+    np.testing.assert_allclose(path.get_xydata(), [[100, 4], [90, 4], [250 / 3, 8], [80, 4]])
+    assert ax.get_title().startswith("PDI = 22.298")
+    assert sorted(t.get_text() for t in ax.texts if t.get_text() in "012") == ["0", "1", "2"]
+    # no edge touches an infeasible node; the weight drawn between members 0 and 1 is 1.0
+    (edges,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+    ends = {(round(x, 2), round(y, 2)) for seg in edges.get_segments() for x, y in seg}
+    assert not ends & {(85.0, 4.0), (95.0, 0.0)}
+    assert [t.get_text() for t in ax.texts if t.get_position() == (95.0, 4.0)] == ["1.0"]
+    # metres at one scale; the pixels of the leader's node and of the path have their colours
+    fig.canvas.draw()
+    (x0, y0), (x1, y1) = ax.transData.transform([[80.0, 0.0], [100.0, 8.0]])
+    assert abs(x1 - x0) / abs(y1 - y0) == pytest.approx(20.0 / 8.0, rel=1e-6)
+    img = np.asarray(fig.canvas.buffer_rgba())
+
+    def pixel(x: float, y: float) -> str:
+        px, py = ax.transData.transform((x, y))
+        return to_hex(img[int(img.shape[0] - py), int(px)] / 255.0)
+
+    assert pixel(100.0, 4.0) == to_hex("tab:blue") and pixel(97.5, 4.0) == to_hex("tab:orange")
     out = plot_pdi(tmp_path / "pdi.png", g, r, show_weights=True)
-    assert out.exists() and out.stat().st_size > 5000
-    g1 = build_pdi_graph([100.0, 80.0], [0.0, 0.0], [90.0], [0.0], 1)
-    out1 = plot_pdi(tmp_path / "pdi_inf.png", g1, pdi_dijkstra(g1))
-    assert out1.exists() and out1.stat().st_size > 5000
+    np.testing.assert_array_equal(np.round(mpimg.imread(out) * 255), img)
+
+
+def test_pdi_figure_of_an_unreachable_end_says_why() -> None:
+    g = build_pdi_graph([100.0, 80.0], [0.0, 0.0], [90.0], [0.0], 1)  # one lane, blocked
+    r = pdi_dijkstra(g)
+    ax = pdi_figure(g, r).axes[0]
+    assert ax.get_title().startswith(f"PDI = inf ({r.reason})") and r.reason
+    assert not [ln for ln in ax.lines if ln.get_label() == "shortest path"]
