@@ -6,11 +6,12 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from grdf.sim.config import RoadConfig
 from grdf.sim.episode import EpisodeLog
-from grdf.viz.snapshot import LEGEND, draw_frame
+from grdf.viz.snapshot import LEGEND, draw_frame, save_png
 
 
 def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
@@ -27,19 +28,19 @@ def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
     return np.unique(np.round(np.array(t), 2))
 
 
-def scenario_slices_png(
-    path: str | Path,
+def scenario_slices_figure(
     road: RoadConfig,
     log: EpisodeLog,
     times: np.ndarray | None = None,
     aggressive: np.ndarray | None = None,
     window: tuple[float, float] = (-100.0, 150.0),
-) -> Path:
-    """Write the paper-style scenario slice diagram: one road strip per time, stacked,
-    each centred on the platoon's leader."""
+) -> Figure:
+    """The paper-style scenario slice diagram: one road strip per time (the recorded step
+    nearest to it), stacked, each from ``window`` around the platoon's leader."""
     times = slice_times(log) if times is None else np.asarray(times, dtype=float)
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
     fig = Figure(figsize=(12, (0.22 * n_lanes + 0.3) * times.size + 0.6), dpi=130)
+    FigureCanvasAgg(fig)  # a canvas that renders (draw, buffer_rgba)
     axes = fig.subplots(times.size, 1, squeeze=False)[:, 0]
     for ax, t in zip(axes, times):
         k = int(np.argmin(np.abs(log.time - t)))
@@ -50,10 +51,19 @@ def scenario_slices_png(
     axes[-1].set_xlabel("x [m]")
     fig.suptitle(f"{log.controller}, seed {log.seed}: " + LEGEND, fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return fig
+
+
+def scenario_slices_png(
+    path: str | Path,
+    road: RoadConfig,
+    log: EpisodeLog,
+    times: np.ndarray | None = None,
+    aggressive: np.ndarray | None = None,
+    window: tuple[float, float] = (-100.0, 150.0),
+) -> Path:
+    """Write :func:`scenario_slices_figure` as a PNG; return the path."""
+    return save_png(scenario_slices_figure(road, log, times, aggressive, window), path)
 
 
 def animation_gif(

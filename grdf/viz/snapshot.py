@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
 
@@ -87,6 +88,42 @@ def draw_frame(
 LEGEND = "platoon (blue, 0 = leader), HDVs (grey), aggressive HDVs (red), crashed (black)"
 
 
+def snapshot_figure(
+    road: RoadConfig,
+    arrays: dict[str, np.ndarray],
+    platoon: np.ndarray,
+    aggressive: np.ndarray | None = None,
+    time: float | None = None,
+    x_range: tuple[float, float] | None = None,
+    rear_overhang: float = 1.0,
+) -> Figure:
+    """Top-down snapshot of one time step (arrays over vehicle slots), equal metres on both
+    axes; by default 120 m behind to 180 m ahead of the leader."""
+    if x_range is None:
+        xc = float(np.asarray(arrays["x"])[platoon[0]])
+        x_range = (xc - 120.0, xc + 180.0)
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    width = 12.0  # [in]
+    road_height = 0.95 * width * n_lanes * road.lane_width / (x_range[1] - x_range[0])
+    fig = Figure(figsize=(width, road_height + 0.9), dpi=150)
+    FigureCanvasAgg(fig)  # a canvas that renders (draw, buffer_rgba)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_frame(ax, road, arrays, platoon, aggressive, x_range, rear_overhang)
+    ax.set_xlabel("x [m]")
+    title = LEGEND if time is None else f"t = {time:.1f} s — " + LEGEND
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save_png(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG (creating the directory); return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path
+
+
 def snapshot_png(
     path: str | Path,
     road: RoadConfig,
@@ -97,19 +134,6 @@ def snapshot_png(
     x_range: tuple[float, float] | None = None,
     rear_overhang: float = 1.0,
 ) -> Path:
-    """Write a top-down snapshot of one time step (arrays over vehicle slots) as PNG."""
-    if x_range is None:
-        xc = float(np.asarray(arrays["x"])[platoon[0]])
-        x_range = (xc - 120.0, xc + 180.0)
-    n_lanes = road.lanes_count + (1 if road.ramp else 0)
-    fig = Figure(figsize=(12, 0.45 * n_lanes + 1.0), dpi=150)
-    ax = fig.add_subplot(1, 1, 1)
-    draw_frame(ax, road, arrays, platoon, aggressive, x_range, rear_overhang)
-    ax.set_xlabel("x [m]")
-    title = LEGEND if time is None else f"t = {time:.1f} s — " + LEGEND
-    ax.set_title(title, fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    """Write :func:`snapshot_figure` as a PNG; return the path."""
+    return save_png(snapshot_figure(road, arrays, platoon, aggressive, time, x_range,
+                                    rear_overhang), path)  # fmt: skip

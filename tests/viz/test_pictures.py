@@ -1,31 +1,143 @@
-"""Snapshots, scenario slices and animations render."""
+"""Snapshots, scenario slices and animations show the recorded road, vehicle by vehicle."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import matplotlib.image as mpimg
 import numpy as np
+import pytest
+from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from PIL import Image
 
 from grdf.cli import main
-from grdf.sim.episode import run_episode
+from grdf.sim.episode import EpisodeLog, run_episode
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
-from grdf.viz.episode import animation_gif, scenario_slices_png, slice_times
+from grdf.viz.episode import animation_gif, scenario_slices_figure, slice_times
+from grdf.viz.snapshot import (
+    AGGRESSIVE_COLOUR,
+    CRASH_COLOUR,
+    HDV_COLOUR,
+    PLATOON_COLOUR,
+    snapshot_figure,
+    snapshot_png,
+)
+
+# every vehicle of the scenarios is a 5 m x 2 m body whose rear axle is 1 m from its rear
+BODY = np.array([[-1.0, -1.0], [-1.0, 1.0], [4.0, 1.0], [4.0, -1.0]])  # [m] in the body frame
 
 
-def test_simulate_writes_snapshot_and_slices(tmp_path: Path) -> None:
-    png, sl = tmp_path / "a.png", tmp_path / "s.png"
-    assert main(["simulate", "--scenario", "cut-in", "--duration", "4", "--png", str(png),
-                 "--slices", str(sl)]) == 0
-    assert png.stat().st_size > 10_000 and sl.stat().st_size > 20_000
+def _corners(x: float, y: float, psi: float) -> np.ndarray:
+    """Road-frame corners (4, 2) of the body with rear axle (x, y) and heading psi."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.column_stack([x + BODY[:, 0] * c - BODY[:, 1] * s,
+                            y + BODY[:, 0] * s + BODY[:, 1] * c])  # fmt: skip
 
 
-def test_slices_include_events_and_gif(tmp_path: Path) -> None:
+def _polygons(fig: Figure, ax_index: int = 0) -> list[Polygon]:
+    return [p for p in fig.axes[ax_index].patches if isinstance(p, Polygon)]
+
+
+def _drawn_body(polys: list[Polygon], corners: np.ndarray) -> Polygon:
+    """The polygon drawn with these corners (in any order); fails if there is none."""
+    key = np.sort(np.round(corners, 6), axis=0)
+    hits = [p for p in polys if p.get_xy().shape[0] >= 4
+            and np.allclose(np.sort(p.get_xy()[:4], axis=0), key, atol=1e-6)]  # fmt: skip
+    assert len(hits) == 1, (corners, len(hits))
+    return hits[0]
+
+
+@pytest.fixture(scope="module")
+def cut_in_log() -> tuple[EpisodeLog, np.ndarray]:
+    """A 6 s cut-in episode with platoon, normal, aggressive and crashed vehicles at its end."""
+    cfg = scenario_config("cut-in", duration=6.0)
+    sim = Simulator(cfg)
+    log = run_episode(sim, ReferenceController(), seed=3)
+    return log, sim.v.style == 2
+
+
+def test_snapshot_draws_every_vehicle_in_the_window_in_its_colour(cut_in_log) -> None:
+    log, aggressive = cut_in_log
+    k = log.time.size - 1
+    frame = {name: arr[k] for name, arr in log.arrays.items()}
+    road = scenario_config("cut-in").road
+    x_lead = float(frame["x"][log.platoon[0]])
+    lo, hi = x_lead - 120.0, x_lead + 180.0  # the default window
+    fig = snapshot_figure(road, frame, log.platoon, aggressive, float(log.time[k]))
+    polys = _polygons(fig)
+    # every active vehicle whose body reaches into the window, at its pose, in its colour
+    want = [i for i in np.flatnonzero(frame["active"])
+            if frame["x"][i] + 4.0 > lo and frame["x"][i] - 1.0 < hi]  # fmt: skip
+    classes = set()
+    for i in want:
+        body = _drawn_body(polys, _corners(frame["x"][i], frame["y"][i], frame["heading"][i]))
+        colour = (CRASH_COLOUR if frame["crashed"][i] else PLATOON_COLOUR if i in log.platoon
+                  else AGGRESSIVE_COLOUR if aggressive[i] else HDV_COLOUR)  # fmt: skip
+        assert to_hex(body.get_facecolor()) == colour, i
+        classes.add(colour)
+    assert classes == {CRASH_COLOUR, PLATOON_COLOUR, AGGRESSIVE_COLOUR, HDV_COLOUR}
+    in_window = [p for p in polys if p.get_xy()[:, 0].max() > lo and p.get_xy()[:, 0].min() < hi]
+    assert len(in_window) == len(want)  # and nothing else
+    assert fig.axes[0].get_title().startswith(f"t = {log.time[k]:.1f} s")
+    # metres at one scale on screen, and the leader's body is filled with the platoon colour
+    # (probed 1 m ahead of its rear bumper, clear of its edge and of its label)
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    (x0, y0), (x1, y1) = ax.transData.transform([[lo + 10.0, 0.0], [lo + 30.0, 8.0]])
+    assert abs(x1 - x0) / abs(y1 - y0) == pytest.approx(20.0 / 8.0, rel=1e-6)
+    img = np.asarray(fig.canvas.buffer_rgba())
+    px, py = ax.transData.transform((x_lead, float(frame["y"][log.platoon[0]])))
+    assert to_hex(img[int(img.shape[0] - py), int(px)] / 255.0) == PLATOON_COLOUR
+
+
+def test_slices_show_each_time_around_the_leader(tmp_path: Path) -> None:
     cfg = scenario_config("hard-brake", duration=6.0)
     log = run_episode(Simulator(cfg), ReferenceController(), seed=2)
     t = slice_times(log, 3)
-    assert t[0] == 0.0 and np.isclose(t[-1], log.time[-1]) and np.all(np.diff(t) > 0)
-    assert scenario_slices_png(tmp_path / "s.png", cfg.road, log, t).stat().st_size > 10_000
+    collisions = [e.time for e in log.events if e.kind == "collision"]
+    assert collisions  # this episode has one: its first moment gets a slice
+    np.testing.assert_allclose(t, sorted({0.0, 3.0, round(collisions[0], 2), 6.0}))
+    fig = scenario_slices_figure(cfg.road, log, t)
+    assert len(fig.axes) == t.size
+    for a, ti in enumerate(t):
+        k = int(np.argmin(np.abs(log.time - ti)))  # the recorded step nearest the slice time
+        ax = fig.axes[a]
+        assert ax.get_ylabel() == f"t = {log.time[k]:.1f} s"
+        x_lead = float(log.arrays["x"][k, log.platoon[0]])
+        assert ax.get_xlim() == pytest.approx((x_lead - 100.0, x_lead + 150.0))
+        for i in log.platoon:  # the platoon at that step, in the platoon colour
+            body = _drawn_body(_polygons(fig, a), _corners(log.arrays["x"][k, i],
+                               log.arrays["y"][k, i], log.arrays["heading"][k, i]))  # fmt: skip
+            assert to_hex(body.get_facecolor()) == PLATOON_COLOUR
+    # the animation: one frame per round(15 Hz / 4 fps) = 4 steps, 250 ms each
     gif = animation_gif(tmp_path / "a.gif", cfg.road, log, fps=4)
-    assert gif.read_bytes()[:3] == b"GIF" and gif.stat().st_size > 10_000
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames == math.ceil(log.time.size / 4)
+        assert im.info["duration"] == 250
+
+
+def _count_colour(png: Path, colour: str) -> int:
+    img = np.round(mpimg.imread(png)[..., :3] * 255).astype(int)
+    want = np.round(np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)]))
+    return int(np.all(img == want, axis=-1).sum())
+
+
+def test_simulate_writes_snapshot_and_slices_that_show_the_platoon(tmp_path: Path) -> None:
+    png, sl = tmp_path / "a.png", tmp_path / "s.png"
+    assert main(["simulate", "--scenario", "cut-in", "--duration", "4", "--png", str(png),
+                 "--slices", str(sl)]) == 0
+    one = _count_colour(snapshot_png(
+        tmp_path / "b.png", scenario_config("cut-in").road,
+        {"active": np.ones(1, bool), "x": np.zeros(1), "y": np.zeros(1), "heading": np.zeros(1)},
+        np.array([0])), PLATOON_COLOUR)  # one CAV body drawn alone, at the same scale
+    assert one > 150
+    # the snapshot shows the three CAVs (their labels 0, 1, 2 cover a few pixels each)
+    assert _count_colour(png, PLATOON_COLOUR) == pytest.approx(3 * one, rel=0.15)
+    # five slices of three CAVs; a body at >= 5.2 px/m (>= 10 in of axes at 130 dpi for
+    # 250 m) has >= 24 x 8 px of fill less its label
+    assert _count_colour(sl, PLATOON_COLOUR) >= 5 * 3 * 160
