@@ -7,11 +7,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-from grdf.baselines.cooperative import CooperativeParams, SiPLC, SuPLC
+from grdf.baselines.cooperative import (
+    CooperativeLaneChange,
+    CooperativeParams,
+    SiPLC,
+    SuPLC,
+)
 from grdf.baselines.registry import make_controller, method_names
-from grdf.baselines.trigger import TriggerParams, evaluate_trigger
+from grdf.baselines.trigger import GapParams, TriggerParams, evaluate_trigger
 from grdf.sim.config import HardBrakeConfig, LaneTraffic
 from grdf.sim.episode import run_episode
+from grdf.sim.interface import ControlInput
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
 
@@ -78,9 +84,93 @@ def test_trigger_prefers_left_and_needs_a_reason() -> None:
     assert trig.fire and trig.target_lane == 0 and trig.reason in ("risk", "speed")
 
 
+class _Recorder:
+    """Drives with a baseline and keeps each step's snapshot and the targets decided at it."""
+
+    def __init__(self, ctrl: CooperativeLaneChange) -> None:
+        self.ctrl = ctrl
+        self.name = ctrl.name
+        self.steps: list[tuple[ControlInput, np.ndarray]] = []
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        self.ctrl.reset(inp, rng)
+        self.steps = [(inp, self.ctrl.target_lanes.copy())]
+
+    def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        out = self.ctrl.act(inp)
+        self.steps.append((inp, self.ctrl.target_lanes.copy()))
+        return out
+
+
+def _room(inp: ControlInput, lane: int, x_rear: float, x_front: float, gp: GapParams) -> bool:
+    """Whether ``lane`` has room for bodies with rear axles in [x_rear, x_front]: nobody
+    beside them, and bumper gaps to the first vehicle ahead >= jam_gap + time_gap_front v
+    and to the first behind >= jam_gap + time_gap_rear v_behind (GapParams without its
+    closing-speed term, so never stricter than the rule the methods use)."""
+    others = inp.active.copy()
+    others[inp.platoon] = False
+    idx = np.flatnonzero(others & (inp.lane == lane))
+    x, v, L = inp.x[idx], inp.speed[idx], 5.0
+    if np.any((x > x_rear - L) & (x < x_front + L)):
+        return False
+    v_ego = float(inp.speed[inp.platoon[0]])
+    ahead, behind = x > x_front, x <= x_rear
+    if ahead.any() and x[ahead].min() - x_front - L < gp.jam_gap + gp.time_gap_front * v_ego:
+        return False
+    if behind.any():
+        j = int(np.argmax(np.where(behind, x, -np.inf)))
+        if x_rear - x[j] - L < gp.jam_gap + gp.time_gap_rear * v[j]:
+            return False
+    return True
+
+
+def _changes(rec: _Recorder) -> list[tuple[ControlInput, np.ndarray, np.ndarray, np.ndarray]]:
+    """(snapshot, targets before, members whose target changed, their new lanes) at every
+    change."""
+    out = []
+    for (_, before), (inp, after) in zip(rec.steps[:-1], rec.steps[1:]):
+        k = np.flatnonzero(before != after)
+        if k.size:
+            out.append((inp, before, k, after[k]))
+    return out
+
+
 @pytest.mark.parametrize("method", ["siplc", "suplc"])
-def test_baselines_run_the_paper_scenario(method: str) -> None:
+def test_baselines_change_lanes_as_defined_in_the_paper_scenario(method: str) -> None:
+    # Case 1 (cut-ins at the merge), 10 s, seeds in which the trigger fires and lanes change
+    # (1-3) or in which it fires without room for the platoon for 7 s (0)
     cfg = scenario_config("cut-in", duration=10.0)
-    log = run_episode(Simulator(cfg), make_controller(method, cfg), seed=1)
-    assert np.isfinite(log.arrays["x"]).all()
-    assert log.time[-1] > 0
+    n_changes = n_followers = 0
+    for seed in (0, 1, 2, 3):
+        ctrl = make_controller(method, cfg)
+        assert isinstance(ctrl, SiPLC if method == "siplc" else SuPLC)
+        params = ctrl.params
+        rec = _Recorder(ctrl)
+        log = run_episode(Simulator(cfg), rec, seed=seed)
+        assert log.controller == method and np.isfinite(log.arrays["x"]).all()
+        for inp, prev, members, lanes in _changes(rec):
+            n_changes += 1
+            pl = inp.platoon
+            assert inp.step % params.decide_every == 0  # only at decision steps
+            # to one adjacent lane, the same for all who change
+            assert np.all(np.abs(lanes - inp.lane[pl[members]]) == 1)
+            assert len(set(lanes.tolist())) == 1
+            lane = int(lanes[0])
+            if method == "siplc":
+                # all members at once, into room beside the whole platoon
+                assert members.tolist() == list(range(pl.size))
+                assert _room(inp, lane, float(inp.x[pl[-1]]), float(inp.x[pl[0]]), params.gap)
+            else:
+                # one member per decision, the leader first, then each member once the one
+                # ahead of it has that target and is across (arrived_tolerance of the centre)
+                (k,) = members.tolist()
+                if k > 0:
+                    n_followers += 1
+                    assert prev[k - 1] == lane
+                    i_ahead = int(pl[k - 1])
+                    assert abs(inp.y[i_ahead] - lane * inp.lane_width) < params.arrived_tolerance
+                else:
+                    assert np.all(prev != lane)  # a new manoeuvre starts with the leader
+                i = int(pl[k])
+                assert _room(inp, lane, float(inp.x[i]), float(inp.x[i]), params.gap)
+    assert n_changes >= 3 and (method == "siplc" or n_followers >= 1), (n_changes, n_followers)
