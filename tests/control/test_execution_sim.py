@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from grdf.control import ExecutionController
+from grdf.planning import LatticeParams
 from grdf.sim.episode import run_episode
 from grdf.sim.interface import ControlInput, PlatoonController
 from grdf.sim.reference import ReferenceController
@@ -21,11 +22,22 @@ from grdf.sim.simulator import Simulator
 
 DURATION = 15.0  # [s] short episodes (the whole file runs in a few seconds)
 SEEDS = (0, 1, 2, 3)
-MIN_SPEED_RATIO = 0.8  # [-] of the reference controller's mean platoon speed, per seed
-# [-] of all planning calls.  In cut-in an emergency plan is often the right answer: a
-# forced cut-in into a 5 m gap leaves no candidate free of collision.  Measured over seeds
-# 0-19 (15 s): cut-in 3.7 % (0-34 per episode), so the bound is not tight for 4 seeds.
-MAX_EMERGENCY_SHARE = {"cut-in": 0.05, "free": 0.02}
+# REGRESSION PIN (measured, not derived): mean platoon speed of the execution layer over
+# that of the reference CACC controller, seeds 0-3.  Measured 0.89 (cut-in) and 1.06
+# (free); a planner that treats neighbours, followers or slow traffic ahead as unavoidable
+# obstacles stops the platoon (ratio near 0).  Cut-in is below 1 because one seed ends
+# early in a crash a forced cut-in made unavoidable for one controller and not the other.
+MIN_SPEED_RATIO = 0.8  # [-]
+# REGRESSION PIN (measured, not derived): emergency plans per planning call.  In cut-in an
+# emergency plan is often the right answer (a forced cut-in into a 5 m gap leaves no
+# candidate free of collision): measured 2.2 % on seeds 0-3, 3.7 % on seeds 0-19 (0-34 per
+# episode); free: 0.1 % on seeds 0-3.
+MAX_EMERGENCY_SHARE = {"cut-in": 0.05, "free": 0.02}  # [-]
+# Physics bound: the planner checks collisions with boxes inflated by margin_lat across the
+# road, so a CAV's lateral tracking error must stay within it once its plan has reached the
+# lane centre (every lateral candidate does so by the longest horizon).
+LAT = LatticeParams()
+TRACKING_TOL = LAT.margin_lat  # [m]
 
 
 class CountingController(ExecutionController):
@@ -73,7 +85,7 @@ def test_lane_change_in_traffic() -> None:
     ctrl.reset(inp, np.random.default_rng(0))
     pl = inp.platoon
     k_decide = int(round(3.0 / cfg.dt))
-    k_done = int(round(11.0 / cfg.dt))  # 8 s after the decision
+    k_done = k_decide + int(round(LAT.t_max / cfg.dt))  # the longest horizon after it
     for k in range(cfg.steps):
         if k == k_decide:
             ctrl.set_decisions(np.zeros(pl.size, dtype=int), np.concatenate([[-1], pl[:-1]]))
@@ -81,8 +93,10 @@ def test_lane_change_in_traffic() -> None:
         info = sim.step(accel, steer)
         inp = sim.control_input()
         assert not info.platoon_collision, info.events
-        if k >= k_done:
-            assert np.all(np.abs(inp.y[pl]) < 0.3), (inp.time, inp.y[pl])
+        if k >= k_done:  # lane 0's centre is y = 0; measured max |y| 0.0075 m
+            assert np.all(np.abs(inp.y[pl]) < TRACKING_TOL), (inp.time, inp.y[pl])
+    # REGRESSION PIN: the platoon kept moving (the planner used to brake it to a stop in
+    # lane changes); measured 22.6 m/s, behind a car at 22.9 m/s in lane 0
     assert np.all(inp.speed[pl] > 15.0)
 
 
@@ -97,12 +111,18 @@ def test_lane_change_while_braking_does_not_overshoot_to_the_road_edge() -> None
     ctrl.reset(inp, np.random.default_rng(0))
     pl = inp.platoon
     ctrl.set_decisions(np.zeros(pl.size, dtype=int), np.concatenate([[-1], pl[:-1]]))
-    ys = []
+    ys: list[np.ndarray] = []
     for _ in range(cfg.steps):
         accel, steer = ctrl.act(inp)
         assert not sim.step(accel, steer).platoon_collision
         inp = sim.control_input()
         ys.append(inp.y[pl].copy())
-    ys = np.array(ys)
-    assert ys.min() > -0.4  # measured -0.28 (before: -1.2)
-    np.testing.assert_allclose(ys[-1], 0.0, atol=0.15)
+    y = np.array(ys)
+    # Physics bound: the body (width w) keeps the planner's lateral margin to the road's left
+    # edge at y = -lane_width / 2.  Measured min y -0.28 m; without the overshoot cost the
+    # leader went to -1.2 m, its body 0.2 m over the edge.
+    w = cfg.platoon.width
+    assert y.min() - 0.5 * w > -0.5 * cfg.road.lane_width + LAT.margin_lat, y.min()
+    # and, from the longest horizon on, it tracks lane 0's centre (y = 0) within margin_lat
+    k_done = int(round(LAT.t_max / cfg.dt))
+    assert np.abs(y[k_done:]).max() < TRACKING_TOL
