@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
+from grdf.figures import png_writer
 from grdf.pdi.graph import NODE_FREE, NODE_OTHER, NODE_PLATOON, PDIGraph
 from grdf.pdi.solve import PDIResult
 
@@ -86,16 +85,4 @@ def pdi_figure(
     return fig
 
 
-def plot_pdi(
-    path_png: str | Path,
-    graph: PDIGraph,
-    result: PDIResult | None = None,
-    title: str | None = None,
-    show_weights: bool = False,
-) -> Path:
-    """Write :func:`pdi_figure` as a PNG; return the path."""
-    fig = pdi_figure(graph, result, title, show_weights)
-    out = Path(path_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png")
-    return out
+plot_pdi = png_writer(pdi_figure)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -11,6 +9,7 @@ from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
 from grdf.errors import ConfigError, check_range
+from grdf.figures import png_writer
 from grdf.risk.field import RiskFieldParams, field_at, field_normaliser
 
 __all__ = ["plot_risk_field", "risk_field_figure"]
@@ -113,30 +112,4 @@ def _road_figsize(x_span: float, y_span: float) -> tuple[float, float]:
     return width, 0.9 * width * y_span / x_span + 1.6
 
 
-def plot_risk_field(
-    path: str | Path,
-    obj_pos: ArrayLike,
-    obj_vel: ArrayLike,
-    obj_length: float | ArrayLike,
-    obj_width: float | ArrayLike,
-    platoon_mask: ArrayLike,
-    lanes_count: int,
-    lane_width: float,
-    x_range: tuple[float, float],
-    ego_vel: ArrayLike,
-    params: RiskFieldParams | None = None,
-    resolution: float = 0.5,
-    include_platoon_sources: bool = True,
-    log_scale: bool = True,
-    title: str | None = None,
-) -> Path:
-    """Write :func:`risk_field_figure` of the same arguments as a PNG; return the path."""
-    fig = risk_field_figure(
-        obj_pos, obj_vel, obj_length, obj_width, platoon_mask, lanes_count, lane_width,
-        x_range, ego_vel, params=params, resolution=resolution,
-        include_platoon_sources=include_platoon_sources, log_scale=log_scale, title=title,
-    )  # fmt: skip
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png")
-    return out
+plot_risk_field = png_writer(risk_field_figure)

@@ -9,9 +9,10 @@ from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from grdf.figures import png_writer
 from grdf.sim.config import RoadConfig
 from grdf.sim.episode import EpisodeLog
-from grdf.viz.snapshot import LEGEND, draw_frame, save_png
+from grdf.viz.snapshot import LEGEND, draw_frame
 
 
 def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
@@ -54,16 +55,7 @@ def scenario_slices_figure(
     return fig
 
 
-def scenario_slices_png(
-    path: str | Path,
-    road: RoadConfig,
-    log: EpisodeLog,
-    times: np.ndarray | None = None,
-    aggressive: np.ndarray | None = None,
-    window: tuple[float, float] = (-100.0, 150.0),
-) -> Path:
-    """Write :func:`scenario_slices_figure` as a PNG; return the path."""
-    return save_png(scenario_slices_figure(road, log, times, aggressive, window), path)
+scenario_slices_png = png_writer(scenario_slices_figure)
 
 
 def animation_gif(

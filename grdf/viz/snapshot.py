@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
 
+from grdf.figures import png_writer
 from grdf.sim.collision import body_centres, rectangle_corners
 from grdf.sim.config import RoadConfig
 
@@ -116,24 +115,4 @@ def snapshot_figure(
     return fig
 
 
-def save_png(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG (creating the directory); return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
-
-
-def snapshot_png(
-    path: str | Path,
-    road: RoadConfig,
-    arrays: dict[str, np.ndarray],
-    platoon: np.ndarray,
-    aggressive: np.ndarray | None = None,
-    time: float | None = None,
-    x_range: tuple[float, float] | None = None,
-    rear_overhang: float = 1.0,
-) -> Path:
-    """Write :func:`snapshot_figure` as a PNG; return the path."""
-    return save_png(snapshot_figure(road, arrays, platoon, aggressive, time, x_range,
-                                    rear_overhang), path)  # fmt: skip
+snapshot_png = png_writer(snapshot_figure)
