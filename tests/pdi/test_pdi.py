@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.colors import to_hex
 
@@ -228,7 +229,7 @@ def test_single_vehicle_and_errors() -> None:
 def _points(ax: Axes, label: str) -> set[tuple[float, float]]:
     """Data positions of the scatter with legend label ``label``, rounded to 1 cm."""
     (col,) = [c for c in ax.collections if c.get_label() == label]
-    return {(round(x, 2), round(y, 2)) for x, y in col.get_offsets().tolist()}
+    return {(round(x, 2), round(y, 2)) for x, y in np.asarray(col.get_offsets()).tolist()}
 
 
 def test_pdi_figure_shows_nodes_path_and_value(tmp_path: Path) -> None:
@@ -246,12 +247,13 @@ def test_pdi_figure_shows_nodes_path_and_value(tmp_path: Path) -> None:
     assert _points(ax, "free node") == {(70.0, 0.0), (82.5, 0.0), (110.0, 0.0), (70.0, 4.0),
                                         (110.0, 4.0), (70.0, 8.0), (83.33, 8.0), (96.67, 8.0),
                                         (110.0, 8.0)}  # fmt: skip
-    colours = {c.get_label(): to_hex(c.get_facecolor()[0]) for c in ax.collections
+    colours = {c.get_label(): to_hex(tuple(np.asarray(c.get_facecolor())[0])) for c in ax.collections
                if c.get_label() in ("platoon vehicle", "infeasible (other)", "free node")}
     assert colours == {"platoon vehicle": to_hex("tab:blue"),
                        "infeasible (other)": to_hex("tab:red"), "free node": to_hex("white")}
     (path,) = [ln for ln in ax.lines if ln.get_label() == "shortest path"]
-    np.testing.assert_allclose(path.get_xydata(), [[100, 4], [90, 4], [250 / 3, 8], [80, 4]])
+    np.testing.assert_allclose(np.asarray(path.get_xydata()),
+                               np.array([[100.0, 4.0], [90.0, 4.0], [250 / 3, 8.0], [80.0, 4.0]]))
     assert ax.get_title().startswith("PDI = 22.298")
     assert sorted(t.get_text() for t in ax.texts if t.get_text() in "012") == ["0", "1", "2"]
     # no edge touches an infeasible node; the weight drawn between members 0 and 1 is 1.0
@@ -263,6 +265,7 @@ def test_pdi_figure_shows_nodes_path_and_value(tmp_path: Path) -> None:
     fig.canvas.draw()
     (x0, y0), (x1, y1) = ax.transData.transform([[80.0, 0.0], [100.0, 8.0]])
     assert abs(x1 - x0) / abs(y1 - y0) == pytest.approx(20.0 / 8.0, rel=1e-6)
+    assert isinstance(fig.canvas, FigureCanvasAgg)
     img = np.asarray(fig.canvas.buffer_rgba())
 
     def pixel(x: float, y: float) -> str:

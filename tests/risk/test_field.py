@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
@@ -218,6 +219,7 @@ def _pixel(fig: Figure, img: np.ndarray, x: float, y: float) -> str:
 def test_risk_figure_pixels_and_heat_values(tmp_path: Path) -> None:
     fig = _risk_figure()
     fig.canvas.draw()
+    assert isinstance(fig.canvas, FigureCanvasAgg)
     img = np.asarray(fig.canvas.buffer_rgba())
     # the leader's body (centre x = 101.5) is filled with the platoon colour, the other
     # vehicles with theirs, and the road 4 m ahead of the leader's front bumper shows the field
@@ -226,7 +228,9 @@ def test_risk_figure_pixels_and_heat_values(tmp_path: Path) -> None:
     assert _pixel(fig, img, 108.0, 4.0) not in (to_hex(PLATOON_FACE), to_hex(OTHER_FACE))
     # the heat map is log10 of the summed field over the normaliser, Eq. 12 computed by hand
     # (observer at the leader's velocity; sources at the body centres, x + 1.5 m)
-    z = fig.axes[0].collections[0].get_array().reshape(25, 201)  # y -2..10 m, x 50..150 m
+    heat = fig.axes[0].collections[0].get_array()
+    assert heat is not None
+    z = heat.reshape(25, 201)  # y -2..10 m, x 50..150 m
     norm = math.exp(2.0) / 25.0
     for gx, gy in ((120.0, 2.0), (85.0, 4.0), (60.0, 9.5)):
         e = sum(_kernel_by_hand(gx, gy, x + 1.5, y, vx - 25.0, vy)

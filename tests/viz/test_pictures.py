@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
@@ -90,6 +91,7 @@ def test_snapshot_draws_every_vehicle_in_the_window_in_its_colour(cut_in_log) ->
     ax = fig.axes[0]
     (x0, y0), (x1, y1) = ax.transData.transform([[lo + 10.0, 0.0], [lo + 30.0, 8.0]])
     assert abs(x1 - x0) / abs(y1 - y0) == pytest.approx(20.0 / 8.0, rel=1e-6)
+    assert isinstance(fig.canvas, FigureCanvasAgg)
     img = np.asarray(fig.canvas.buffer_rgba())
     px, py = ax.transData.transform((x_lead, float(frame["y"][log.platoon[0]])))
     assert to_hex(img[int(img.shape[0] - py), int(px)] / 255.0) == PLATOON_COLOUR
