@@ -1,4 +1,4 @@
-"""Error types raised on bad input."""
+"""Error types raised on bad input, and the one-line form the command line prints."""
 
 from __future__ import annotations
 
@@ -15,6 +15,27 @@ class ConfigError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"{field}={value!r} is not allowed: {allowed}")
+
+
+class InputError(ConfigError):
+    """Bad input that is not one value out of range (a damaged file of an earlier run, a
+    missing optional package); the message says what is wrong and how to go on."""
+
+    def __init__(self, field: str, message: str) -> None:
+        ValueError.__init__(self, message)
+        self.field = field
+        self.value = None
+        self.allowed = message
+
+
+class Interrupted(Exception):
+    """A run was interrupted (Ctrl-C) after saving what it had finished; the message says
+    what was saved and how to resume."""
+
+
+def one_line(message: object) -> str:
+    """``message`` as one line: newlines and runs of blanks folded into single spaces."""
+    return " ".join(str(message).split())
 
 
 def check_range(

@@ -25,6 +25,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from grdf.bench import standalone
+from grdf.cliargs import Distinct, integer, seed
 from grdf.pdi import PDIGraph, PDIParams, build_pdi_graph, compute_pdi, pdi_dijkstra, pdi_milp
 
 LANES = 3
@@ -101,16 +103,30 @@ def bench(
     return med
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Run the benchmark and print the table."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[3, 5, 8], help="platoon sizes")
-    ap.add_argument("--layouts", type=int, default=200, help="random layouts per size")
-    ap.add_argument("--reps", type=int, default=5, help="timed calls per layout and operation")
-    ap.add_argument("--others", type=int, default=40, help="surrounding vehicles")
-    ap.add_argument("--seed", type=int, default=0, help="layout generator seed")
+DESCRIPTION = __doc__
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
+    ap.add_argument("--sizes", type=integer(1, 10), nargs="+", action=Distinct, default=[3, 5, 8],
+                    help="[-] platoon sizes, each in 1..10")
+    ap.add_argument("--layouts", type=integer(1, 100_000), default=200,
+                    help="[-] random layouts per size, 1..100000")
+    ap.add_argument("--reps", type=integer(1, 1000), default=5,
+                    help="[-] timed calls per layout and operation, 1..1000")
+    ap.add_argument("--others", type=integer(0, 500), default=40,
+                    help="[-] surrounding vehicles, 0..500")
+    ap.add_argument("--seed", type=seed, default=0, help="[-] layout generator seed")
     ap.add_argument("--literal", action="store_true", help="paper-literal start->end path")
-    args = ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark from its own command line."""
+    standalone(__name__, argv)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the benchmark and print the table."""
     params = PDIParams(through_members=not args.literal)
 
     print(

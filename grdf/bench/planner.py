@@ -17,6 +17,8 @@ import time
 
 import numpy as np
 
+from grdf.bench import standalone
+from grdf.cliargs import integer, seed
 from grdf.planning import Decision, FrenetState, LatticeParams, Surroundings, plan
 
 LANE_WIDTH = 4.0  # [m]
@@ -63,12 +65,24 @@ def time_plans(n: int, calls: int, seed: int, params: LatticeParams) -> np.ndarr
     return times
 
 
+DESCRIPTION = __doc__
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
+    ap.add_argument("--calls", type=integer(1, 1_000_000), default=400,
+                    help="[-] timed plan calls per vehicle count, each on a fresh layout, "
+                    "1..1000000")
+    ap.add_argument("--seed", type=seed, default=0, help="[-] layout generator seed")
+
+
 def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark from its own command line."""
+    standalone(__name__, argv)
+
+
+def run(args: argparse.Namespace) -> None:
     """Print the timing table."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--calls", type=int, default=400)
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args(argv)
     params = LatticeParams()
     print(f"horizons {params.horizons} s, grid dt {params.dt} s")
     for n in (10, 40, 100):

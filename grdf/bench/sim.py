@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import collections
 import cProfile
+import importlib.util
 import io
 import pstats
 import time
@@ -43,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from grdf.bench import standalone
+from grdf.cliargs import Distinct, integer, seed
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.config import LaneTraffic, PlatoonConfig, SimConfig, TrafficConfig
 from grdf.sim.reference import ReferenceController
@@ -320,22 +323,46 @@ def profile_grdf(pl: Placement, steps: int) -> None:
 
 
 # -------------------------------------------------------------------------- main
-def main(argv: list[str] | None = None) -> None:
-    """Run the comparison and the scaling benchmark, print tables."""
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=300, help="simulation steps per run")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--counts", type=int, nargs="+", default=[30, 60],
-                    help="vehicle counts of the comparison with highway-env")
-    ap.add_argument("--scaling", type=int, nargs="+", default=[30, 120, 500],
-                    help="vehicle counts of grdf's scaling run")
-    ap.add_argument("--batch", type=int, default=16,
-                    help="episodes of a SimulatorBatch run (1: no batch run)")
-    ap.add_argument("--repeats", type=int, default=3, help="grdf runs per case (best kept)")
-    ap.add_argument("--he-repeats", type=int, default=1, help="highway-env runs per case")
+DESCRIPTION = __doc__
+MAX_SCALING = 850  # [-] the calibrated own-traffic window holds at most about this many
+
+
+def requirement() -> str | None:
+    """None when highway-env, the peer of this benchmark, is installed; else what to do."""
+    if importlib.util.find_spec("highway_env") is None:
+        return ("grdf bench sim measures grdf against highway-env, which is not installed: "
+                "pip install -e '.[dev]' (grdf bench planner and pdi need nothing more)")
+    return None
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
+    ap.add_argument("--steps", type=integer(1, 100_000), default=300,
+                    help="[-] simulation steps per run (15 Hz), 1..100000")
+    ap.add_argument("--seed", type=seed, default=0, help="[-] placement and traffic seed")
+    ap.add_argument("--counts", type=integer(1, 500), nargs="+", action=Distinct,
+                    default=[30, 60], help="[-] vehicle counts of the comparison with "
+                    "highway-env, each in 1..500")
+    ap.add_argument("--scaling", type=integer(1, MAX_SCALING), nargs="+", action=Distinct,
+                    default=[30, 120, 500],
+                    help=f"[-] vehicle counts of grdf's scaling run, each in 1..{MAX_SCALING}")
+    ap.add_argument("--batch", type=integer(1, 256), default=16,
+                    help="[-] episodes of a SimulatorBatch run, 1..256 (1: no batch run)")
+    ap.add_argument("--repeats", type=integer(1, 20), default=3,
+                    help="[-] grdf runs per case, the best kept, 1..20")
+    ap.add_argument("--he-repeats", type=integer(1, 20), default=1,
+                    help="[-] highway-env runs per case, the best kept, 1..20")
     ap.add_argument("--no-gym", action="store_true", help="skip the highway-v0 reference")
     ap.add_argument("--profile", action="store_true", help="profile grdf's step")
-    args = ap.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark from its own command line."""
+    standalone(__name__, argv)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the comparison and the scaling benchmark, print tables."""
     steps = args.steps
 
     print(f"3-lane road, IDM/MOBIL HDVs, {FREQ:g} Hz, {steps} steps, no rendering; "
@@ -406,13 +433,18 @@ def main(argv: list[str] | None = None) -> None:
               f"{tr.lanes[0].density:8.1f} {tr.window_behind + tr.window_ahead:6.0f}m "
               f"{1e6 * t / steps:9.0f} {1e6 * t / steps / mean_n:12.2f} "
               f"{mean_n * steps / t:12.0f}")
-    if len(per_vehicle) >= 2:
+    # Ratios and the line need different vehicle counts (small targets all calibrate to the
+    # platoon and the few cars of the shortest window).
+    distinct = len({n for n, _ in per_vehicle})
+    if distinct < len(per_vehicle):
+        print("(some targets gave the same vehicle count: no ratio between those)")
+    if len(per_vehicle) >= 2 and per_vehicle[0][0] != per_vehicle[-1][0]:
         (n0, t0), (n1, t1) = per_vehicle[0], per_vehicle[-1]
         print(f"per-vehicle step time {n1:.0f} vs {n0:.0f} vehicles: {(t1 / n1) / (t0 / n0):.2f} "
               f"(1 = linear growth; < 1: a fixed per-step cost dominates); step time ratio "
               f"{t1 / t0:.2f} for {n1 / n0:.1f}x the vehicles; marginal cost "
               f"{1e6 * (t1 - t0) / (n1 - n0):.2f} us per added vehicle")
-    if len(per_vehicle) >= 3:
+    if len(per_vehicle) >= 3 and distinct >= 3:
         ns, ts = np.array(per_vehicle).T
         b, a = np.polyfit(ns, ts, 1)
         dev = np.max(np.abs(a + b * ns - ts) / ts)

@@ -5,14 +5,22 @@ comparison).  Each finished episode is appended as one JSON line to
 ``DIR/episodes.jsonl`` and flushed at once; a rerun with the same arguments reads that
 file, skips what is done, and never writes an episode twice.  A job's result depends
 only on (scenario configuration, method, seed), never on the number of workers.
+
+Ctrl-C stops the run after the episodes written so far: the pool's workers ignore SIGINT
+(the main process ends them), and :class:`grdf.errors.Interrupted` says how many episodes
+are saved and how to resume.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing as mp
 import os
+import signal
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,11 +28,16 @@ from typing import Any
 from tqdm import tqdm
 
 from grdf.baselines.registry import make_controller, method_names
-from grdf.errors import ConfigError
-from grdf.eval.metrics import episode_metrics
+from grdf.errors import ConfigError, Interrupted
+from grdf.eval.metrics import METRICS, episode_metrics
+from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.sim.config import SimConfig
 from grdf.sim.episode import run_episode, summarise
 from grdf.sim.simulator import Simulator
+
+MAX_EPISODES = 10_000  # [-] per method and run: 10 000 x 40 s episodes is ~1 day on 2 cores
+MAX_WORKERS = 64  # [-] worker processes
+RECORD_FIELDS = (*METRICS, "duration", "digest")  # every episode record has these
 
 
 @dataclass(frozen=True)
@@ -47,32 +60,95 @@ def run_job(cfg: SimConfig, job: EvalJob) -> dict[str, Any]:
     rec["hdv_lane_changes_into_platoon_lane"] = s["hdv_lane_changes_into_platoon_lane"]
     rec["digest"] = log.digest()[:16]
     # JSON has no NaN: undefined metrics (e.g. formation time without a split) are null.
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in rec.items()}
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in rec.items()}
+
+
+def check_methods(methods: list[str]) -> None:
+    """Raise ConfigError unless every method name is known and none repeats."""
+    known = method_names()
+    if not methods:
+        raise ConfigError("method", "", f"one or more of {', '.join(known)}")
+    for m in methods:
+        if m not in known:
+            raise ConfigError("method", m, f"one of {', '.join(known)}")
+    if len(set(methods)) != len(methods):
+        raise ConfigError("method", ",".join(methods), "each method once")
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextlib.contextmanager
+def _interrupt_once() -> Iterator[None]:
+    """Within: the first SIGINT raises KeyboardInterrupt, later ones are ignored (so the
+    clean-up after the first is not torn by a second)."""
+    if not _in_main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ignore_sigint() -> None:
+    """Pool initializer: a worker leaves Ctrl-C to the main process."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _spawn_pool(workers: int) -> Any:
+    """A spawn pool whose workers start with SIGINT ignored: the disposition is inherited
+    across exec, and Python then installs no KeyboardInterrupt handler in them."""
+    ctx = mp.get_context("spawn")
+    if not _in_main_thread():
+        return ctx.Pool(workers, initializer=_ignore_sigint)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return ctx.Pool(workers, initializer=_ignore_sigint)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _worker(args: tuple[SimConfig, EvalJob]) -> dict[str, Any]:
     return run_job(*args)
 
 
-def read_done(path: Path) -> list[dict[str, Any]]:
-    """Records already in ``episodes.jsonl`` (a torn last line is ignored)."""
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return out
+def run_local(cfg: SimConfig, jobs: list[EvalJob], workers: int,
+              on_record: Callable[[dict[str, Any]], None]) -> None:
+    """Run ``jobs`` in this process (one worker) or a spawn pool, handing each record to
+    ``on_record`` as it finishes."""
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            on_record(run_job(cfg, job))
+        return
+    with _spawn_pool(min(workers, len(jobs))) as pool:
+        for rec in pool.imap_unordered(_worker, [(cfg, j) for j in jobs], chunksize=1):
+            on_record(rec)
 
 
-def check_methods(methods: list[str]) -> None:
-    """Raise ConfigError unless every method name is known."""
-    known = method_names()
-    for m in methods:
-        if m not in known:
-            raise ConfigError("method", m, f"one of {', '.join(known)}")
+def _append_records(cfg: SimConfig, jobs: list[EvalJob], workers: int, out: Path,
+                    progress: bool, on_record: Callable[[dict[str, Any]], None]) -> None:
+    """Run ``jobs``, appending each record to ``out/episodes.jsonl`` (flushed and synced)
+    as it finishes; the file is closed, whole lines only, when this returns or raises."""
+    with (out / EPISODES).open("a") as fh, \
+            tqdm(total=len(jobs), desc=f"{cfg.scenario}", unit="ep", disable=not progress,
+                 dynamic_ncols=True) as bar:
+        def write(rec: dict[str, Any]) -> None:
+            fh.write(record_line(rec))
+            fh.flush()
+            os.fsync(fh.fileno())
+            on_record(rec)
+            bar.update(1)
+
+        run_local(cfg, jobs, workers, write)
 
 
 def evaluate(
@@ -84,47 +160,33 @@ def evaluate(
     out: Path,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run (or resume) the evaluation and return every record, sorted by method and seed."""
+    """Run (or resume) the evaluation and return every record, sorted by method and seed.
+
+    Everything is checked before the first episode runs: the arguments, and the state in
+    ``out`` (see :mod:`grdf.eval.state`).
+    """
     check_methods(methods)
-    if episodes < 1:
-        raise ConfigError("episodes", episodes, "an integer >= 1")
-    if not 1 <= workers <= 64:
-        raise ConfigError("workers", workers, "an integer in [1, 64]")
+    if not 1 <= episodes <= MAX_EPISODES:
+        raise ConfigError("episodes", episodes, f"an integer in [1, {MAX_EPISODES}]")
+    if not 1 <= workers <= MAX_WORKERS:
+        raise ConfigError("workers", workers, f"an integer in [1, {MAX_WORKERS}]")
+    if seed < 0:
+        raise ConfigError("seed", seed, "a non-negative integer")
+    sim = json.loads(cfg.to_json())
     out.mkdir(parents=True, exist_ok=True)
-    cfg_path = out / "config.json"
-    cfg_json = cfg.to_json()
-    if cfg_path.exists() and json.loads(cfg_path.read_text()).get("sim") != json.loads(cfg_json):
-        raise ConfigError("out", str(out), "a directory holding results of this same scenario "
-                          "configuration (or a new one)")
-    cfg_path.write_text(json.dumps({"sim": json.loads(cfg_json), "methods": methods,
-                                    "episodes": episodes, "seed": seed}, indent=2))
-    ep_path = out / "episodes.jsonl"
-    done = read_done(ep_path)
-    # Rewrite the file without a torn tail so appends start on a fresh line.
-    if ep_path.exists():
-        ep_path.write_text("".join(json.dumps(r) + "\n" for r in done))
+    check_config(out, sim)
+    done = read_records(out, RECORD_FIELDS)
+    write_config(out, sim, {"methods": methods, "episodes": episodes, "seed": seed})
     have = {(r["method"], int(r["seed"])) for r in done}
     jobs = [EvalJob(m, seed + k) for m in methods for k in range(episodes)
             if (m, seed + k) not in have]
-    records = [r for r in done if r["method"] in methods and seed <= int(r["seed"]) < seed + episodes]
-    bar = tqdm(total=len(jobs), desc=f"{cfg.scenario}", unit="ep", disable=not progress,
-               dynamic_ncols=True)
-    with ep_path.open("a") as fh:
-        def write(rec: dict[str, Any]) -> None:
-            fh.write(json.dumps(rec) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-            records.append(rec)
-            bar.update(1)
-
-        if workers == 1 or len(jobs) <= 1:
-            for job in jobs:
-                write(run_job(cfg, job))
-        else:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers) as pool:
-                for rec in pool.imap_unordered(_worker, [(cfg, j) for j in jobs], chunksize=1):
-                    write(rec)
-    bar.close()
+    records = [r for r in done if r["method"] in methods and seed <= r["seed"] < seed + episodes]
+    with _interrupt_once():
+        try:
+            _append_records(cfg, jobs, workers, out, progress, records.append)
+        except KeyboardInterrupt:
+            saved = len(read_records(out, RECORD_FIELDS))
+            raise Interrupted(f"interrupted: {saved} episodes saved in {out}; run the same "
+                              "command to resume") from None
     records.sort(key=lambda r: (methods.index(r["method"]), int(r["seed"])))
     return records

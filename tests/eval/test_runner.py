@@ -9,7 +9,8 @@ import pytest
 
 from grdf.cli import main
 from grdf.errors import ConfigError
-from grdf.eval.runner import evaluate, read_done
+from grdf.eval.runner import RECORD_FIELDS, evaluate
+from grdf.eval.state import read_records
 from grdf.sim.scenarios import scenario_config
 
 CFG = scenario_config("cut-in", duration=4.0)
@@ -38,8 +39,8 @@ def test_workers_do_not_change_results(tmp_path: Path) -> None:
     a = evaluate(CFG, ["keep-lane"], 3, 10, 1, tmp_path / "w1", progress=False)
     b = evaluate(CFG, ["keep-lane"], 3, 10, 2, tmp_path / "w2", progress=False)
     assert a == b
-    assert sorted(read_done(tmp_path / "w1" / "episodes.jsonl"), key=lambda r: r["seed"]) == \
-        sorted(read_done(tmp_path / "w2" / "episodes.jsonl"), key=lambda r: r["seed"])
+    assert sorted(read_records(tmp_path / "w1", RECORD_FIELDS), key=lambda r: r["seed"]) == \
+        sorted(read_records(tmp_path / "w2", RECORD_FIELDS), key=lambda r: r["seed"])
 
 
 def test_other_configuration_in_out_dir_is_refused(tmp_path: Path) -> None:

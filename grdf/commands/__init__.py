@@ -1,0 +1,1 @@
+"""The ``grdf`` subcommands, one module each, registered in :data:`grdf.cli.COMMANDS`."""

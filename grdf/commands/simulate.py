@@ -1,0 +1,91 @@
+"""``grdf simulate``: run one episode, summarise it, draw it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from grdf.baselines.registry import method_names
+from grdf.cliargs import distinct_outputs, out_file, prepare_out_file, real, seed
+from grdf.errors import ConfigError
+from grdf.sim.config import SCENARIOS
+
+IMAGE = (".png", ".pdf", ".svg")  # formats matplotlib writes without extra packages
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``grdf simulate`` to the subcommands."""
+    s = sub.add_parser("simulate", help="run one episode and summarise it",
+                       description="Run one seeded episode of a scenario with one method, "
+                       "print its summary and optionally draw it.")
+    s.add_argument("--scenario", default="cut-in", choices=SCENARIOS,
+                   help="the traffic scenario (cut-in: Case 1, hard-brake: Case 2)")
+    s.add_argument("--method", default="keep-lane", choices=method_names(),
+                   help="the method driving the platoon")
+    s.add_argument("--seed", type=seed, default=0, help="[-] the episode's seed")
+    s.add_argument("--duration", type=real(), default=None,
+                   help="[s] episode length, in (0, 3600] (default: the scenario's, 40 s)")
+    s.add_argument("--png", type=out_file(".png"), default=None,
+                   help="write a top-down snapshot to this .png file")
+    s.add_argument("--png-time", type=real(0.0), default=None,
+                   help="[s] time of the snapshot, within the episode (default: its middle)")
+    s.add_argument("--slices", type=out_file(*IMAGE), default=None,
+                   help="write the scenario slices (stacked snapshots) to this .png, .pdf "
+                   "or .svg file")
+    s.add_argument("--gif", type=out_file(".gif"), default=None,
+                   help="write an animated GIF of the episode to this file")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the episode and write what was asked."""
+    from grdf.baselines.registry import make_controller
+    from grdf.sim.episode import run_episode, summarise
+    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.simulator import Simulator
+
+    overrides = {} if args.duration is None else {"duration": args.duration}
+    cfg = scenario_config(args.scenario, **overrides)
+    if args.png_time is not None and args.png_time > cfg.duration:
+        raise ConfigError("--png-time", args.png_time, f"a time in [0, {cfg.duration:g}] s "
+                          "(the episode's duration)")
+    if args.png_time is not None and args.png is None:
+        raise ConfigError("--png-time", args.png_time, "only together with --png")
+    outputs = {"--png": args.png, "--slices": args.slices, "--gif": args.gif}
+    distinct_outputs(outputs)
+    for option, path in outputs.items():
+        if path is not None:
+            prepare_out_file(path, option)
+    sim = Simulator(cfg)
+    log = run_episode(sim, make_controller(args.method, cfg), seed=args.seed)
+    summary = summarise(log)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"scenario {cfg.scenario}  seed {args.seed}  controller {summary['controller']}")
+        for k, v in summary.items():
+            if k in ("seed", "controller"):
+                continue
+            print(f"  {k:38s} {v:.3f}" if isinstance(v, float) else f"  {k:38s} {v}")
+    aggressive = sim.v.style == 2
+    if args.png:
+        from grdf.viz.snapshot import snapshot_png
+
+        when = log.time[-1] / 2 if args.png_time is None else args.png_time
+        t = int(np.argmin(np.abs(log.time - when)))
+        frame = {k: v[t] for k, v in log.arrays.items()}
+        path = snapshot_png(args.png, cfg.road, frame, log.platoon, aggressive, float(log.time[t]))
+        print(f"snapshot at t = {log.time[t]:.1f} s written to {path}")
+    if args.slices:
+        from grdf.viz.episode import scenario_slices_png
+
+        print(f"scenario slices written to "
+              f"{scenario_slices_png(args.slices, cfg.road, log, aggressive=aggressive)}")
+    if args.gif:
+        from grdf.viz.episode import animation_gif
+
+        print(f"animation written to {animation_gif(args.gif, cfg.road, log, aggressive)}")
+    return 0

@@ -1,0 +1,143 @@
+"""The ``grdf`` command: version, help of every option, one-line errors before any work."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from grdf import __version__
+from grdf.baselines.registry import method_names
+from grdf.cli import build_parser, main
+from grdf.cliargs import Formatter
+
+
+def parsers(p: argparse.ArgumentParser, name: str = "grdf") -> list[tuple[str, argparse.ArgumentParser]]:
+    """Every parser and sub-parser of the command, with its command line."""
+    out = [(name, p)]
+    for a in p._actions:
+        if isinstance(a, argparse._SubParsersAction):
+            for sub_name, sub in a.choices.items():
+                out += parsers(sub, f"{name} {sub_name}")
+    return out
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"grdf {__version__}"
+
+
+def test_every_option_says_what_it_does_its_default_and_unit() -> None:
+    all_parsers = parsers(build_parser())
+    assert {n for n, _ in all_parsers} >= {"grdf simulate", "grdf evaluate", "grdf bench sim",
+                                           "grdf bench planner", "grdf bench pdi"}
+    for name, p in all_parsers:
+        for a in p._actions:
+            if not a.option_strings or isinstance(a, (argparse._HelpAction,
+                                                      argparse._VersionAction)):
+                continue
+            text = Formatter(name)._get_help_string(a)
+            assert a.help and "default" in text, (name, a.option_strings)
+            if getattr(a.type, "__name__", "") in ("integer", "real", "seed"):
+                assert a.help.startswith("["), (name, a.option_strings)  # [unit] first
+
+
+def test_method_help_lists_the_names(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(m in text for m in method_names())
+
+
+def test_bench_sim_help_shows_its_own_options(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "sim", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert all(o in out for o in ("--counts", "--batch", "--repeats", "--no-gym"))
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", "--seed", "-1"], ["--seed", "[0, 2147483647]"]),
+    (["evaluate", "--method", ""], ["--method", "one or more of"]),
+    (["evaluate", "--method", ","], ["--method", "one or more of"]),
+    (["evaluate", "--method", "keep-lane,"], ["--method", "empty name"]),
+    (["evaluate", "--method", "keep-lane,keep-lane"], ["--method", "keep-lane repeated"]),
+    (["evaluate", "--episodes", "1000000000000000"], ["--episodes", "[1, 10000]"]),
+    (["evaluate", "--workers", "0"], ["--workers", "[1, 64]"]),
+    (["evaluate", "--out", ""], ["--out", "not empty"]),
+    (["evaluate", "--duration", "nan"], ["--duration", "finite"]),
+    (["simulate", "--png", "x.txt"], ["--png", ".png"]),
+    (["simulate", "--png", "noext"], ["--png", ".png"]),
+    (["simulate", "--png-time", "nan"], ["--png-time", "finite"]),
+    (["simulate", "--png-time", "inf"], ["--png-time", "finite"]),
+    (["simulate", "--duration", "2", "--png", "a.png", "--png-time", "3"], ["--png-time", "[0, 2]"]),
+    (["simulate", "--png-time", "3"], ["--png-time", "only together with --png"]),
+    (["bench", "sim", "--steps", "0"], ["--steps", "[1, 100000]"]),
+    (["bench", "sim", "--batch", "0"], ["--batch", "[1, 256]"]),
+    (["bench", "sim", "--repeats", "0"], ["--repeats", "[1, 20]"]),
+    (["bench", "sim", "--counts", "0"], ["--counts", "[1, 500]"]),
+    (["bench", "sim", "--counts", "30", "30"], ["--counts", "30 repeated"]),
+    (["bench", "planner", "--calls", "-1"], ["--calls", "[1, 1000000]"]),
+    (["bench", "pdi", "--layouts", "0"], ["--layouts", "[1, 100000]"]),
+    (["bench", "pdi", "--sizes", "0"], ["--sizes", "[1, 10]"]),
+    (["bench", "pdi", "--reps", "0"], ["--reps", "[1, 1000]"]),
+    (["bench", "pdi", "--others", "-1"], ["--others", "[0, 500]"]),
+    (["bench", "nope"], ["NAME", "sim"]),
+    ([], ["COMMAND"]),
+])
+def test_bad_input_one_line_naming_option_and_range(argv: list[str], words: list[str],
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and all(w in err[0] for w in words), err
+    assert captured.out == ""  # refused before any work
+
+
+def test_output_paths_checked_before_work(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                          ) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    for argv in (["simulate", "--png", str(tmp_path)],  # a directory where a file is wanted
+                 ["simulate", "--gif", str(blocker / "a.gif")],  # below a file
+                 ["simulate", "--png", "/proc/grdf/a.png"],  # cannot be created
+                 ["simulate", "--png", str(tmp_path / "a.png"), "--slices",
+                  str(tmp_path / "a.png")],  # twice the same file
+                 ["evaluate", "--out", str(blocker)],
+                 ["evaluate", "--out", "/proc/grdf-run"]):
+        assert main(argv) == 2, argv
+        captured = capsys.readouterr()
+        assert captured.out == "" and len(captured.err.strip().splitlines()) == 1, argv
+
+
+def test_written_file_is_the_printed_one(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                         ) -> None:
+    png = tmp_path / "new" / "a.PNG"
+    assert main(["simulate", "--duration", "0.5", "--png", str(png)]) == 0
+    assert f"written to {png}" in capsys.readouterr().out and png.stat().st_size > 1000
+
+
+def test_bench_sim_without_highway_env_says_what_to_install(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "highway_env" else real(name, *a))
+    assert main(["bench", "sim", "--steps", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "highway-env" in err[0] and ".[dev]" in err[0]
+
+
+def test_summary_json_is_strict_json_with_null(tmp_path: Path) -> None:
+    assert main(["evaluate", "--scenario", "free", "--method", "keep-lane", "--episodes", "1",
+                 "--duration", "0.5", "--workers", "1", "--out", str(tmp_path), "--quiet"]) == 0
+
+    def refuse(name: str) -> float:
+        raise AssertionError(f"{name} in summary.json")
+
+    summary = json.loads((tmp_path / "summary.json").read_text(), parse_constant=refuse)
+    ft = summary["keep-lane"]["formation_time"]
+    assert ft["mean"] is None and ft["n"] == 0  # no split: undefined, null
+    assert not math.isnan(summary["keep-lane"]["avg_speed"]["mean"])
