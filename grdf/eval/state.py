@@ -18,7 +18,7 @@ from typing import Any
 
 from grdf.errors import InputError
 
-FORMAT = 2  # [-] layout of config.json / episodes.jsonl; bumped when a metric changes
+FORMAT = 3  # [-] layout of config.json / episodes.jsonl; bumped when a metric changes
 CONFIG = "config.json"
 EPISODES = "episodes.jsonl"
 RECORD_START = b'{"method": '  # [-] how every record line begins (see record_line)

@@ -7,11 +7,13 @@ import pytest
 
 from grdf.eval.metrics import (
     TTC_CAP,
+    average_distance,
     episode_metrics,
     min_ttc_series,
     reorganisations,
     subplatoon_counts,
 )
+from grdf.eval.report import summarise_records
 from grdf.sim.episode import EpisodeLog
 from grdf.sim.simulator import Event
 
@@ -58,7 +60,7 @@ def test_avg_distance_speed_and_collision() -> None:
     assert m["avg_distance"] == pytest.approx(12.0)
     assert m["avg_speed"] == pytest.approx(25.0)
     assert m["collision"] == 1.0
-    assert m["reorganisations"] == 0.0 and np.isnan(m["formation_success"])
+    assert m["reorganisations"] == 0.0 and m["formation_times"] == []
 
 
 def test_rms_jerk_and_lane_changes() -> None:
@@ -72,16 +74,49 @@ def test_rms_jerk_and_lane_changes() -> None:
     assert m["lane_changes_per_vehicle"] == pytest.approx(1 / 3)
 
 
-def test_reorganisation_success_and_time() -> None:
-    t = np.arange(0, 40, 0.5)
+def test_average_distance_is_along_the_road_whatever_the_lane() -> None:
+    x = np.array([[20.0, 10.0, 0.0],  # line formation: gaps 10, 10 -> 10
+                  [20.0, 20.0, 6.0],  # member 1 beside the leader in the next lane: 0, 14 -> 7
+                  [20.0, 25.0, 14.0]])  # member 1 overtook: along the road 14, 20, 25 -> 5.5
+    assert average_distance(x) == pytest.approx((10.0 + 7.0 + 5.5) / 3)  # 7.5
+    # platoon order would give (20-25 + 25-14)/2 = 3 (signed) or (5 + 11)/2 = 8 (absolute)
+    assert np.isnan(average_distance(np.zeros((4, 1))))
+
+
+def test_reorganisation_times_and_outcomes() -> None:
+    t = np.arange(0, 40, 0.5)  # record ends at 39.5 s
     counts = np.ones(t.size, int)
     counts[(t >= 5) & (t < 11)] = 2  # split at 5 s, restored at 11 s: 6 s, success
-    counts[(t >= 20) & (t < 36)] = 3  # split at 20 s, restored at 36 s: 16 s > 15 s
-    r = reorganisations(t, counts)
-    assert [(x.start, x.end, x.restored_in_time) for x in r] == [(5.0, 11.0, True),
-                                                                (20.0, 36.0, False)]
-    counts[t >= 38] = 2  # a split still open at the end is not restored
-    assert reorganisations(t, counts)[-1].end is None
+    counts[(t >= 20) & (t < 36)] = 3  # split at 20 s, restored at 36 s: 16 s > 15 s, failed
+    counts[t >= 38] = 2  # open from 38 s: 1.5 s seen, its 15 s window does not fit: censored
+    got = [(r.start, r.end, r.time, r.outcome, r.censored) for r in reorganisations(t, counts)]
+    assert got == [(5.0, 11.0, 6.0, "success", False), (20.0, 36.0, 16.0, "failed", False),
+                   (38.0, None, 1.5, "censored", True)]
+    counts[:] = 1
+    counts[t >= 10] = 2  # open from 10 s: 29.5 s seen, the window fits, never restored: failed
+    assert [(r.time, r.outcome, r.censored) for r in reorganisations(t, counts)] == \
+        [(29.5, "failed", True)]
+    t = np.arange(50) * 0.1
+    counts = np.where((t > 0.95) & (t < 1.35), 2, 1)  # split 1.0 s .. 1.4 s: 0.4 s, debounced
+    assert reorganisations(t, counts) == []
+
+
+def test_pooled_success_and_formation_times_over_episodes() -> None:
+    def rec(seed: int, ok: int, failed: int, times: list[float], cens: list[bool]) -> dict:
+        return {"method": "m", "seed": seed, "formation_successes": ok,
+                "formation_failures": failed, "formation_times": times,
+                "formation_censored": cens}
+
+    records = [rec(0, 1, 1, [4.0, 16.0], [False, False]),  # a success and a late restoration
+               rec(1, 1, 0, [2.0, 3.0], [False, True]),  # a success and a censored split
+               rec(2, 0, 0, [], [])]  # no split
+    s = summarise_records(records, ["m"], "hard-brake")["m"]
+    # pooled 2 of 3 decided splits (the mean of per-episode ratios would be 0.75)
+    assert s["formation_success"]["mean"] == pytest.approx(2 / 3)
+    assert s["formation_success"]["n"] == 3 and s["formation_success"]["interval"] == "wilson"
+    assert s["formation_time"]["mean"] == pytest.approx((4 + 16 + 2) / 3)  # restored ones
+    assert s["formation_time_all"]["mean"] == pytest.approx((4 + 16 + 2 + 3) / 4)  # lower bound
+    assert s["formation_censored"]["n"] == 1
 
 
 def test_subplatoon_counts_and_formation_metrics() -> None:
@@ -94,8 +129,8 @@ def test_subplatoon_counts_and_formation_metrics() -> None:
     assert c[:10].tolist() == [1] * 10 and c[10:25].tolist() == [2] * 15 and c[25] == 1
     m = episode_metrics(log)
     assert m["reorganisations"] == 1.0
-    assert m["formation_success"] == 1.0
-    assert m["formation_time"] == pytest.approx(1.5)
+    assert (m["formation_successes"], m["formation_failures"]) == (1, 0)
+    assert m["formation_times"] == [pytest.approx(1.5)] and m["formation_censored"] == [False]
     # an intruder between members 0 and 1 also splits
     x2 = x.copy()
     x2[:, 3] = 15.0
