@@ -22,6 +22,8 @@ from grdf.errors import ConfigError, Interrupted, one_line
 COMMANDS: tuple[str, ...] = (
     "grdf.commands.simulate",
     "grdf.commands.evaluate",
+    "grdf.commands.reproduce",
+    "grdf.commands.sweep",
     "grdf.commands.bench",
 )
 EXIT_BAD_INPUT = 2  # [-] argparse's and the README's exit code for bad input

@@ -133,6 +133,13 @@ def names(choices: Sequence[str]) -> Callable[[str], tuple[str, ...]]:
     return parse
 
 
+def text(value: str) -> str:
+    """Argument type: a non-empty text without NUL or line breaks."""
+    if not value.strip() or any(c in value for c in "\0\n\r"):
+        _refuse(value, "a non-empty text on one line")
+    return value
+
+
 def _path_text(text: str, what: str) -> Path:
     if not text.strip():
         _refuse(text, f"{what}, not empty")

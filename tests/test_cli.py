@@ -32,9 +32,11 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_every_option_says_what_it_does_its_default_and_unit() -> None:
     all_parsers = parsers(build_parser())
-    assert {n for n, _ in all_parsers} >= {"grdf simulate", "grdf evaluate", "grdf bench sim",
+    assert {n for n, _ in all_parsers} >= {"grdf simulate", "grdf evaluate", "grdf reproduce",
+                                           "grdf sweep", "grdf bench sim",
                                            "grdf bench planner", "grdf bench pdi"}
     for name, p in all_parsers:
+        assert p.format_help()  # every help text formats (a bare % would raise)
         for a in p._actions:
             if not a.option_strings or isinstance(a, (argparse._HelpAction,
                                                       argparse._VersionAction)):

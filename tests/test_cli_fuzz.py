@@ -24,8 +24,8 @@ from grdf.eval.state import FORMAT
 # Per option type: (valid values, bad or odd values).  Valid values are tiny budgets.
 COUNT = (["1", "2", " 2"], ["-1", "0", "1000000000000000", "nan", "inf", "x", "", "1.5", "-0",
                             "1e3"])
-DURATION = (["0.3", "0.6"], ["nan", "inf", "-inf", "-1", "0", "-0", "1e308", "x", "", "1e-300",
-                             "3601"])
+DURATION = (["0.3", "0.6", "1e-300"], ["nan", "inf", "-inf", "-1", "0", "-0", "1e308", "x", "",
+                                      "3601"])  # 1e-300 s: legal, an episode of no step
 TIME = (["0", "0.2", "0.3"], ["nan", "inf", "-inf", "-1", "5", "x", ""])
 SEED = (["0", "7", "2147483647"], ["-1", "2147483648", "1e3", "x", "", "99999999999999999999"])
 METHODS = (["keep-lane", "reference", "reference , keep-lane"],
@@ -99,12 +99,14 @@ def check(argv: list[str]) -> None:
         assert err.startswith("grdf"), (argv, err)
 
 
-def options(draw: st.DrawFn, table: dict[str, tuple[list, list]]) -> list[str]:
+def options(draw: st.DrawFn, table: dict[str, tuple[list, list]], min_bad: int = 0
+            ) -> list[str]:
     """Some options of ``table`` in a drawn order, with valid values except for up to two
-    drawn from the bad ones (none in about a sixth of the draws: those run for real).  A
-    value None is a flag; a tuple is several tokens of a list option."""
-    chosen = draw(st.lists(st.sampled_from(sorted(table)), unique=True, max_size=len(table)))
-    n_bad = draw(st.sampled_from([0, 1, 1, 1, 1, 2]))
+    drawn from the bad ones (none in about a sixth of the draws: those run for real, unless
+    ``min_bad``).  A value None is a flag; a tuple is several tokens of a list option."""
+    chosen = draw(st.lists(st.sampled_from(sorted(table)), unique=True, min_size=min_bad,
+                           max_size=len(table)))
+    n_bad = max(min_bad, draw(st.sampled_from([0, 1, 1, 1, 1, 2])))
     bad = set(draw(st.lists(st.sampled_from(chosen), unique=True, min_size=min(n_bad, len(chosen)),
                             max_size=min(n_bad, len(chosen))))) if chosen else set()
     argv: list[str] = []
@@ -130,7 +132,8 @@ def evaluate_argv(draw: st.DrawFn) -> list[str]:
     ``--out`` is a path kind that :func:`materialise` makes."""
     return ["evaluate", "--duration", "0.3", "--episodes", "1", "--workers", "1", *options(draw, {
         "--duration": DURATION, "--scenario": SCENARIO, "--method": METHODS, "--episodes": COUNT,
-        "--seed": SEED, "--workers": WORKERS, "--quiet": FLAG, "--out": DIRS}),
+        "--seed": SEED, "--workers": WORKERS, "--quiet": FLAG, "--out": DIRS,
+        "--backend": (["local"], ["Ray", "", "cluster"])}),
         *draw(st.sampled_from(EXTRA))]
 
 
@@ -206,5 +209,29 @@ def test_fuzz_bench(argv: list[str]) -> None:
 def test_fuzz_top_level(argv: list[str]) -> None:
     # the parser's answers only: whatever could run (an episode, a benchmark on its
     # defaults) gets a bad --duration
-    runs = {"evaluate", "simulate", "bench"} & set(argv)
+    runs = {"evaluate", "simulate", "bench", "reproduce", "sweep"} & set(argv)
     check([*argv, "--duration", "nan"] if runs else argv)
+
+
+@st.composite
+def long_run_argv(draw: st.DrawFn) -> list[str]:
+    """``grdf reproduce`` / ``grdf sweep`` with at least one bad value (a valid draw would
+    run for minutes; their runs are tests/eval/test_reproduce.py's and test_sweep.py's)."""
+    command = draw(st.sampled_from(["reproduce", "sweep"]))
+    table = {"--method": METHODS, "--episodes": COUNT, "--seed": SEED, "--workers": WORKERS,
+             "--duration": DURATION, "--backend": (["local"], ["Ray", ""]),
+             # bad places only: a damaged file at the top of --out is not theirs to read
+             "--out": (["fresh"], ["", "file", "under-file", "proc"])}
+    if command == "sweep":
+        table["--sweep"] = (["size", "lanes,severity"], ["", "size,size", "colour", ","])
+    return [command, *options(draw, table, min_bad=1)]
+
+
+@given(long_run_argv())
+@settings(max_examples=30, deadline=None)
+def test_fuzz_reproduce_and_sweep_refuse_bad_values(argv: list[str]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        argv = argv if "--out" in argv else [*argv, "--out", "fresh"]
+        code, out, err = run_cli(with_paths(argv, Path(tmp)))
+        assert code == 2 and len(err.strip().splitlines()) == 1, (argv, err)
+        assert "Traceback" not in out + err

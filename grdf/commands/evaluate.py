@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from grdf.baselines.registry import method_names
-from grdf.cliargs import integer, names, out_dir, prepare_out_dir, real, seed
-from grdf.eval.runner import MAX_EPISODES, MAX_WORKERS
+from grdf.cliargs import integer, names, out_dir, prepare_out_dir, real, seed, text
+from grdf.eval.runner import BACKENDS, MAX_EPISODES, MAX_WORKERS
 from grdf.sim.config import SCENARIOS
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))  # [-] this project's 2-core machine
@@ -25,7 +25,23 @@ def add_run_options(p: argparse.ArgumentParser, *, episodes: int, out: str) -> N
                    help=f"[-] worker processes, 1..{MAX_WORKERS} (results do not depend on it)")
     p.add_argument("--out", type=out_dir, default=Path(out),
                    help="output directory; rerunning the same command resumes there")
+    p.add_argument("--backend", choices=BACKENDS, default="local",
+                   help="local: this machine's processes; ray: Ray tasks (.[cluster] extra)")
+    p.add_argument("--address", type=text, default=None,
+                   help="Ray cluster address for --backend ray (default: $RAY_ADDRESS, or a "
+                   "local Ray of --workers CPUs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def check_backend(args: argparse.Namespace) -> None:
+    """--address only with --backend ray, and Ray installed for it."""
+    from grdf.errors import ConfigError
+    from grdf.eval.ray_backend import check_ray
+
+    if args.address is not None and args.backend != "ray":
+        raise ConfigError("--address", args.address, "only together with --backend ray")
+    if args.backend == "ray":
+        check_ray()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,12 +79,13 @@ def run(args: argparse.Namespace) -> int:
     from grdf.eval.runner import evaluate
     from grdf.sim.scenarios import scenario_config
 
+    check_backend(args)
     methods = list(args.method)
     cfg = scenario_config(args.scenario,
                           **({} if args.duration is None else {"duration": args.duration}))
     out = prepare_out_dir(args.out, "--out")
     records = evaluate(cfg, methods, args.episodes, args.seed, args.workers, out,
-                       progress=not args.quiet)
+                       progress=not args.quiet, backend=args.backend, address=args.address)
     table, plots = write_results(out, records, methods, cfg.scenario)
     print(f"scenario {cfg.scenario}: estimate and 95 % interval over episodes (paper value "
           "where it has one)")

@@ -30,13 +30,15 @@ from tqdm import tqdm
 from grdf.baselines.registry import make_controller, method_names
 from grdf.errors import ConfigError, Interrupted
 from grdf.eval.metrics import METRICS, episode_metrics
+from grdf.eval.ray_backend import check_ray, run_ray
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.sim.config import SimConfig
 from grdf.sim.episode import run_episode, summarise
 from grdf.sim.simulator import Simulator
 
 MAX_EPISODES = 10_000  # [-] per method and run: 10 000 x 40 s episodes is ~1 day on 2 cores
-MAX_WORKERS = 64  # [-] worker processes
+MAX_WORKERS = 64  # [-] worker processes (or local Ray CPUs)
+BACKENDS = ("local", "ray")
 RECORD_FIELDS = (*METRICS, "duration", "digest")  # every episode record has these
 
 
@@ -134,8 +136,20 @@ def run_local(cfg: SimConfig, jobs: list[EvalJob], workers: int,
             on_record(rec)
 
 
+def run_jobs(cfg: SimConfig, jobs: list[EvalJob], workers: int,
+             on_record: Callable[[dict[str, Any]], None], backend: str = "local",
+             address: str | None = None) -> None:
+    """Run ``jobs`` on ``backend`` (``local``: this process or a spawn pool; ``ray``: Ray
+    tasks), handing each record to ``on_record`` as it finishes."""
+    if backend == "ray":
+        run_ray(cfg, jobs, workers, on_record, address, run_job)
+    else:
+        run_local(cfg, jobs, workers, on_record)
+
+
 def _append_records(cfg: SimConfig, jobs: list[EvalJob], workers: int, out: Path,
-                    progress: bool, on_record: Callable[[dict[str, Any]], None]) -> None:
+                    progress: bool, on_record: Callable[[dict[str, Any]], None],
+                    backend: str, address: str | None) -> None:
     """Run ``jobs``, appending each record to ``out/episodes.jsonl`` (flushed and synced)
     as it finishes; the file is closed, whole lines only, when this returns or raises."""
     with (out / EPISODES).open("a") as fh, \
@@ -148,7 +162,15 @@ def _append_records(cfg: SimConfig, jobs: list[EvalJob], workers: int, out: Path
             on_record(rec)
             bar.update(1)
 
-        run_local(cfg, jobs, workers, write)
+        run_jobs(cfg, jobs, workers, write, backend, address)
+
+
+def check_state(cfg: SimConfig, out: Path) -> list[dict[str, Any]]:
+    """The records already in ``out`` if it holds a run of ``cfg`` (or none), else
+    InputError; creates ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    check_config(out, json.loads(cfg.to_json()))
+    return read_records(out, RECORD_FIELDS)
 
 
 def evaluate(
@@ -159,6 +181,8 @@ def evaluate(
     workers: int,
     out: Path,
     progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the evaluation and return every record, sorted by method and seed.
 
@@ -172,10 +196,12 @@ def evaluate(
         raise ConfigError("workers", workers, f"an integer in [1, {MAX_WORKERS}]")
     if seed < 0:
         raise ConfigError("seed", seed, "a non-negative integer")
+    if backend not in BACKENDS:
+        raise ConfigError("backend", backend, f"one of {', '.join(BACKENDS)}")
+    if backend == "ray":
+        check_ray()
+    done = check_state(cfg, out)
     sim = json.loads(cfg.to_json())
-    out.mkdir(parents=True, exist_ok=True)
-    check_config(out, sim)
-    done = read_records(out, RECORD_FIELDS)
     write_config(out, sim, {"methods": methods, "episodes": episodes, "seed": seed})
     have = {(r["method"], int(r["seed"])) for r in done}
     jobs = [EvalJob(m, seed + k) for m in methods for k in range(episodes)
@@ -183,7 +209,7 @@ def evaluate(
     records = [r for r in done if r["method"] in methods and seed <= r["seed"] < seed + episodes]
     with _interrupt_once():
         try:
-            _append_records(cfg, jobs, workers, out, progress, records.append)
+            _append_records(cfg, jobs, workers, out, progress, records.append, backend, address)
         except KeyboardInterrupt:
             saved = len(read_records(out, RECORD_FIELDS))
             raise Interrupted(f"interrupted: {saved} episodes saved in {out}; run the same "

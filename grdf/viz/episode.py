@@ -86,3 +86,41 @@ def animation_gif(
     path.parent.mkdir(parents=True, exist_ok=True)
     anim.save(str(path), writer=PillowWriter(fps=fps))
     return path
+
+
+def comparison_gif(
+    path: str | Path,
+    road: RoadConfig,
+    logs: list[EpisodeLog],
+    aggressive: list[np.ndarray | None] | None = None,
+    fps: int = 5,
+    window: tuple[float, float] = (-100.0, 150.0),
+    dpi: int = 72,
+) -> Path:
+    """Write several episodes (e.g. methods on one seed) as one animated GIF, one road strip
+    per episode, each following its leader; an episode that ended early stays on its last
+    frame."""
+    aggressive = aggressive or [None] * len(logs)
+    t_end = max(float(log.time[-1]) for log in logs)
+    times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
+    n_lanes = road.lanes_count + (1 if road.ramp else 0)
+    fig = Figure(figsize=(9, (0.3 * n_lanes + 0.35) * len(logs) + 0.4), dpi=dpi)
+    axes = fig.subplots(len(logs), 1, squeeze=False)[:, 0]
+
+    def update(i: int) -> list:
+        for ax, log, agg in zip(axes, logs, aggressive):
+            ax.clear()
+            k = int(np.argmin(np.abs(log.time - times[i])))
+            xc = float(log.arrays["x"][k, log.platoon[0]])
+            draw_frame(ax, road, _frame(log, k), log.platoon, agg,
+                       (xc + window[0], xc + window[1]))
+            ax.set_ylabel(log.controller, rotation=0, ha="right", va="center", fontsize=7)
+            ax.set_xticks([])
+        axes[0].set_title(f"seed {logs[0].seed}, t = {times[i]:.1f} s", fontsize=8)
+        return []
+
+    anim = FuncAnimation(fig, update, frames=times.size, blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
+    return path

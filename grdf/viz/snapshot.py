@@ -8,10 +8,13 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
 
+from grdf.game.coalitions import detect_subplatoons
 from grdf.sim.collision import body_centres, rectangle_corners
 from grdf.sim.config import RoadConfig
 
 PLATOON_COLOUR = "#1f77b4"
+# Sub-platoons (Eq. 20), front to back: the first keeps the platoon's blue.
+SUBPLATOON_COLOURS = (PLATOON_COLOUR, "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b")
 HDV_COLOUR = "#9e9e9e"
 AGGRESSIVE_COLOUR = "#d62728"
 CRASH_COLOUR = "#000000"
@@ -51,6 +54,21 @@ def draw_vehicles(ax, x, y, heading, length, width, rear_overhang, colours, labe
                     zorder=4)
 
 
+def subplatoon_colours(arrays: dict[str, np.ndarray], platoon: np.ndarray,
+                       lane_width: float = 4.0) -> list[str]:
+    """Colour of each platoon member (platoon order) by its physical sub-platoon (Eq. 20)."""
+    act = np.asarray(arrays["active"], dtype=bool).copy()
+    act[platoon] = False
+    x, y = np.asarray(arrays["x"]), np.asarray(arrays["y"])
+    groups = detect_subplatoons(x[platoon], y[platoon], None, x[act], y[act], None,
+                                lane_width=lane_width)
+    out = [PLATOON_COLOUR] * len(platoon)
+    for g, members in enumerate(groups):
+        for i in members:
+            out[i] = SUBPLATOON_COLOURS[g % len(SUBPLATOON_COLOURS)]
+    return out
+
+
 def draw_frame(
     ax,
     road: RoadConfig,
@@ -59,14 +77,20 @@ def draw_frame(
     aggressive: np.ndarray | None,
     x_range: tuple[float, float],
     rear_overhang: float = 1.0,
+    subplatoons: bool = True,
 ) -> None:
-    """Road and vehicles of one time step (arrays over vehicle slots) on an Axes."""
+    """Road and vehicles of one time step (arrays over vehicle slots) on an Axes; with
+    ``subplatoons`` each physical sub-platoon (Eq. 20) of the platoon has its own colour."""
     act = np.asarray(arrays["active"], dtype=bool)
     x = np.asarray(arrays["x"])
     lo, hi = x_range
     sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
     is_pl = np.isin(sel, platoon)
     colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
+    if subplatoons:
+        member_colour = subplatoon_colours(arrays, platoon)
+        colours[is_pl] = [member_colour[int(np.flatnonzero(platoon == i)[0])]
+                          for i in sel[is_pl]]
     if aggressive is not None:
         colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
     crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
@@ -84,7 +108,8 @@ def draw_frame(
     ax.set_yticks([])
 
 
-LEGEND = "platoon (blue, 0 = leader), HDVs (grey), aggressive HDVs (red), crashed (black)"
+LEGEND = ("platoon (0 = leader; sub-platoons blue, green, purple, ...), HDVs (grey), "
+          "aggressive HDVs (red), crashed (black)")
 
 
 def snapshot_png(

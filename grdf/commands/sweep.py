@@ -1,0 +1,82 @@
+"""``grdf sweep``: the cases over platoon size, lanes, cut-in pressure and braking severity."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import time
+
+from grdf.cliargs import names, real
+from grdf.commands.evaluate import add_run_options, check_backend, write_results
+from grdf.eval.reproduce import CASES
+from grdf.eval.sweep import SWEEP_NAMES, SWEEPS
+
+EVERY_METHOD = tuple(dict.fromkeys(m for c in CASES for m in c.methods))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``grdf sweep`` to the subcommands."""
+    p = sub.add_parser("sweep", help="the cases over platoon size, lanes, cut-in pressure and "
+                       "braking severity, as figures with 95 %% bands",
+                       description="Beyond the paper's 3 vehicles on 3 lanes: every point of "
+                       "every sweep is one resumable grdf evaluate run (same seeds for every "
+                       "method); writes one figure per sweep and case (metric against the "
+                       "parameter, one line per method, 95 % bands) and SWEEP.md. Sweeps: "
+                       + "; ".join(f"{s.name}: {s.label} in {', '.join(f'{v:g}' for v in s.values)}"
+                                   f" ({', '.join(s.scenarios)})" for s in SWEEPS))
+    p.add_argument("--sweep", type=names(SWEEP_NAMES), default=SWEEP_NAMES,
+                   help=f"comma-separated sweeps out of {', '.join(SWEEP_NAMES)} (default: all)")
+    p.add_argument("--method", type=names(EVERY_METHOD), default=EVERY_METHOD,
+                   help=f"comma-separated methods out of {', '.join(EVERY_METHOD)} (default: "
+                   "all; those not in the registry yet are listed as missing)")
+    add_run_options(p, episodes=20, out="runs/sweep")
+    p.add_argument("--duration", type=real(), default=None,
+                   help="[s] episode length, in (0, 3600] (default: the scenario's, 40 s)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run (or resume) every point of the chosen sweeps, then write figures and SWEEP.md."""
+    from grdf.cliargs import prepare_out_dir
+    from grdf.eval.document import Block, Heading, Image, Para, to_html, to_markdown
+    from grdf.eval.report import summarise_records
+    from grdf.eval.reproduce import present_and_missing
+    from grdf.eval.runner import check_state, evaluate
+    from grdf.eval.sweep import Point, plot_sweep, point_dir, sweep_table
+    from grdf.sim.scenarios import scenario_config
+
+    check_backend(args)
+    out = prepare_out_dir(args.out, "--out")
+    present, missing = present_and_missing(list(args.method))
+    overrides = {} if args.duration is None else {"duration": args.duration}
+    chosen = [s for s in SWEEPS if s.name in args.sweep]
+    plan = [(s, sc, v, s.apply(scenario_config(sc, **overrides), v))
+            for s in chosen for sc in s.scenarios for v in s.values]
+    for s, sc, v, cfg in plan:  # every point's saved state, before the first episode
+        check_state(cfg, point_dir(out, s, sc, v))
+    t0 = time.perf_counter()
+    blocks: list[Block] = [
+        Heading(1, "grdf sweep"),
+        Para(f"`grdf sweep --sweep {','.join(args.sweep)} --method {','.join(args.method)} "
+             f"--episodes {args.episodes} --seed {args.seed} --out {shlex.quote(str(args.out))}`"
+             f": {args.episodes} episodes per method and point, the same seeds everywhere. "
+             "Cells: estimate and 95 % interval (Wilson for rates, Student t for means)."
+             + (f" Missing methods (not run): {', '.join(missing)}." if missing else ""))]
+    for s in chosen:
+        for sc in s.scenarios:
+            points = []
+            for _, _, v, cfg in [p for p in plan if p[0] is s and p[1] == sc]:
+                d = point_dir(out, s, sc, v)
+                recs = evaluate(cfg, present, args.episodes, args.seed, args.workers, d,
+                                progress=not args.quiet, backend=args.backend,
+                                address=args.address)
+                write_results(d, recs, present, sc)
+                points.append(Point(v, summarise_records(recs, present, sc)))
+            fig = plot_sweep(s, sc, points, present, out / f"sweep_{s.name}_{sc}.png")
+            blocks += [Heading(2, f"{sc}: {s.label}"), Image(fig, fig.stem.replace("_", " ")),
+                       sweep_table(points, present)]
+    (out / "SWEEP.md").write_text(to_markdown(blocks, out))
+    (out / "sweep.html").write_text(to_html(blocks, "grdf sweep"))
+    print(f"wall time {time.perf_counter() - t0:.0f} s; figures and tables in {out / 'SWEEP.md'}"
+          f" and {out / 'sweep.html'}")
+    return 0

@@ -1,0 +1,56 @@
+"""``grdf reproduce`` end to end on a tiny budget: every claim a row, the figures, resumable."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from grdf.baselines.registry import method_names
+from grdf.cli import main
+from grdf.eval.claims import paper_claims
+
+# The fast methods, plus those of the paper not built yet (listed as missing, not run)
+MISSING = [m for m in ("grdf", "grdf-gt", "rrl") if m not in method_names()]
+ARGV = ["reproduce", "--method", ",".join(["siplc", "suplc", "keep-lane", *MISSING]),
+        "--episodes", "2", "--duration", "2", "--workers", "1", "--quiet"]
+
+
+def episode_lines(out: Path) -> int:
+    return sum(len((out / s / "episodes.jsonl").read_text().splitlines())
+               for s in ("cut-in", "hard-brake"))
+
+
+def test_reproduce_writes_every_claim_and_figure_and_resumes(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "rep"
+    assert main([*ARGV, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "wall time" in printed and "claims" in printed
+    report = (out / "REPORT.md").read_text()
+    claims = paper_claims()
+    rows = [line for line in report.splitlines() if re.match(r"\| (cut-in|hard-brake) \| ", line)]
+    assert len(rows) == len(claims) == 30
+    for c in claims:
+        assert any(c.text() in r for r in rows), c.text()
+    if MISSING:
+        assert "**Missing methods**" in report and all(m in report for m in MISSING)
+    # the paper's tables with ours beside, all methods' tables, the figures
+    assert report.count("siplc paper | siplc ours") == 1
+    for scenario in ("cut-in", "hard-brake"):
+        for fig in ("box_avg_speed", "box_min_ttc", "violin_avg_distance",
+                    "violin_formation_time"):
+            assert (out / scenario / f"{fig}.png").stat().st_size > 5000
+            assert f"({scenario}/{fig}.png)" in report
+    slices = sorted((out / "figures").glob("slices_*_seed*.png"))
+    assert {p.name.split("_")[1] for p in slices} == {"siplc", "suplc"}
+    gif = next((out / "figures").glob("case1_seed*.gif"))
+    assert gif.read_bytes()[:3] == b"GIF"
+    html = (out / "report.html").read_text()
+    assert "<table>" in html and "data:image/gif;base64," in html
+    assert not re.search(r"src='(?!data:)", html)  # self-contained
+    before = episode_lines(out)
+    assert before == 2 * 3 * 2
+    assert main([*ARGV, "--out", str(out)]) == 0  # a rerun resumes: no episode added
+    assert episode_lines(out) == before

@@ -1,0 +1,45 @@
+"""``grdf sweep``: the configurations of each point, and a tiny run end to end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from grdf.cli import main
+from grdf.eval.sweep import (
+    with_braking_severity,
+    with_cut_in_pressure,
+    with_lanes,
+    with_platoon_size,
+)
+from grdf.sim.scenarios import scenario_config
+
+
+def test_point_configurations() -> None:
+    cut = scenario_config("cut-in")
+    four = with_lanes(cut, 4)
+    assert four.road.lanes_count == 4 and four.platoon.lane == 2  # left of the merge lane
+    assert four.traffic.lanes == (cut.traffic.lanes[0], cut.traffic.lanes[0],
+                                  cut.traffic.lanes[1], cut.traffic.lanes[2])
+    two = with_lanes(cut, 2)
+    assert two.platoon.lane == 0 and two.traffic.lanes == cut.traffic.lanes[1:]
+    assert with_platoon_size(cut, 5).platoon.size == 5
+    hi = with_cut_in_pressure(cut, 1.5)
+    assert hi.traffic.ramp_flow == pytest.approx(1.2)  # 0.8 veh/s x 1.5
+    assert hi.traffic.lanes[-1].density == pytest.approx(75.0)  # 50 veh/km x 1.5
+    hb = with_braking_severity(scenario_config("hard-brake"), 1.5)
+    assert hb.hard_brake.decel_range == (7.5, 12.0)  # 5-8 m/s^2 x 1.5, capped at 12
+
+
+def test_sweep_runs_every_point_and_writes_figures(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["sweep", "--sweep", "lanes", "--method", "keep-lane", "--episodes", "1",
+                 "--duration", "2", "--workers", "1", "--quiet", "--out", str(tmp_path)]) == 0
+    for scenario in ("cut-in", "hard-brake"):
+        assert (tmp_path / f"sweep_lanes_{scenario}.png").stat().st_size > 20_000
+        for lanes in (2, 3, 4):
+            assert (tmp_path / "lanes" / scenario / str(lanes) / "episodes.jsonl").exists()
+    md = (tmp_path / "SWEEP.md").read_text()
+    assert md.count("| keep-lane |") == 6  # (3 lane counts) x (2 cases)
+    assert "wall time" in capsys.readouterr().out
