@@ -5,12 +5,15 @@ for 100 episodes x 6 methods x 2 cases.
 
 Runs ``grdf reproduce`` into a fresh directory and prints the wall time, the episodes that
 ran (only the methods that exist run; the others are missing) and the time per episode, and
-what 1200 episodes would take at that rate.
+what 1200 episodes would take at that rate.  It also prints the CPU time of this process
+and its (finished) worker processes: on a machine shared with other jobs the wall time
+grows with the load, CPU time / workers is what an idle machine would need.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import time
 from pathlib import Path
@@ -19,6 +22,12 @@ from grdf.cli import main as grdf_main
 
 TARGET = 600.0  # [s] the issue's budget for 100 episodes x 6 methods x 2 cases
 FULL = 100 * 6 * 2  # [-] episodes of that budget
+
+
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process and its finished children."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -30,10 +39,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu_seconds()
     code = grdf_main(["reproduce", "--episodes", str(args.episodes), "--workers",
                       str(args.workers), "--out", str(out), "--quiet"])
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
     if code != 0:
         raise SystemExit(code)
     n = sum(len((out / s / "episodes.jsonl").read_text().splitlines())
@@ -42,6 +51,9 @@ def main(argv: list[str] | None = None) -> None:
           f"wall for {n} episodes ({wall / n:.2f} s per episode, report and figures included)")
     print(f"at this rate {FULL} episodes (100 x 6 methods x 2 cases) take {wall / n * FULL:.0f} s "
           f"(target <= {TARGET:.0f} s; methods not built yet may be slower or faster)")
+    idle = cpu / args.workers
+    print(f"CPU time {cpu:.0f} s ({cpu / n:.2f} s per episode): on an idle machine about "
+          f"{idle:.0f} s wall, {idle / n * FULL:.0f} s for {FULL} episodes")
 
 
 if __name__ == "__main__":

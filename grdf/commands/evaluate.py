@@ -33,6 +33,13 @@ def add_run_options(p: argparse.ArgumentParser, *, episodes: int, out: str) -> N
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def add_duration_option(p: argparse.ArgumentParser, default: str = "the scenario's, 40 s"
+                        ) -> None:
+    """The episode-length option of the commands that run episodes."""
+    p.add_argument("--duration", type=real(), default=None,
+                   help=f"[s] episode length, in (0, 3600] (default: {default})")
+
+
 def check_backend(args: argparse.Namespace) -> None:
     """--address only with --backend ray, and Ray installed for it."""
     from grdf.errors import ConfigError
@@ -57,8 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"comma-separated methods, each once, out of: {', '.join(known)} "
                    "(default: siplc,suplc,keep-lane)")
     add_run_options(e, episodes=10, out="runs/eval")
-    e.add_argument("--duration", type=real(), default=None,
-                   help="[s] episode length, in (0, 3600] (default: the scenario's, 40 s)")
+    add_duration_option(e)
     e.set_defaults(run=run)
 
 

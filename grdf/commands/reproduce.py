@@ -8,8 +8,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from grdf.cliargs import names, real
-from grdf.commands.evaluate import add_run_options, check_backend, write_results
+from grdf.cliargs import names
+from grdf.commands.evaluate import (
+    add_duration_option,
+    add_run_options,
+    check_backend,
+    write_results,
+)
 from grdf.eval.reproduce import CASES, SLICE_METHODS
 from grdf.sim.config import SimConfig
 
@@ -24,15 +29,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "direction and a paired test (Holm-corrected), the box and violin "
                        "plots, and the scenario slices and an animation of one documented "
                        "seed.")
+    add_case_methods(p)
+    add_run_options(p, episodes=100, out="runs/reproduce")
+    add_duration_option(p, "the paper's, 40 s; shorter for a quick look")
+    p.set_defaults(run=run)
+
+
+def add_case_methods(p: argparse.ArgumentParser) -> None:
+    """``--method``: a subset of the paper's cases' six methods (default: all)."""
     every = tuple(dict.fromkeys(m for c in CASES for m in c.methods))
     p.add_argument("--method", type=names(every), default=every,
                    help=f"comma-separated subset of the cases' methods: {', '.join(every)} "
                    "(default: all; those not in the registry yet are listed as missing)")
-    add_run_options(p, episodes=100, out="runs/reproduce")
-    p.add_argument("--duration", type=real(), default=None,
-                   help="[s] episode length, in (0, 3600], for a quick look (default: the "
-                   "paper's, 40 s)")
-    p.set_defaults(run=run)
 
 
 def _figures(cfg: SimConfig, case_records: list[dict[str, Any]], base_seed: int, out: Path

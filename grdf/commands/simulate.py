@@ -9,6 +9,7 @@ import numpy as np
 
 from grdf.baselines.registry import method_names
 from grdf.cliargs import distinct_outputs, out_file, prepare_out_file, real, seed
+from grdf.commands.evaluate import add_duration_option
 from grdf.errors import ConfigError
 from grdf.sim.config import SCENARIOS
 
@@ -25,8 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--method", default="keep-lane", choices=method_names(),
                    help="the method driving the platoon")
     s.add_argument("--seed", type=seed, default=0, help="[-] the episode's seed")
-    s.add_argument("--duration", type=real(), default=None,
-                   help="[s] episode length, in (0, 3600] (default: the scenario's, 40 s)")
+    add_duration_option(s)
     s.add_argument("--png", type=out_file(".png"), default=None,
                    help="write a top-down snapshot to this .png file")
     s.add_argument("--png-time", type=real(0.0), default=None,

@@ -6,12 +6,15 @@ import argparse
 import shlex
 import time
 
-from grdf.cliargs import names, real
-from grdf.commands.evaluate import add_run_options, check_backend, write_results
-from grdf.eval.reproduce import CASES
+from grdf.cliargs import names
+from grdf.commands.evaluate import (
+    add_duration_option,
+    add_run_options,
+    check_backend,
+    write_results,
+)
+from grdf.commands.reproduce import add_case_methods
 from grdf.eval.sweep import SWEEP_NAMES, SWEEPS
-
-EVERY_METHOD = tuple(dict.fromkeys(m for c in CASES for m in c.methods))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,12 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    f" ({', '.join(s.scenarios)})" for s in SWEEPS))
     p.add_argument("--sweep", type=names(SWEEP_NAMES), default=SWEEP_NAMES,
                    help=f"comma-separated sweeps out of {', '.join(SWEEP_NAMES)} (default: all)")
-    p.add_argument("--method", type=names(EVERY_METHOD), default=EVERY_METHOD,
-                   help=f"comma-separated methods out of {', '.join(EVERY_METHOD)} (default: "
-                   "all; those not in the registry yet are listed as missing)")
+    add_case_methods(p)
     add_run_options(p, episodes=20, out="runs/sweep")
-    p.add_argument("--duration", type=real(), default=None,
-                   help="[s] episode length, in (0, 3600] (default: the scenario's, 40 s)")
+    add_duration_option(p)
     p.set_defaults(run=run)
 
 

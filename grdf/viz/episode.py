@@ -17,6 +17,14 @@ def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
     return {name: arr[k] for name, arr in log.arrays.items()}
 
 
+def _save_gif(anim: FuncAnimation, path: str | Path, fps: int) -> Path:
+    """Write an animation as a GIF (its directory created) and return its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=PillowWriter(fps=fps))
+    return path
+
+
 def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
     """Default slice times: evenly spaced, plus the first cut-in and first collision."""
     t = list(np.linspace(0.0, float(log.time[-1]), n))
@@ -81,11 +89,7 @@ def animation_gif(
         ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}", fontsize=8)
         return []
 
-    anim = FuncAnimation(fig, update, frames=ks.size, blit=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
-    return path
+    return _save_gif(FuncAnimation(fig, update, frames=ks.size, blit=False), path, fps)
 
 
 def comparison_gif(
@@ -119,8 +123,4 @@ def comparison_gif(
         axes[0].set_title(f"seed {logs[0].seed}, t = {times[i]:.1f} s", fontsize=8)
         return []
 
-    anim = FuncAnimation(fig, update, frames=times.size, blit=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
-    return path
+    return _save_gif(FuncAnimation(fig, update, frames=times.size, blit=False), path, fps)
