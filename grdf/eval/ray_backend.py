@@ -2,8 +2,8 @@
 
 ``ray.init(address=...)`` joins the cluster given by ``--address`` or ``RAY_ADDRESS``; with
 neither, a local Ray with ``workers`` CPUs is started (and shut down at the end).  Each task
-is :func:`grdf.eval.runner.run_job`, so a record depends only on (configuration, method,
-seed) exactly as with the local backend.  grdf must be installed on every node.  Ray is the
+is :func:`grdf.eval.runner.run_chunk` on the local backend's chunks, so a record depends
+only on (configuration, method, seed) exactly as there.  grdf must be installed on every node.  Ray is the
 optional extra ``.[cluster]``.
 """
 
@@ -27,10 +27,11 @@ def check_ray() -> None:
         raise InputError("backend", NEEDS_RAY)
 
 
-def run_ray(cfg: SimConfig, jobs: list[Any], workers: int,
+def run_ray(cfg: SimConfig, chunks: list[Any], workers: int,
             on_record: Callable[[dict[str, Any]], None], address: str | None,
-            run_job: Callable[[SimConfig, Any], dict[str, Any]]) -> None:
-    """Run ``jobs`` as Ray tasks, handing each record to ``on_record`` as it finishes."""
+            run_chunk: Callable[[SimConfig, Any], list[dict[str, Any]]]) -> None:
+    """Run each chunk of jobs as one Ray task, handing each record to ``on_record`` as its
+    task finishes."""
     check_ray()
     import ray
 
@@ -44,14 +45,15 @@ def run_ray(cfg: SimConfig, jobs: list[Any], workers: int,
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise InputError("address", f"Ray could not start or join a cluster at "
                              f"{address or 'a new local instance'}: {exc}") from None
-    task = ray.remote(num_cpus=1)(run_job)
+    task = ray.remote(num_cpus=1)(run_chunk)
     cfg_ref = ray.put(cfg)
-    pending = [task.remote(cfg_ref, job) for job in jobs]
+    pending = [task.remote(cfg_ref, chunk) for chunk in chunks]
     try:
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                on_record(ray.get(ref))
+                for rec in ray.get(ref):
+                    on_record(rec)
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -20,7 +20,7 @@ import multiprocessing as mp
 import os
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,14 +32,19 @@ from grdf.errors import ConfigError, Interrupted
 from grdf.eval.metrics import METRICS, episode_metrics
 from grdf.eval.ray_backend import check_ray, run_ray
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
+from grdf.sim.batch import SimulatorBatch
 from grdf.sim.config import SimConfig
-from grdf.sim.episode import run_episode, summarise
+from grdf.sim.episode import EpisodeLog, run_batch, run_episode, summarise
 from grdf.sim.simulator import Simulator
 
 MAX_EPISODES = 10_000  # [-] per method and run: 10 000 x 40 s episodes is ~1 day on 2 cores
 MAX_WORKERS = 64  # [-] worker processes (or local Ray CPUs)
 BACKENDS = ("local", "ray")
 RECORD_FIELDS = (*METRICS, "duration", "digest")  # every episode record has these
+# Episodes of one method stepped together in one SimulatorBatch: the simulator's step is
+# about a third of an episode's time and a batch of 8 roads costs little more than one
+# (grdf bench sim); more would make the unit of work, and what a Ctrl-C loses, coarser.
+BATCH = 8  # [-]
 
 
 @dataclass(frozen=True)
@@ -50,13 +55,10 @@ class EvalJob:
     seed: int
 
 
-def run_job(cfg: SimConfig, job: EvalJob) -> dict[str, Any]:
-    """Run one episode and return its JSON record (seed, method, all metrics)."""
-    sim = Simulator(cfg)
-    ctrl = make_controller(job.method, cfg)
-    log = run_episode(sim, ctrl, job.seed)
+def episode_record(job: EvalJob, log: EpisodeLog, lane_width: float) -> dict[str, Any]:
+    """The JSON record of one finished episode (seed, method, all metrics, digest)."""
     rec: dict[str, Any] = {"method": job.method, "seed": job.seed}
-    rec.update(episode_metrics(log, cfg.road.lane_width))
+    rec.update(episode_metrics(log, lane_width))
     s = summarise(log)
     rec["duration"] = s["duration"]
     rec["hdv_lane_changes_into_platoon_lane"] = s["hdv_lane_changes_into_platoon_lane"]
@@ -64,6 +66,33 @@ def run_job(cfg: SimConfig, job: EvalJob) -> dict[str, Any]:
     # JSON has no NaN: undefined metrics (e.g. formation time without a split) are null.
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
             for k, v in rec.items()}
+
+
+def run_job(cfg: SimConfig, job: EvalJob) -> dict[str, Any]:
+    """Run one episode alone and return its record."""
+    log = run_episode(Simulator(cfg), make_controller(job.method, cfg), job.seed)
+    return episode_record(job, log, cfg.road.lane_width)
+
+
+def run_chunk(cfg: SimConfig, jobs: Sequence[EvalJob]) -> list[dict[str, Any]]:
+    """Run episodes of one method side by side in one SimulatorBatch (each bit for bit its
+    lone run, so the records equal :func:`run_job`'s) and return their records."""
+    if len({j.method for j in jobs}) != 1:
+        raise ConfigError("jobs", [j.method for j in jobs], "episodes of one method")
+    logs = run_batch(SimulatorBatch(cfg, len(jobs)),
+                     [make_controller(j.method, cfg) for j in jobs], [j.seed for j in jobs])
+    return [episode_record(j, log, cfg.road.lane_width) for j, log in zip(jobs, logs)]
+
+
+def chunks(jobs: Sequence[EvalJob], size: int = BATCH) -> list[tuple[EvalJob, ...]]:
+    """``jobs`` in runs of at most ``size`` consecutive jobs of one method."""
+    out: list[tuple[EvalJob, ...]] = []
+    for job in jobs:
+        if out and len(out[-1]) < size and out[-1][0].method == job.method:
+            out[-1] = (*out[-1], job)
+        else:
+            out.append((job,))
+    return out
 
 
 def check_methods(methods: list[str]) -> None:
@@ -119,21 +148,24 @@ def _spawn_pool(workers: int) -> Any:
         signal.signal(signal.SIGINT, previous)
 
 
-def _worker(args: tuple[SimConfig, EvalJob]) -> dict[str, Any]:
-    return run_job(*args)
+def _worker(args: tuple[SimConfig, tuple[EvalJob, ...]]) -> list[dict[str, Any]]:
+    return run_chunk(*args)
 
 
 def run_local(cfg: SimConfig, jobs: list[EvalJob], workers: int,
               on_record: Callable[[dict[str, Any]], None]) -> None:
-    """Run ``jobs`` in this process (one worker) or a spawn pool, handing each record to
-    ``on_record`` as it finishes."""
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            on_record(run_job(cfg, job))
+    """Run ``jobs`` in batches of one method (:func:`chunks`), in this process (one worker)
+    or a spawn pool, handing each record to ``on_record`` as its batch finishes."""
+    work = chunks(jobs)
+    if workers == 1 or len(work) <= 1:
+        for chunk in work:
+            for rec in run_chunk(cfg, chunk):
+                on_record(rec)
         return
-    with _spawn_pool(min(workers, len(jobs))) as pool:
-        for rec in pool.imap_unordered(_worker, [(cfg, j) for j in jobs], chunksize=1):
-            on_record(rec)
+    with _spawn_pool(min(workers, len(work))) as pool:
+        for recs in pool.imap_unordered(_worker, [(cfg, c) for c in work], chunksize=1):
+            for rec in recs:
+                on_record(rec)
 
 
 def run_jobs(cfg: SimConfig, jobs: list[EvalJob], workers: int,
@@ -142,7 +174,7 @@ def run_jobs(cfg: SimConfig, jobs: list[EvalJob], workers: int,
     """Run ``jobs`` on ``backend`` (``local``: this process or a spawn pool; ``ray``: Ray
     tasks), handing each record to ``on_record`` as it finishes."""
     if backend == "ray":
-        run_ray(cfg, jobs, workers, on_record, address, run_job)
+        run_ray(cfg, chunks(jobs), workers, on_record, address, run_chunk)
     else:
         run_local(cfg, jobs, workers, on_record)
 

@@ -9,7 +9,7 @@ import pytest
 
 from grdf.cli import main
 from grdf.errors import ConfigError
-from grdf.eval.runner import RECORD_FIELDS, evaluate
+from grdf.eval.runner import RECORD_FIELDS, EvalJob, chunks, evaluate, run_chunk, run_job
 from grdf.eval.state import read_records
 from grdf.sim.scenarios import scenario_config
 
@@ -75,3 +75,18 @@ def test_cli_bad_input_one_line_exit_2(argv, word, tmp_path, capsys) -> None:
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0]
+
+
+def test_batched_episodes_give_the_lone_runs_records() -> None:
+    # cut-in with lane-changing SiPLC: episodes that crash and end early sit beside others
+    cfg = scenario_config("cut-in", duration=8.0)
+    jobs = [EvalJob("siplc", s) for s in (3, 0, 7, 1)]
+    lone = [run_job(cfg, j) for j in jobs]
+    assert run_chunk(cfg, jobs) == lone
+    assert any(r["collision"] for r in lone) and not all(r["collision"] for r in lone)
+
+
+def test_chunks_are_runs_of_one_method() -> None:
+    jobs = [EvalJob("a", s) for s in range(5)] + [EvalJob("b", 0)]
+    assert [[(j.method, j.seed) for j in c] for c in chunks(jobs, 2)] == \
+        [[("a", 0), ("a", 1)], [("a", 2), ("a", 3)], [("a", 4)], [("b", 0)]]
