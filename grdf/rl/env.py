@@ -150,10 +150,12 @@ class PlatoonDriver:
         return terms.total, terminated, truncated, self.info(terms)
 
     def info(self, terms: Any = None) -> dict[str, Any]:
-        """Time, crash flag, target lanes and (after a step) the reward's parts."""
+        """Time, crash flag, mean platoon speed [m/s], target lanes and (after a step) the
+        reward's parts."""
         inp = self.current()
         info: dict[str, Any] = {"time": inp.time, "platoon_crashed": bool(
-            np.any(inp.crashed[inp.platoon])), "target_lanes": self.targets.copy()}
+            np.any(inp.crashed[inp.platoon])), "mean_speed": float(np.mean(
+                inp.speed[inp.platoon])), "target_lanes": self.targets.copy()}
         if terms is not None:
             info["reward_terms"] = terms._asdict()
         return info

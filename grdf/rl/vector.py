@@ -2,10 +2,20 @@
 
 All episodes' simulators share one set of vehicle arrays (:mod:`grdf.sim.batch`), so a
 vector step costs about one simulation step of all their vehicles, not one per env.
-Autoreset follows Gymnasium's ``NEXT_STEP`` mode: the step after an episode ends resets
-it (its action is ignored; reward 0, not terminated).  ``reset(seed=s)`` seeds env ``b``
-with ``s + b``, so env ``b`` is bit for bit ``PlatoonEnv`` reset with ``seed=s + b`` and
-given the same actions, across its automatic resets too (tests/rl/test_vector.py).
+Autoreset follows Gymnasium's ``NEXT_STEP`` mode by default: the step after an episode
+ends resets it (its action is ignored; reward 0, not terminated).  With
+``autoreset_mode=AutoresetMode.SAME_STEP`` an episode that ends is reset in the same
+step: the step returns the new episode's first observation and info, and the ended
+episode's last ones in ``info["final_obs"]`` and ``info["final_info"]`` (Gymnasium's
+convention, which is stable-baselines3's too).  ``reset(seed=s)`` seeds env ``b`` with
+``s + b``, so env ``b`` is bit for bit ``PlatoonEnv`` reset with ``seed=s + b`` and given
+the same actions, across its automatic resets too, in either mode (tests/rl/test_vector.py).
+
+Replay (what a training checkpoint needs instead of pickling the simulator):
+``start_states[b]`` is the state of env ``b``'s generator when its current episode began,
+and ``reset(options={"reset_mask": m, "start_states": s})`` starts the envs in ``m`` from
+such states (the others go on untouched).  Starting from ``start_states[b]`` and taking
+the same actions again gives env ``b``'s current state bit for bit.
 """
 
 from __future__ import annotations
@@ -27,9 +37,12 @@ class PlatoonVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int, config: PlatoonEnvConfig | None = None) -> None:
+    def __init__(self, num_envs: int, config: PlatoonEnvConfig | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ConfigError("num_envs", num_envs, "an integer >= 1")
+        self.autoreset_mode = autoreset_mode_of(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.config = config if config is not None else PlatoonEnvConfig()
         self.num_envs = int(num_envs)
         single = PlatoonEnv(self.config)  # the spaces of one episode
@@ -42,26 +55,49 @@ class PlatoonVectorEnv(VectorEnv):
         self.batch = SimulatorBatch(sim_config, self.num_envs)
         self.drivers = [PlatoonDriver(self.config, sim_config) for _ in range(self.num_envs)]
         self.rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self.start_states: list[dict[str, Any]] = [dict(r.bit_generator.state)
+                                                   for r in self.rngs]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._obs = np.zeros((self.num_envs, *self._obs_shape), dtype=np.float32)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Reset every env; env ``b`` gets ``seed + b`` (or ``seed[b]``)."""
+        """Reset every env (or those of ``options["reset_mask"]``); env ``b`` gets ``seed + b``
+        (or ``seed[b]``), or starts from ``options["start_states"][b]`` where that is given."""
+        seeds = self._seeds(seed)
+        opts = options or {}
+        mask = np.ones(self.num_envs, dtype=bool)
+        if "reset_mask" in opts:
+            mask = np.asarray(opts["reset_mask"], dtype=bool).reshape(-1)
+            if mask.size != self.num_envs:
+                raise ConfigError("reset_mask", f"{mask.size} flags", f"{self.num_envs}")
+        states = list(opts.get("start_states", [None] * self.num_envs))
+        if len(states) != self.num_envs:
+            raise ConfigError("start_states", f"{len(states)} states", f"{self.num_envs}")
+        infos: dict[str, Any] = {}
+        for b in np.flatnonzero(mask).tolist():
+            if states[b] is not None:
+                self.rngs[b] = generator_from_state(states[b])
+            self._obs[b] = self._reset_one(b, None if states[b] is not None else seeds[b])
+            infos = self._add_info(infos, self.drivers[b].info(), b)
+        self._autoreset[mask] = False
+        return self._obs.copy(), infos
+
+    def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
+        """One seed (or None) per env."""
         if seed is None:
-            seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + b for b in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ConfigError("seed", f"{len(seeds)} seeds", f"one int or {self.num_envs}")
-        obs = [self._reset_one(b, s) for b, s in enumerate(seeds)]
-        self._autoreset[:] = False
-        return np.stack(obs), self._infos([d.info() for d in self.drivers])
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)):
+            return [int(seed) + b for b in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ConfigError("seed", f"{len(seeds)} seeds", f"one int or {self.num_envs}")
+        return seeds
 
     def _reset_one(self, b: int, seed: int | None) -> np.ndarray:
         if seed is not None:
             self.rngs[b] = seeding.np_random(seed)[0]
+        self.start_states[b] = dict(self.rngs[b].bit_generator.state)
         inp = self.batch.reset_episode(b, self.rngs[b])
         self.drivers[b].reset(inp, self.rngs[b])
         return self.drivers[b].first_observation(self.rngs[b])
@@ -103,7 +139,7 @@ class PlatoonVectorEnv(VectorEnv):
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
-        env_infos: list[dict[str, Any]] = []
+        out: dict[str, Any] = {}
         for b in range(n):
             drv = self.drivers[b]
             if live[b]:
@@ -113,13 +149,31 @@ class PlatoonVectorEnv(VectorEnv):
             else:
                 obs[b] = self._reset_one(b, None)
                 info = drv.info()
-            env_infos.append(info)
-        self._autoreset = terminated | truncated
-        return obs, rewards, terminated, truncated, self._infos(env_infos)
-
-    def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
-        """Gymnasium's vector info dict: each key an array over envs, plus ``_key`` masks."""
-        out: dict[str, Any] = {}
-        for b, info in enumerate(infos):
+            if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated[b] or truncated[b]):
+                out = self._add_info(out, {"final_obs": obs[b].copy(), "final_info": info}, b)
+                obs[b] = self._reset_one(b, None)
+                info = drv.info()
             out = self._add_info(out, info, b)
-        return out
+        self._autoreset = ((terminated | truncated)
+                           if self.autoreset_mode == AutoresetMode.NEXT_STEP
+                           else np.zeros(n, dtype=bool))
+        self._obs = obs
+        return obs.copy(), rewards, terminated, truncated, out
+
+
+def autoreset_mode_of(mode: AutoresetMode | str) -> AutoresetMode:
+    """``NEXT_STEP`` or ``SAME_STEP`` (``DISABLED`` is not supported)."""
+    try:
+        got = AutoresetMode(mode)
+    except ValueError:
+        got = None
+    if got not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise ConfigError("autoreset_mode", mode, "NextStep or SameStep")
+    return got
+
+
+def generator_from_state(state: dict[str, Any]) -> np.random.Generator:
+    """A NumPy generator in the given ``bit_generator.state``."""
+    bit = getattr(np.random, str(state["bit_generator"]))()
+    bit.state = state
+    return np.random.Generator(bit)

@@ -63,3 +63,53 @@ def test_vector_spaces_and_bad_input() -> None:
         PlatoonVectorEnv(0)
     with pytest.raises(ConfigError, match="seed"):
         venv.reset(seed=[1, 2, 3])
+
+
+def test_same_step_autoreset_equals_lone_envs_reset_at_once() -> None:
+    # SAME_STEP: the step that ends an episode returns the next episode's first
+    # observation and the ended one's last in info["final_obs"] (Gymnasium's convention).
+    config = PlatoonEnvConfig(scenario="hard-brake", duration=1.2)
+    venv = PlatoonVectorEnv(2, config, autoreset_mode="SameStep")
+    assert venv.metadata["autoreset_mode"].value == "SameStep"
+    actions = [venv.action_space.sample() for _ in range(13)]
+    obs, _ = venv.reset(seed=3)
+    lone = [PlatoonEnv(config) for _ in range(2)]
+    want = [env.reset(seed=3 + b)[0] for b, env in enumerate(lone)]
+    np.testing.assert_array_equal(obs, np.stack(want))
+    ends = 0
+    for a in actions:
+        obs, rew, term, trunc, info = venv.step(a)
+        for b, env in enumerate(lone):
+            o, r, t, u, _ = env.step(a[b])
+            assert (rew[b], term[b], trunc[b]) == (r, t, u)
+            if t or u:
+                ends += 1
+                np.testing.assert_array_equal(info["final_obs"][b], o)
+                assert info["_final_info"][b] and "reward_terms" in info["final_info"]
+                o, _ = env.reset()
+            np.testing.assert_array_equal(obs[b], o)
+    assert ends >= 4
+
+
+def test_a_start_state_and_the_same_actions_replay_an_env() -> None:
+    # The replay contract of training checkpoints: start env 1 again from the generator
+    # state its episode began with, take the same actions, get the same observations;
+    # env 0 is not touched by the masked reset.
+    config = PlatoonEnvConfig(duration=4.0)
+    venv = PlatoonVectorEnv(2, config, autoreset_mode="SameStep")
+    venv.reset(seed=7)
+    start = venv.start_states[1]
+    actions = [venv.action_space.sample() for _ in range(6)]
+    seen = [venv.step(a)[0] for a in actions]
+    before = seen[-1][0].copy()
+    obs, info = venv.reset(options={"reset_mask": np.array([False, True]),
+                                    "start_states": [None, start]})
+    np.testing.assert_array_equal(obs[0], before)
+    assert info["_time"].tolist() == [False, True]
+    for a, want in zip(actions, seen):
+        np.testing.assert_array_equal(venv.step(a)[0][1], want[1])
+    assert venv.start_states[1] == start
+    with pytest.raises(ConfigError, match="autoreset_mode"):
+        PlatoonVectorEnv(1, config, autoreset_mode="Disabled")
+    with pytest.raises(ConfigError, match="reset_mask"):
+        venv.reset(options={"reset_mask": np.array([True])})
