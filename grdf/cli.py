@@ -138,10 +138,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--duration", type=float, default=None, help="[s] episode length")
     e.add_argument("--quiet", action="store_true", help="no progress bar")
     e.set_defaults(func=_cmd_evaluate)
+    from grdf.rl.train_cli import add_parser as add_train_parser
+    add_train_parser(sub)
     b = sub.add_parser("bench", help="speed benchmarks, as ratios against a peer in the same run",
                        description="Extra arguments are passed to the benchmark (see --help of "
                        "benchmarks/*.py).")
-    b.add_argument("which", nargs="?", default="all", choices=["all", "sim", "planner", "pdi"])
+    b.add_argument("which", nargs="?", default="all",
+                   choices=["all", "sim", "planner", "pdi", "train"])
     b.set_defaults(func=_cmd_bench)
     return p
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium
 import numpy as np
 import pytest
@@ -152,10 +154,15 @@ def test_helpers_and_bad_config() -> None:
         PlatoonEnvConfig(decision_period=0)
 
 
-def test_ppo_learns_on_a_tiny_budget() -> None:
-    sb3 = pytest.importorskip("stable_baselines3")
-    env = PlatoonEnv(PlatoonEnvConfig(duration=4.0))
-    model = sb3.PPO("MlpPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu")
-    model.learn(total_timesteps=64)
-    act, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
-    assert env.action_space.contains(act)
+@pytest.mark.parametrize("action_type", ["lanes", "continuous"])
+def test_stable_baselines3s_env_checker_passes(action_type: str) -> None:
+    # SB3's own checker (spaces, dtypes, reset/step API, determinism of reset(seed)); its
+    # one remark is the 2-D observation, which SB3's MlpPolicy flattens.
+    checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = PlatoonEnv(PlatoonEnvConfig(action_type=action_type, duration=2.0))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        checker.check_env(env, warn=True)
+    remarks = {str(w.message).split(".")[0] for w in caught}
+    assert remarks <= {"Your observation  has an unconventional shape (neither an image, "
+                       "nor a 1D vector)"}

@@ -1,0 +1,81 @@
+"""What ``grdf train --method NAME`` trains: a registered env id and how to configure it.
+
+Each :class:`TrainTask` names a Gymnasium id with a vector entry point (the training
+loop makes its envs with ``gymnasium.make_vec``, :class:`grdf.rl.shards.EnvBlock`) and
+builds that env's constructor arguments for a scenario.  Today: the platoon env
+``grdf/Platoon-v0`` with lane actions (``platoon-lanes``) or continuous ones
+(``platoon-continuous``).  The reorganisation env (``grdf``, ``grdf-gt``, ``rrl``) plugs in
+here with :func:`register_task` once it exists.
+
+An env that trains here has a ``SAME_STEP`` vector version with the replay contract of
+:mod:`grdf.rl.vector` (``start_states``; ``reset`` with ``reset_mask`` and
+``start_states``) and puts ``platoon_crashed`` and ``mean_speed`` [m/s] in its info.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from grdf.errors import ConfigError
+from grdf.rl import ENV_ID, FEATURES
+from grdf.rl.env import PlatoonEnvConfig
+
+EnvKwargs = Callable[[str, float], dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class TrainTask:
+    """A trainable method: env id, its kwargs for (scenario, duration) and their description."""
+
+    name: str
+    env_id: str
+    env_kwargs: EnvKwargs  # (scenario, episode duration [s]) -> the env's constructor kwargs
+    describe: Callable[[Mapping[str, Any]], dict[str, Any]]  # kwargs -> env_config, observation_layout
+    summary: str  # one line for --help
+
+
+TASKS: dict[str, TrainTask] = {}
+
+
+def register_task(task: TrainTask) -> None:
+    """Make ``task`` available as ``grdf train --method task.name``."""
+    TASKS[task.name] = task
+
+
+def get_task(name: str) -> TrainTask:
+    """The task called ``name``; ConfigError naming the known ones otherwise."""
+    if name not in TASKS:
+        raise ConfigError("method", name, f"one of {', '.join(sorted(TASKS))}")
+    return TASKS[name]
+
+
+def platoon_layout(config: PlatoonEnvConfig, platoon_size: int) -> dict[str, Any]:
+    """The rows and columns of a ``PlatoonEnv`` observation (for the policy's JSON)."""
+    rows = (["platoon 0 (leader; absolute)"]
+            + [f"platoon {i} (relative to the leader)" for i in range(1, platoon_size)]
+            + [f"other {k} (number {k} by distance to the leader; relative)"
+               for k in range(1, config.observation.k_nearest + 1)])
+    return {"rows": rows, "features": list(FEATURES),
+            "scales": dataclasses.asdict(config.observation)}
+
+
+def _platoon_task(action_type: str) -> TrainTask:
+    def kwargs(scenario: str, duration: float) -> dict[str, Any]:
+        return {"config": PlatoonEnvConfig(scenario=scenario, duration=duration,
+                                           action_type=action_type)}
+
+    def describe(kw: Mapping[str, Any]) -> dict[str, Any]:
+        cfg: PlatoonEnvConfig = kw["config"]
+        n = cfg.sim_config().platoon.size
+        return {"env_config": dataclasses.asdict(cfg),
+                "observation_layout": platoon_layout(cfg, n)}
+
+    return TrainTask(f"platoon-{action_type}", ENV_ID, kwargs, describe,
+                     f"{ENV_ID} with {action_type} actions (one agent drives the platoon)")
+
+
+register_task(_platoon_task("lanes"))
+register_task(_platoon_task("continuous"))

@@ -1,0 +1,116 @@
+"""``grdf train``: the command line of :func:`grdf.rl.train.train`.
+
+``add_parser(subparsers)`` registers the subcommand; its ``func`` builds a
+:class:`~grdf.rl.train.TrainConfig` (bad values raise ``ConfigError``, which the ``grdf``
+command turns into one line and exit code 2) and trains.  Rerunning the same command
+with the same ``--out`` resumes from the last checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from typing import Any
+
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``grdf train`` on the ``grdf`` command's subparsers."""
+    t = subparsers.add_parser(
+        "train", help="train the upper layer's PPO policy (stable-baselines3)",
+        description="PPO with the paper's hyper-parameters (Table DPL) as defaults. "
+        "Rerunning a command with the same --out resumes from its last checkpoint.")
+    t.add_argument("--method", default="platoon-lanes",
+                   help="what to train: platoon-lanes or platoon-continuous (grdf.rl.tasks)")
+    t.add_argument("--scenario", default="cut-in",
+                   help="comma-separated scenarios; the envs are split among them")
+    t.add_argument("--steps", type=int, default=1_000_000, help="env steps (default 1e6)")
+    t.add_argument("--envs", type=int, default=8, help="envs stepped together (K)")
+    t.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                   help="processes stepping the envs, this one included (same result for any)")
+    t.add_argument("--seed", type=int, default=0, help="env b is seeded seed + b")
+    t.add_argument("--out", default="runs/train", help="output directory (resumes if present)")
+    t.add_argument("--duration", type=float, default=40.0, help="[s] episode length")
+    t.add_argument("--lr", type=float, default=3e-4, help="learning rate")
+    t.add_argument("--gamma", type=float, default=0.85, help="discount factor")
+    t.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
+    t.add_argument("--n-steps", type=int, default=128, help="rollout length per env")
+    t.add_argument("--n-epochs", type=int, default=10, help="epochs per update")
+    t.add_argument("--clip", type=float, default=0.2, help="PPO clip range")
+    t.add_argument("--vf-coef", type=float, default=0.5, help="value loss coefficient")
+    t.add_argument("--ent-coef", type=float, default=0.0, help="entropy coefficient")
+    t.add_argument("--net-arch", default="256,256", help="hidden widths of actor and critic")
+    t.add_argument("--normalize", action="store_true",
+                   help="VecNormalize observations and rewards")
+    t.add_argument("--eval-every", type=int, default=50_000, help="env steps between evaluations")
+    t.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes per scenario")
+    t.add_argument("--checkpoint-every", type=int, default=20_000,
+                   help="env steps between checkpoints")
+    t.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=run)
+    return t
+
+
+def _net_arch(text: str) -> tuple[int, ...]:
+    from grdf.errors import ConfigError
+
+    try:
+        return tuple(int(w) for w in text.split(","))
+    except ValueError:
+        raise ConfigError("net_arch", text, "comma-separated positive integers") from None
+
+
+def config_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~grdf.rl.train.TrainConfig` of parsed ``grdf train`` options."""
+    from grdf.rl.train import PPOParams, TrainConfig
+
+    ppo = PPOParams(learning_rate=args.lr, gamma=args.gamma, batch_size=args.batch_size,
+                    n_steps=args.n_steps, n_epochs=args.n_epochs, clip_range=args.clip,
+                    vf_coef=args.vf_coef, ent_coef=args.ent_coef,
+                    net_arch=_net_arch(args.net_arch))
+    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    return TrainConfig(method=args.method, scenarios=scenarios, duration=args.duration,
+                       steps=args.steps, envs=args.envs, workers=args.workers, seed=args.seed,
+                       ppo=ppo, normalize=args.normalize, eval_every=args.eval_every,
+                       eval_episodes=args.eval_episodes, checkpoint_every=args.checkpoint_every,
+                       torch_threads=args.torch_threads)
+
+
+def command_of(args: argparse.Namespace) -> str:
+    """The ``grdf train`` command line that repeats this run, every option spelled out."""
+    parts = ["grdf", "train"]
+    for key, value in sorted(vars(args).items()):
+        if key in ("func", "command", "quiet"):
+            continue
+        flag = "--" + key.replace("_", "-")
+        if isinstance(value, bool):
+            parts += [flag] if value else []
+        else:
+            parts += [flag, str(value)]
+    return shlex.join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train as the options say; print where the results are."""
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError:
+        print("grdf: error: grdf train needs the train extra: pip install -e '.[train]' "
+              "(torch 2.13.0 CPU, stable-baselines3)", file=sys.stderr)
+        return 2
+    from grdf.rl.train import train
+
+    config = config_from_args(args)
+    res = train(config, args.out, progress=not args.quiet, command=command_of(args))
+    how = f"resumed from {res.resumed_from} steps, " if res.resumed_from is not None else ""
+    print(f"{how}{res.timesteps} env steps, {res.updates} PPO updates in {res.wall_s:.0f} s "
+          f"({res.timesteps / max(res.wall_s, 1e-9):.0f} steps/s overall)")
+    if res.finished:
+        print(f"results in {res.out}: progress.csv, learning_curve.png, model.zip, "
+              f"{res.policy.name if res.policy else ''} + policy.json, checkpoint.pkl")
+    return 0

@@ -1,0 +1,135 @@
+"""grdf train: resume after a stop equals an unstopped run, worker layouts agree, outputs, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grdf.cli import main
+from grdf.errors import ConfigError
+
+torch = pytest.importorskip("torch")
+sb3 = pytest.importorskip("stable_baselines3")
+
+from grdf.rl.policy import load_policy  # noqa: E402
+from grdf.rl.train import PPOParams, TrainConfig, train  # noqa: E402
+
+# Tiny but complete: 2 envs, 2.4 s episodes (12 decisions), rollouts of 2 x 8 steps (so
+# checkpoints fall mid-episode), 4 updates; a checkpoint after every update, evaluations
+# after updates 2 and 4.
+TINY = TrainConfig(steps=64, envs=2, workers=1, duration=2.4, eval_every=32, eval_episodes=1,
+                   checkpoint_every=16, ppo=PPOParams(n_steps=8, batch_size=8, n_epochs=2,
+                                                      net_arch=(32, 32)))
+
+
+def _params(out: Path) -> dict[str, np.ndarray]:
+    model = sb3.PPO.load(out / "model.zip", device="cpu")
+    return {k: v.detach().numpy() for k, v in model.policy.state_dict().items()}
+
+
+def _rows(out: Path) -> list[dict[str, str]]:
+    with open(out / "progress.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _same_rows(a: list[dict[str, str]], b: list[dict[str, str]]) -> None:
+    timing = ("wall_s", "steps_per_s")
+    assert [{k: v for k, v in r.items() if k not in timing} for r in a] == \
+           [{k: v for k, v in r.items() if k not in timing} for r in b]
+
+
+def test_a_run_stopped_after_two_updates_resumes_to_the_unstopped_runs_result(
+        tmp_path: Path) -> None:
+    whole = train(TINY, tmp_path / "whole", progress=False)
+    assert whole.finished and whole.updates == 4 and whole.resumed_from is None
+    stopped = train(TINY, tmp_path / "split", progress=False, stop_after_updates=2)
+    assert not stopped.finished and not (tmp_path / "split" / "model.zip").exists()
+    resumed = train(TINY, tmp_path / "split", progress=False)
+    assert resumed.finished and resumed.resumed_from == 32
+    a, b = _params(tmp_path / "whole"), _params(tmp_path / "split")
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    rows = _rows(tmp_path / "whole")
+    _same_rows(rows, _rows(tmp_path / "split"))
+    # one row per update; evaluations where due; SB3's statistics filled in
+    assert [r["update"] for r in rows] == ["1", "2", "3", "4"]
+    assert [r["eval_collision_rate"] != "" for r in rows] == [False, True, False, True]
+    assert all(r["approx_kl"] != "" for r in rows)
+    assert [r["ep_rew_mean"] != "" for r in rows] == [False, True, True, True]  # 12-step episodes
+    # the outputs of a finished run
+    for name in ("learning_curve.png", "policy.npz", "policy.json", "config.json"):
+        assert (tmp_path / "whole" / name).stat().st_size > 0
+    doc = json.loads((tmp_path / "whole" / "policy.json").read_text())
+    assert len(doc["training"]["git_commit"]) in (7, 40) or doc["training"]["git_commit"] == \
+        "unknown"
+    assert doc["training"]["versions"]["torch"].startswith("2.13")
+    assert doc["observation_layout"]["features"][0] == "presence"
+    assert doc["env_config"]["cut-in"]["duration"] == 2.4
+
+
+def test_one_and_two_worker_processes_train_the_same_policy(tmp_path: Path) -> None:
+    cfg = TrainConfig(**{**TINY.__dict__, "steps": 48, "envs": 3, "eval_episodes": 0,
+                         "ppo": PPOParams(n_steps=8, batch_size=12, n_epochs=2,
+                                          net_arch=(32, 32))})
+    one = train(cfg, tmp_path / "one", progress=False)
+    two = train(TrainConfig(**{**cfg.__dict__, "workers": 2}), tmp_path / "two", progress=False)
+    assert one.timesteps == two.timesteps == 48  # two rollouts of 3 x 8
+    a, b = _params(tmp_path / "one"), _params(tmp_path / "two")
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    # and another seed trains another policy
+    other = TrainConfig(**{**cfg.__dict__, "seed": 1})
+    train(other, tmp_path / "other", progress=False)
+    c = _params(tmp_path / "other")
+    assert not all(np.array_equal(a[k], c[k]) for k in a)
+
+
+def test_the_exported_policy_acts_as_the_trained_model(tmp_path: Path) -> None:
+    cfg = TrainConfig(**{**TINY.__dict__, "steps": 16, "eval_episodes": 0})
+    train(cfg, tmp_path, progress=False)
+    model = sb3.PPO.load(tmp_path / "model.zip", device="cpu")
+    obs = np.random.default_rng(0).uniform(-1, 1, (1000, *model.observation_space.shape))
+    want, _ = model.predict(obs.astype(np.float32), deterministic=True)
+    np.testing.assert_array_equal(load_policy(tmp_path / "policy").predict(obs), want)
+
+
+def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) -> None:
+    cfg = TrainConfig(**{**TINY.__dict__, "steps": 16, "eval_episodes": 0})
+    train(cfg, tmp_path, progress=False)
+    with pytest.raises(ConfigError, match="out"):
+        train(TrainConfig(**{**cfg.__dict__, "seed": 3}), tmp_path, progress=False)
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["--envs", "0"], "envs"),
+    (["--method", "nope"], "method"),
+    (["--scenario", "cut-in,rain"], "scenario"),
+    (["--net-arch", "256,x"], "net_arch"),
+    (["--gamma", "1.5"], "gamma"),
+    (["--workers", "9"], "workers"),
+])
+def test_bad_train_options_give_one_line_and_exit_2(argv: list[str], field: str,
+                                                    capsys: pytest.CaptureFixture[str],
+                                                    tmp_path: Path) -> None:
+    assert main(["train", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0] and "Traceback" not in err[0]
+
+
+def test_grdf_train_runs_and_resumes_from_the_command_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["train", "--steps", "32", "--envs", "2", "--workers", "1", "--n-steps", "16",
+            "--batch-size", "16", "--n-epochs", "1", "--net-arch", "16", "--duration", "2",
+            "--eval-episodes", "1", "--out", str(tmp_path), "--quiet"]
+    assert main(argv) == 0
+    assert "32 env steps, 1 PPO updates" in capsys.readouterr().out
+    doc = json.loads((tmp_path / "policy.json").read_text())
+    assert doc["training"]["command"].startswith("grdf train ")
+    assert "--net-arch 16" in doc["training"]["command"]
+    assert main([*argv[:2], "64", *argv[3:]]) == 0  # a larger budget goes on from 32
+    assert "resumed from 32 steps, 64 env steps" in capsys.readouterr().out
