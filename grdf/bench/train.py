@@ -1,0 +1,188 @@
+"""Speed of the whole training loop: env steps per second of SB3 PPO on a grdf env.
+
+The loop is what ``grdf train`` runs: K envs of a :mod:`grdf.rl.tasks` method stepped by
+:class:`grdf.rl.sb3_vec.ShardedVecEnv` (one ``SimulatorBatch`` per process), the
+execution layer driving the cars, and stable-baselines3's PPO with the paper's
+hyper-parameters sampling actions and updating (rollout of 128 steps per env, 10
+epochs of minibatches of 64).  Measured for each ``--workers`` value after one warm-up
+rollout, over whole rollouts (their updates included).
+
+Peer, in the same run: SB3 PPO with the same hyper-parameters on highway-env's
+``highway-v0`` (its default configuration, one env, policy frequency 1 Hz), over one
+rollout and its update.  The ratio of the two rates is printed, and whether the GRDF
+loop reaches the target of 280 steps/s (1e6 steps in an hour on this 2-core machine).
+
+``--profile`` profiles (cProfile) one measured run with every env in this process and
+prints where the time goes, grouped by package, and the top functions.
+
+    grdf bench train [--method platoon-lanes] [--scenario cut-in] [--envs 8]
+                     [--workers 1 2] [--rollouts 3] [--peer-steps 128] [--no-peer]
+                     [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import time
+import warnings
+from collections import defaultdict
+from typing import Any, NamedTuple
+
+TARGET = 280.0  # [steps/s] 1e6 steps in 1 h (issue 11)
+GROUPS = (  # (label, substring of the code's file path), first match wins
+    ("grdf.planning (lattice planner)", "grdf/planning/"),
+    ("grdf.control (execution layer)", "grdf/control/"),
+    ("grdf.sim (simulator)", "grdf/sim/"),
+    ("grdf.risk (risk field, reward)", "grdf/risk/"),
+    ("grdf.rl (env, observation, reward, shards)", "grdf/rl/"),
+    ("grdf.game / grdf.pdi", "grdf/game/"),
+    ("stable-baselines3", "stable_baselines3/"),
+    ("torch", "torch/"),
+    ("numpy", "numpy/"),
+    ("gymnasium", "gymnasium/"),
+)
+
+
+class Rate(NamedTuple):
+    """Env steps and wall time of a measured stretch of training."""
+
+    steps: int
+    seconds: float
+
+    @property
+    def per_second(self) -> float:
+        """[steps/s]"""
+        return self.steps / self.seconds
+
+
+def grdf_loop(config: Any, rollouts: int, profile: cProfile.Profile | None = None) -> Rate:
+    """Env steps/s of PPO on ``config``'s envs over ``rollouts`` rollouts after a warm-up one."""
+    import torch
+
+    from grdf.rl.train import make_envs, make_model
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(config.torch_threads)
+    env, _, _ = make_envs(config)
+    try:
+        model = make_model(config, env)
+        model.learn(config.rollout())  # warm-up: first rollout and update
+        steps = rollouts * config.rollout()
+        if profile is not None:
+            profile.enable()
+        t = time.perf_counter()
+        model.learn(steps, reset_num_timesteps=False)
+        dt = time.perf_counter() - t
+        if profile is not None:
+            profile.disable()
+        return Rate(steps, dt)
+    finally:
+        env.close()
+        torch.set_num_threads(threads)
+
+
+def peer_loop(steps: int, ppo: Any, seed: int = 0) -> Rate:
+    """Env steps/s of SB3 PPO (same hyper-parameters) on highway-env's ``highway-v0``."""
+    import gymnasium
+    import highway_env  # noqa: F401  (registers highway-v0)
+    import torch
+    from stable_baselines3 import PPO
+
+    arch = list(ppo.net_arch)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = gymnasium.make("highway-v0")
+        model = PPO("MlpPolicy", env, learning_rate=ppo.learning_rate, n_steps=ppo.n_steps,
+                    batch_size=ppo.batch_size, n_epochs=ppo.n_epochs, gamma=ppo.gamma,
+                    clip_range=ppo.clip_range, ent_coef=ppo.ent_coef, vf_coef=ppo.vf_coef,
+                    seed=seed, device="cpu", policy_kwargs={"net_arch": {"pi": arch, "vf": arch}})
+        try:
+            model.learn(4)  # warm-up: the first reset and steps
+            t = time.perf_counter()
+            model.learn(steps, reset_num_timesteps=False)
+            dt = time.perf_counter() - t
+        finally:
+            env.close()
+            torch.set_num_threads(threads)
+    return Rate(steps, dt)
+
+
+def breakdown(profile: cProfile.Profile, top: int = 15) -> list[str]:
+    """Lines: own time per package group, then the functions with the most own time."""
+    stats = pstats.Stats(profile)
+    raw: dict[Any, Any] = stats.stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in raw.values())
+    groups: dict[str, float] = defaultdict(float)
+    for (path, _, _), v in raw.items():
+        label = next((g for g, key in GROUPS if key in path), "other (Python, builtins)")
+        groups[label] += v[2]
+    lines = [f"  {'own time by package':48s} {'s':>8s} {'share':>7s}"]
+    for label, t in sorted(groups.items(), key=lambda kv: -kv[1]):
+        lines.append(f"  {label:48s} {t:8.2f} {100 * t / total:6.1f}%")
+    lines.append(f"  {'top functions by own time':60s} {'s':>8s} {'calls':>9s}")
+    for (path, line, name), v in sorted(raw.items(), key=lambda kv: -kv[1][2])[:top]:
+        short = path.split("site-packages/")[-1].split("/grdf/")[-1]
+        lines.append(f"  {short + ':' + str(line) + ' ' + name:60.60s} {v[2]:8.2f} {v[1]:9d}")
+    lines.append("  cumulative (inclusive) time of the loop's main stages:")
+    for key in ("collect_rollouts", "train", "step_wait", "plan", "step_episodes",
+                "act", "observe", "platoon_reward"):
+        cum = sum(v[3] for (_, _, name), v in raw.items() if name == key)
+        if cum:
+            lines.append(f"    {key:30s} {cum:8.2f} s {100 * cum / total:6.1f}%")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark and print its lines."""
+    from grdf.rl.train import TrainConfig
+
+    ap = argparse.ArgumentParser(prog="grdf bench train", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--method", default="platoon-lanes", help="a grdf.rl.tasks method")
+    ap.add_argument("--scenario", default="cut-in", help="comma-separated scenarios")
+    ap.add_argument("--envs", type=int, default=8, help="K envs")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="layouts to time")
+    ap.add_argument("--rollouts", type=int, default=3, help="measured rollouts per layout")
+    ap.add_argument("--n-steps", type=int, default=128, help="rollout length per env")
+    ap.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
+    ap.add_argument("--peer-steps", type=int, default=128, help="peer env steps measured")
+    ap.add_argument("--no-peer", action="store_true", help="skip highway-env")
+    ap.add_argument("--profile", action="store_true", help="cProfile one run (1 worker)")
+    args = ap.parse_args(argv)
+    from grdf.rl.train import PPOParams
+
+    ppo = PPOParams(n_steps=args.n_steps, batch_size=args.batch_size)
+    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    configs = {w: TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs,
+                              workers=w, ppo=ppo) for w in args.workers}
+    first = next(iter(configs.values()))
+    print(f"training loop: SB3 PPO on {first.task.env_id} ({args.method}, "
+          f"{', '.join(scenarios)}), K = {args.envs} envs, rollout {ppo.n_steps} x K, "
+          f"{ppo.n_epochs} epochs of {ppo.batch_size}, MLP {list(ppo.net_arch)}")
+    rates = {}
+    for w, cfg in configs.items():
+        r = grdf_loop(cfg, args.rollouts)
+        rates[w] = r.per_second
+        print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.1f} s: "
+              f"{r.per_second:.1f} steps/s")
+    best_w = max(rates, key=lambda w: rates[w])
+    best = rates[best_w]
+    print(f"  target {TARGET:.0f} steps/s: {'met' if best >= TARGET else 'not met'} "
+          f"({best:.1f} with {best_w} process(es))")
+    if not args.no_peer:
+        p = peer_loop(args.peer_steps, ppo)
+        print(f"  peer, SB3 PPO on highway-env highway-v0 (1 env): {p.steps} env steps in "
+              f"{p.seconds:.1f} s: {p.per_second:.2f} steps/s")
+        for w, rate in rates.items():
+            print(f"  grdf ({w} process(es)) / peer = {rate / p.per_second:.1f}x")
+    if args.profile:
+        prof = cProfile.Profile()
+        cfg = TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs, workers=1,
+                          ppo=ppo)
+        r = grdf_loop(cfg, args.rollouts, prof)
+        print(f"profile of one run, 1 process ({r.per_second:.1f} steps/s under cProfile):")
+        print("\n".join(breakdown(prof)))
