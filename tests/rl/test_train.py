@@ -72,6 +72,53 @@ def test_a_run_stopped_after_two_updates_resumes_to_the_unstopped_runs_result(
     assert doc["env_config"]["cut-in"]["duration"] == 2.4
 
 
+def test_a_normalising_run_resumes_with_its_statistics(tmp_path: Path) -> None:
+    cfg = TrainConfig(**{**TINY.__dict__, "steps": 32, "eval_episodes": 0, "normalize": True})
+    train(cfg, tmp_path / "whole", progress=False)
+    train(cfg, tmp_path / "split", progress=False, stop_after_updates=1)
+    train(cfg, tmp_path / "split", progress=False)
+    a, b = _params(tmp_path / "whole"), _params(tmp_path / "split")
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    doc = json.loads((tmp_path / "whole" / "policy.json").read_text())
+    assert doc["normalisation"] == {"clip": 10.0, "epsilon": 1e-8}
+
+
+@pytest.mark.slow
+def test_grdf_train_killed_mid_run_resumes_to_the_unstopped_result(tmp_path: Path) -> None:
+    # A real kill (SIGKILL) of the command once its second checkpoint is on disk.
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from grdf.rl.checkpoint import load_checkpoint
+
+    def argv(out: Path) -> list[str]:
+        return [sys.executable, "-m", "grdf.cli", "train", "--steps", "320", "--envs", "2",
+                "--workers", "2", "--n-steps", "16", "--batch-size", "16", "--n-epochs", "2",
+                "--net-arch", "32,32", "--duration", "3", "--eval-episodes", "1",
+                "--eval-every", "64", "--checkpoint-every", "32", "--quiet", "--out", str(out)]
+
+    assert subprocess.run(argv(tmp_path / "whole"), timeout=600).returncode == 0
+    proc = subprocess.Popen(argv(tmp_path / "killed"))
+    ckpt = tmp_path / "killed" / "checkpoint.pkl"
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        got = load_checkpoint(ckpt) if ckpt.exists() else None
+        if got is not None and got.timesteps >= 64:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / "killed" / "model.zip").exists()
+    assert subprocess.run(argv(tmp_path / "killed"), timeout=600).returncode == 0
+    a, b = _params(tmp_path / "whole"), _params(tmp_path / "killed")
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    _same_rows(_rows(tmp_path / "whole"), _rows(tmp_path / "killed"))
+
+
 def test_one_and_two_worker_processes_train_the_same_policy(tmp_path: Path) -> None:
     cfg = TrainConfig(**{**TINY.__dict__, "steps": 48, "envs": 3, "eval_episodes": 0,
                          "ppo": PPOParams(n_steps=8, batch_size=12, n_epochs=2,
