@@ -42,6 +42,19 @@ GROUPS = (  # (label, substring of the code's file path), first match wins
     ("torch", "torch/"),
     ("numpy", "numpy/"),
     ("gymnasium", "gymnasium/"),
+    ("scipy", "scipy/"),
+)
+STAGES = (  # (label, file path substring, function name): inclusive times of the loop's parts
+    ("rollout collection (SB3 collect_rollouts)", "on_policy_algorithm.py", "collect_rollouts"),
+    ("  env steps (ShardedVecEnv.step_wait)", "grdf/rl/sb3_vec.py", "step_wait"),
+    ("    execution layer (ExecutionController.act)", "grdf/control/platoon.py", "act"),
+    ("      lattice planner (plan)", "grdf/planning/lattice.py", "plan"),
+    ("    simulator (step_episodes)", "grdf/sim/simulator.py", "step_episodes"),
+    ("    observation (observe)", "grdf/rl/observation.py", "observe"),
+    ("    reward (platoon_reward)", "grdf/rl/reward.py", "platoon_reward"),
+    ("  policy forward (ActorCriticPolicy.forward)", "stable_baselines3/common/policies.py",
+     "forward"),
+    ("PPO updates (PPO.train)", "stable_baselines3/ppo/ppo.py", "train"),
 )
 
 
@@ -127,12 +140,10 @@ def breakdown(profile: cProfile.Profile, top: int = 15) -> list[str]:
     for (path, line, name), v in sorted(raw.items(), key=lambda kv: -kv[1][2])[:top]:
         short = path.split("site-packages/")[-1].split("/grdf/")[-1]
         lines.append(f"  {short + ':' + str(line) + ' ' + name:60.60s} {v[2]:8.2f} {v[1]:9d}")
-    lines.append("  cumulative (inclusive) time of the loop's main stages:")
-    for key in ("collect_rollouts", "train", "step_wait", "plan", "step_episodes",
-                "act", "observe", "platoon_reward"):
-        cum = sum(v[3] for (_, _, name), v in raw.items() if name == key)
-        if cum:
-            lines.append(f"    {key:30s} {cum:8.2f} s {100 * cum / total:6.1f}%")
+    lines.append("  inclusive time of the loop's parts (share of the profiled run):")
+    for label, key, name in STAGES:
+        cum = sum(v[3] for (path, _, fn), v in raw.items() if fn == name and key in path)
+        lines.append(f"  {label:52s} {cum:8.2f} s {100 * cum / total:6.1f}%")
     return lines
 
 
