@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import os
 import pstats
 import time
 import warnings
 from collections import defaultdict
+from pathlib import Path
 from typing import Any, NamedTuple
 
 TARGET = 280.0  # [steps/s] 1e6 steps in 1 h (issue 11)
@@ -59,15 +61,31 @@ STAGES = (  # (label, file path substring, function name): inclusive times of th
 
 
 class Rate(NamedTuple):
-    """Env steps and wall time of a measured stretch of training."""
+    """Env steps, wall time and CPU time of a measured stretch of training."""
 
     steps: int
-    seconds: float
+    seconds: float  # [s] wall
+    cpu: tuple[float, ...] = ()  # [s] CPU time of this process, then of each env worker
 
     @property
     def per_second(self) -> float:
-        """[steps/s]"""
+        """[steps/s] wall-clock rate."""
         return self.steps / self.seconds
+
+    @property
+    def per_cpu_second(self) -> float:
+        """[steps/s] the rate if every process had a core to itself: steps over the busiest
+        process's CPU time (an upper bound: it ignores the processes waiting for each other)."""
+        return self.steps / max(self.cpu) if self.cpu else float("nan")
+
+
+def cpu_seconds(pid: int) -> float:
+    """[s] user + system CPU time of process ``pid`` so far (Linux /proc), NaN elsewhere."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def grdf_loop(config: Any, rollouts: int, profile: cProfile.Profile | None = None) -> Rate:
@@ -78,19 +96,22 @@ def grdf_loop(config: Any, rollouts: int, profile: cProfile.Profile | None = Non
 
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
-    env, _, _ = make_envs(config)
+    env, sharded, _ = make_envs(config)
     try:
         model = make_model(config, env)
         model.learn(config.rollout())  # warm-up: first rollout and update
         steps = rollouts * config.rollout()
+        pids = [os.getpid()] + [r.process.pid for r in sharded.remotes]
         if profile is not None:
             profile.enable()
+        cpu0 = [cpu_seconds(p) for p in pids]
         t = time.perf_counter()
         model.learn(steps, reset_num_timesteps=False)
         dt = time.perf_counter() - t
+        cpu = tuple(cpu_seconds(p) - c for p, c in zip(pids, cpu0))
         if profile is not None:
             profile.disable()
-        return Rate(steps, dt)
+        return Rate(steps, dt, cpu)
     finally:
         env.close()
         torch.set_num_threads(threads)
@@ -171,6 +192,8 @@ def main(argv: list[str] | None = None) -> None:
     configs = {w: TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs,
                               workers=w, ppo=ppo) for w in args.workers}
     first = next(iter(configs.values()))
+    print(f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())} "
+          f"on {os.cpu_count()} cores")
     print(f"training loop: SB3 PPO on {first.task.env_id} ({args.method}, "
           f"{', '.join(scenarios)}), K = {args.envs} envs, rollout {ppo.n_steps} x K, "
           f"{ppo.n_epochs} epochs of {ppo.batch_size}, MLP {list(ppo.net_arch)}")
@@ -178,8 +201,10 @@ def main(argv: list[str] | None = None) -> None:
     for w, cfg in configs.items():
         r = grdf_loop(cfg, args.rollouts)
         rates[w] = r.per_second
+        cpu = ", ".join(f"{c:.1f}" for c in r.cpu)
         print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.1f} s: "
-              f"{r.per_second:.1f} steps/s")
+              f"{r.per_second:.1f} steps/s (CPU s per process: {cpu}; "
+              f"{r.per_cpu_second:.1f} steps/s with a core each)")
     best_w = max(rates, key=lambda w: rates[w])
     best = rates[best_w]
     print(f"  target {TARGET:.0f} steps/s: {'met' if best >= TARGET else 'not met'} "
