@@ -180,3 +180,17 @@ def test_grdf_train_runs_and_resumes_from_the_command_line(
     assert "--net-arch 16" in doc["training"]["command"]
     assert main([*argv[:2], "64", *argv[3:]]) == 0  # a larger budget goes on from 32
     assert "resumed from 32 steps, 64 env steps" in capsys.readouterr().out
+
+
+def test_grdf_train_without_the_train_extra_says_so_in_one_line(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['torch'] = None; from grdf.cli import main; "
+            f"sys.exit(main(['train', '--out', {str(tmp_path)!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "grdf: error: grdf train needs the train extra: pip install -e '.[train]' "
+        "(torch 2.13.0 CPU, stable-baselines3)"]
