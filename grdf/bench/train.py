@@ -136,13 +136,15 @@ def peer_loop(steps: int, ppo: Any, seed: int = 0) -> Rate:
                     seed=seed, device="cpu", policy_kwargs={"net_arch": {"pi": arch, "vf": arch}})
         try:
             model.learn(4)  # warm-up: the first reset and steps
+            cpu0 = cpu_seconds(os.getpid())
             t = time.perf_counter()
             model.learn(steps, reset_num_timesteps=False)
             dt = time.perf_counter() - t
+            cpu = cpu_seconds(os.getpid()) - cpu0
         finally:
             env.close()
             torch.set_num_threads(threads)
-    return Rate(steps, dt)
+    return Rate(steps, dt, (cpu,))
 
 
 def breakdown(profile: cProfile.Profile, top: int = 15) -> list[str]:
@@ -197,24 +199,26 @@ def main(argv: list[str] | None = None) -> None:
     print(f"training loop: SB3 PPO on {first.task.env_id} ({args.method}, "
           f"{', '.join(scenarios)}), K = {args.envs} envs, rollout {ppo.n_steps} x K, "
           f"{ppo.n_epochs} epochs of {ppo.batch_size}, MLP {list(ppo.net_arch)}")
-    rates = {}
+    measured = {}
     for w, cfg in configs.items():
         r = grdf_loop(cfg, args.rollouts)
-        rates[w] = r.per_second
+        measured[w] = r
         cpu = ", ".join(f"{c:.1f}" for c in r.cpu)
         print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.1f} s: "
               f"{r.per_second:.1f} steps/s (CPU s per process: {cpu}; "
               f"{r.per_cpu_second:.1f} steps/s with a core each)")
-    best_w = max(rates, key=lambda w: rates[w])
-    best = rates[best_w]
+    best_w = max(measured, key=lambda w: measured[w].per_second)
+    best, cpu_best = measured[best_w].per_second, measured[best_w].per_cpu_second
     print(f"  target {TARGET:.0f} steps/s: {'met' if best >= TARGET else 'not met'} "
-          f"({best:.1f} with {best_w} process(es))")
+          f"({best:.1f} wall with {best_w} process(es); {cpu_best:.1f} with a core each)")
     if not args.no_peer:
         p = peer_loop(args.peer_steps, ppo)
         print(f"  peer, SB3 PPO on highway-env highway-v0 (1 env): {p.steps} env steps in "
-              f"{p.seconds:.1f} s: {p.per_second:.2f} steps/s")
-        for w, rate in rates.items():
-            print(f"  grdf ({w} process(es)) / peer = {rate / p.per_second:.1f}x")
+              f"{p.seconds:.1f} s: {p.per_second:.2f} steps/s (CPU {p.cpu[0]:.1f} s; "
+              f"{p.per_cpu_second:.2f} steps/s with a core)")
+        for w, r in measured.items():
+            print(f"  grdf ({w} process(es)) / peer = {r.per_second / p.per_second:.1f}x wall, "
+                  f"{r.per_cpu_second / p.per_cpu_second:.1f}x with a core each")
     if args.profile:
         prof = cProfile.Profile()
         cfg = TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs, workers=1,

@@ -38,5 +38,5 @@ def test_train_bench_prints_the_loop_the_peer_the_ratio_and_the_profile(
     out = capsys.readouterr().out
     assert re.search(r"grdf, 1 process\(es\): 8 env steps in [0-9.]+ s: [0-9.]+ steps/s", out)
     assert re.search(r"peer, SB3 PPO on highway-env highway-v0 \(1 env\): 4 env steps", out)
-    assert re.search(r"grdf \(1 process\(es\)\) / peer = [0-9.]+x", out)
+    assert re.search(r"grdf \(1 process\(es\)\) / peer = [0-9.]+x wall, [0-9.]+x with a core", out)
     assert "grdf.planning (lattice planner)" in out and "collect_rollouts" in out
