@@ -104,7 +104,7 @@ class PlatoonVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
-        """One decision period of every env (``NEXT_STEP`` autoreset)."""
+        """One decision period of every env (autoreset as ``autoreset_mode`` says)."""
         n, period = self.num_envs, self.config.decision_period
         acts = list(actions)
         if len(acts) != n:
