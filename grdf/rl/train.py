@@ -242,6 +242,7 @@ class Run:
             for k in ("collision_rate", "mean_speed", "mean_reward"):
                 model.logger.record(f"eval/{k}", getattr(ev, k))
         self.log.write(row)
+        model.logger.dump(ts)  # this update's train/* and eval/* at its own env step
         if final or _crossed(before, ts, self.config.checkpoint_every):
             self.checkpoint(model)
 

@@ -194,3 +194,18 @@ def test_grdf_train_without_the_train_extra_says_so_in_one_line(tmp_path: Path) 
     assert proc.stderr.strip().splitlines() == [
         "grdf: error: grdf train needs the train extra: pip install -e '.[train]' "
         "(torch 2.13.0 CPU, stable-baselines3)"]
+
+
+def test_tensorboard_gets_each_update_at_its_own_env_step(tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard")  # optional: the log is written only when installed
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    cfg = TrainConfig(**{**TINY.__dict__, "steps": 32})
+    train(cfg, tmp_path, progress=False)
+    events = EventAccumulator(str(tmp_path / "tb"))
+    events.Reload()
+    assert [e.step for e in events.Scalars("train/loss")] == [16, 32]
+    assert [e.step for e in events.Scalars("eval/collision_rate")] == [32]
+    rows = _rows(tmp_path)
+    assert [e.value for e in events.Scalars("train/loss")] == pytest.approx(
+        [float(r["loss"]) for r in rows], rel=1e-5)
