@@ -176,6 +176,7 @@ class PlatoonEnv(gymnasium.Env):
     """Gymnasium environment of one platoon in a grdf scenario (see the module doc)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+    driver_class: type[PlatoonDriver] = PlatoonDriver  # a subclass may drive otherwise
 
     def __init__(self, config: PlatoonEnvConfig | None = None,
                  render_mode: str | None = None) -> None:
@@ -191,7 +192,7 @@ class PlatoonEnv(gymnasium.Env):
             self.action_space: spaces.Space = spaces.MultiDiscrete([3] * n)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (n, 2), np.float32)
-        self.driver = PlatoonDriver(self.config, self.sim.config)
+        self.driver = self.driver_class(self.config, self.sim.config)
 
     @property
     def controller(self) -> ExecutionController:

@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from grdf.errors import ConfigError
-from grdf.rl.env import PlatoonDriver, PlatoonEnv, PlatoonEnvConfig
+from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig
 from grdf.sim.batch import SimulatorBatch
 
 
@@ -36,6 +36,7 @@ class PlatoonVectorEnv(VectorEnv):
     """``num_envs`` platoon episodes of one ``PlatoonEnvConfig`` stepped together."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    env_class: type[PlatoonEnv] = PlatoonEnv  # the lone env whose episodes these are
 
     def __init__(self, num_envs: int, config: PlatoonEnvConfig | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP) -> None:
@@ -45,7 +46,7 @@ class PlatoonVectorEnv(VectorEnv):
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.config = config if config is not None else PlatoonEnvConfig()
         self.num_envs = int(num_envs)
-        single = PlatoonEnv(self.config)  # the spaces of one episode
+        single = self.env_class(self.config)  # the spaces of one episode
         self.single_observation_space = single.observation_space
         self._obs_shape: tuple[int, ...] = single.observation_space.shape or ()
         self.single_action_space = single.action_space
@@ -53,7 +54,8 @@ class PlatoonVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         sim_config = self.config.sim_config()
         self.batch = SimulatorBatch(sim_config, self.num_envs)
-        self.drivers = [PlatoonDriver(self.config, sim_config) for _ in range(self.num_envs)]
+        self.drivers = [single.driver_class(self.config, sim_config)
+                        for _ in range(self.num_envs)]
         self.rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self.start_states: list[dict[str, Any]] = [dict(r.bit_generator.state)
                                                    for r in self.rngs]
