@@ -76,7 +76,8 @@ class Rate(NamedTuple):
     def per_cpu_second(self) -> float:
         """[steps/s] the rate if every process had a core to itself: steps over the busiest
         process's CPU time (an upper bound: it ignores the processes waiting for each other)."""
-        return self.steps / max(self.cpu) if self.cpu else float("nan")
+        busiest = max(self.cpu, default=0.0)
+        return self.steps / busiest if busiest > 0 else float("nan")
 
 
 def cpu_seconds(pid: int) -> float:
@@ -203,8 +204,8 @@ def main(argv: list[str] | None = None) -> None:
     for w, cfg in configs.items():
         r = grdf_loop(cfg, args.rollouts)
         measured[w] = r
-        cpu = ", ".join(f"{c:.1f}" for c in r.cpu)
-        print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.1f} s: "
+        cpu = ", ".join(f"{c:.3f}" for c in r.cpu)
+        print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.3f} s: "
               f"{r.per_second:.1f} steps/s (CPU s per process: {cpu}; "
               f"{r.per_cpu_second:.1f} steps/s with a core each)")
     best_w = max(measured, key=lambda w: measured[w].per_second)
@@ -214,7 +215,7 @@ def main(argv: list[str] | None = None) -> None:
     if not args.no_peer:
         p = peer_loop(args.peer_steps, ppo)
         print(f"  peer, SB3 PPO on highway-env highway-v0 (1 env): {p.steps} env steps in "
-              f"{p.seconds:.1f} s: {p.per_second:.2f} steps/s (CPU {p.cpu[0]:.1f} s; "
+              f"{p.seconds:.3f} s: {p.per_second:.2f} steps/s (CPU {p.cpu[0]:.3f} s; "
               f"{p.per_cpu_second:.2f} steps/s with a core)")
         for w, r in measured.items():
             print(f"  grdf ({w} process(es)) / peer = {r.per_second / p.per_second:.1f}x wall, "

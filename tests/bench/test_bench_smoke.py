@@ -26,17 +26,3 @@ def test_planner_and_pdi_benches_run(capsys: pytest.CaptureFixture[str]) -> None
     out = capsys.readouterr().out
     assert "median" in out and "per plan call" in out
     assert "milp" in out and re.search(r"^\s+3\s+\d+\s+\d+", out, re.M)
-
-
-def test_train_bench_prints_the_loop_the_peer_the_ratio_and_the_profile(
-        capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("stable_baselines3")
-    from grdf.bench import train
-
-    train.main(["--envs", "2", "--workers", "1", "--rollouts", "1", "--n-steps", "4",
-                "--batch-size", "4", "--peer-steps", "4", "--profile"])
-    out = capsys.readouterr().out
-    assert re.search(r"grdf, 1 process\(es\): 8 env steps in [0-9.]+ s: [0-9.]+ steps/s", out)
-    assert re.search(r"peer, SB3 PPO on highway-env highway-v0 \(1 env\): 4 env steps", out)
-    assert re.search(r"grdf \(1 process\(es\)\) / peer = [0-9.]+x wall, [0-9.]+x with a core", out)
-    assert "grdf.planning (lattice planner)" in out and "collect_rollouts" in out

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
-
 import gymnasium
 import numpy as np
 import pytest
@@ -155,14 +153,13 @@ def test_helpers_and_bad_config() -> None:
 
 
 @pytest.mark.parametrize("action_type", ["lanes", "continuous"])
-def test_stable_baselines3s_env_checker_passes(action_type: str) -> None:
+def test_stable_baselines3s_env_checker_passes(action_type: str,
+                                               recwarn: pytest.WarningsRecorder) -> None:
     # SB3's own checker (spaces, dtypes, reset/step API, determinism of reset(seed)); its
     # one remark is the 2-D observation, which SB3's MlpPolicy flattens.
     checker = pytest.importorskip("stable_baselines3.common.env_checker")
     env = PlatoonEnv(PlatoonEnvConfig(action_type=action_type, duration=2.0))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        checker.check_env(env, warn=True)
-    remarks = {str(w.message).split(".")[0] for w in caught}
+    checker.check_env(env, warn=True)
+    remarks = {str(w.message).split(".")[0] for w in recwarn}
     assert remarks <= {"Your observation  has an unconventional shape (neither an image, "
                        "nor a 1D vector)"}

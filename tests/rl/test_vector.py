@@ -71,6 +71,7 @@ def test_same_step_autoreset_equals_lone_envs_reset_at_once() -> None:
     config = PlatoonEnvConfig(scenario="hard-brake", duration=1.2)
     venv = PlatoonVectorEnv(2, config, autoreset_mode="SameStep")
     assert venv.metadata["autoreset_mode"].value == "SameStep"
+    venv.action_space.seed(1)  # the same actions on every run
     actions = [venv.action_space.sample() for _ in range(13)]
     obs, _ = venv.reset(seed=3)
     lone = [PlatoonEnv(config) for _ in range(2)]
@@ -99,6 +100,7 @@ def test_a_start_state_and_the_same_actions_replay_an_env() -> None:
     venv = PlatoonVectorEnv(2, config, autoreset_mode="SameStep")
     venv.reset(seed=7)
     start = venv.start_states[1]
+    venv.action_space.seed(2)
     actions = [venv.action_space.sample() for _ in range(6)]
     seen = [venv.step(a)[0] for a in actions]
     before = seen[-1][0].copy()
