@@ -171,12 +171,23 @@ def breakdown(profile: cProfile.Profile, top: int = 15) -> list[str]:
     return lines
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Run the benchmark and print its lines."""
-    from grdf.rl.train import TrainConfig
+DESCRIPTION = __doc__
 
-    ap = argparse.ArgumentParser(prog="grdf bench train", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+
+def requirement() -> str | None:
+    """None when torch, stable-baselines3 and highway-env (the peer) are installed."""
+    import importlib.util
+
+    missing = [m for m in ("torch", "stable_baselines3", "highway_env")
+               if importlib.util.find_spec(m) is None]
+    if missing:
+        return (f"grdf bench train needs {', '.join(missing)}: "
+                "pip install -e '.[dev,train]' (torch 2.13.0 CPU, stable-baselines3, highway-env)")
+    return None
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
     ap.add_argument("--method", default="platoon-lanes", help="a grdf.rl.tasks method")
     ap.add_argument("--scenario", default="cut-in", help="comma-separated scenarios")
     ap.add_argument("--envs", type=int, default=8, help="K envs")
@@ -187,9 +198,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--peer-steps", type=int, default=128, help="peer env steps measured")
     ap.add_argument("--no-peer", action="store_true", help="skip highway-env")
     ap.add_argument("--profile", action="store_true", help="cProfile one run (1 worker)")
-    args = ap.parse_args(argv)
-    from grdf.rl.train import PPOParams
 
+
+def main(argv: list[str] | None = None) -> None:
+    """Parse ``argv`` with this benchmark's options and run it."""
+    ap = argparse.ArgumentParser(prog="grdf bench train", description=DESCRIPTION,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(ap)
+    run(ap.parse_args(argv))
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the benchmark and print its lines."""
+    from grdf.errors import ConfigError
+    from grdf.rl.train import PPOParams, TrainConfig
+
+    why = requirement()
+    if why is not None:
+        raise ConfigError("bench", "train", why)
     ppo = PPOParams(n_steps=args.n_steps, batch_size=args.batch_size)
     scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
     configs = {w: TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs,

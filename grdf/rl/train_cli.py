@@ -51,8 +51,11 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="env steps between checkpoints")
     t.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
-    t.set_defaults(func=run)
+    t.set_defaults(func=run, run=run)
     return t
+
+
+register = add_parser  # the name grdf.cli's COMMANDS modules use
 
 
 def _net_arch(text: str) -> tuple[int, ...]:
