@@ -131,20 +131,18 @@ def test_bad_policy_input(tmp_path: Path) -> None:
 
 DRIVE_WITHOUT_TORCH = textwrap.dedent("""
     import json, sys
-    sys.modules["torch"] = None  # any import of torch now fails
-    sys.modules["stable_baselines3"] = None
     from grdf.rl.policy import load_policy
     from grdf.rl.evaluation import run_episodes
     from grdf.rl import ENV_ID, PlatoonEnvConfig
     policy = load_policy(sys.argv[1])
     out = run_episodes(policy.predict, ENV_ID, {"config": PlatoonEnvConfig(duration=3.0)}, [4])
-    assert sys.modules["torch"] is None
+    assert "torch" not in sys.modules and "stable_baselines3" not in sys.modules
     print(json.dumps(out[0]._asdict()))
 """)
 
 
 def test_an_exported_policy_drives_an_episode_without_torch_as_the_torch_policy_does(
-        tmp_path: Path) -> None:
+        tmp_path: Path, without_torch: str) -> None:
     from grdf.rl import ENV_ID, PlatoonEnv, PlatoonEnvConfig
     from grdf.rl.evaluation import run_episodes
 
@@ -154,7 +152,7 @@ def test_an_exported_policy_drives_an_episode_without_torch_as_the_torch_policy_
     # in this process: the torch policy itself drives the same episode
     want = run_episodes(lambda o: model.predict(o, deterministic=True)[0], ENV_ID,
                         {"config": PlatoonEnvConfig(duration=3.0)}, [4])[0]
-    proc = subprocess.run([sys.executable, "-c", DRIVE_WITHOUT_TORCH,
+    proc = subprocess.run([sys.executable, "-c", without_torch + DRIVE_WITHOUT_TORCH,
                            str(tmp_path / "policy")], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr

@@ -182,12 +182,13 @@ def test_grdf_train_runs_and_resumes_from_the_command_line(
     assert "resumed from 32 steps, 64 env steps" in capsys.readouterr().out
 
 
-def test_grdf_train_without_the_train_extra_says_so_in_one_line(tmp_path: Path) -> None:
+def test_grdf_train_without_the_train_extra_says_so_in_one_line(tmp_path: Path,
+                                                                without_torch: str) -> None:
     import subprocess
     import sys
 
-    code = ("import sys; sys.modules['torch'] = None; from grdf.cli import main; "
-            f"sys.exit(main(['train', '--out', {str(tmp_path)!r}]))")
+    code = without_torch + ("from grdf.cli import main\n"
+                            f"sys.exit(main(['train', '--out', {str(tmp_path)!r}]))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2

@@ -1,0 +1,25 @@
+"""Shared fixtures of the grdf.rl tests."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+BLOCK_TORCH = textwrap.dedent("""
+    import sys
+
+    class NoTorch:  # any import of torch or stable-baselines3 now fails
+        def find_spec(self, name, path=None, target=None):
+            if name.split(".")[0] in ("torch", "stable_baselines3"):
+                raise ImportError(f"{name} is blocked")
+
+    sys.meta_path.insert(0, NoTorch())
+""")
+
+
+@pytest.fixture
+def without_torch() -> str:
+    """Python code that makes every later import of torch or stable-baselines3 fail (a
+    finder, not ``sys.modules["torch"] = None``, which breaks scipy's array-API probe)."""
+    return BLOCK_TORCH
