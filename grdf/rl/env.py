@@ -150,10 +150,12 @@ class PlatoonDriver:
         return terms.total, terminated, truncated, self.info(terms)
 
     def info(self, terms: Any = None) -> dict[str, Any]:
-        """Time, crash flag, target lanes and (after a step) the reward's parts."""
+        """Time, crash flag, mean platoon speed [m/s], target lanes and (after a step) the
+        reward's parts."""
         inp = self.current()
         info: dict[str, Any] = {"time": inp.time, "platoon_crashed": bool(
-            np.any(inp.crashed[inp.platoon])), "target_lanes": self.targets.copy()}
+            np.any(inp.crashed[inp.platoon])), "mean_speed": float(np.mean(
+                inp.speed[inp.platoon])), "target_lanes": self.targets.copy()}
         if terms is not None:
             info["reward_terms"] = terms._asdict()
         return info
@@ -174,6 +176,7 @@ class PlatoonEnv(gymnasium.Env):
     """Gymnasium environment of one platoon in a grdf scenario (see the module doc)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+    driver_class: type[PlatoonDriver] = PlatoonDriver  # a subclass may drive otherwise
 
     def __init__(self, config: PlatoonEnvConfig | None = None,
                  render_mode: str | None = None) -> None:
@@ -189,7 +192,7 @@ class PlatoonEnv(gymnasium.Env):
             self.action_space: spaces.Space = spaces.MultiDiscrete([3] * n)
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (n, 2), np.float32)
-        self.driver = PlatoonDriver(self.config, self.sim.config)
+        self.driver = self.driver_class(self.config, self.sim.config)
 
     @property
     def controller(self) -> ExecutionController:

@@ -61,8 +61,11 @@ def test_sim_bench_figures_agree_with_each_other(capsys: pytest.CaptureFixture[s
     total = float(re.search(r"\(total (\d+) us/step\)", out)[1])  # type: ignore[index]
     phases = re.findall(r"^\s{2}(\S.*?)\s+([\d.]+) us/step\s+([\d.]+) %$", out, re.M)
     assert len(phases) >= 5
+    # rounding: share printed to 0.05 %, us to 0.05 us, the total to 0.5 us (so the share
+    # can be off by up to share * 0.5 / total <= 50 / total from the total alone)
     for _, us, share in phases:
-        assert float(share) == pytest.approx(100 * float(us) / total, abs=0.05 + 0.05 * 100 / total)
+        assert float(share) == pytest.approx(100 * float(us) / total,
+                                             abs=0.05 + (0.5 + 0.05) * 100 / total)
     assert sum(float(s) for *_, s in phases) == pytest.approx(100.0, abs=0.1 * len(phases))
 
 
