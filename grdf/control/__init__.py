@@ -1,4 +1,5 @@
-"""grdf.control: tracking controllers of the execution layer (Section III.B)."""
+"""grdf.control: tracking controllers of the execution layer (Section III.B) and the
+reorganising controller that drives it from a lower layer (Section V)."""
 
 from grdf.control.bicycle import BicycleState, lateral_accel, step_bicycle
 from grdf.control.lqr import (
@@ -28,9 +29,19 @@ from grdf.control.platoon import (
     frenet_states,
     surroundings,
 )
+from grdf.control.reorganise import (
+    ConfigurationSource,
+    DecisionRecord,
+    ReorganisingController,
+    ReorganisingParams,
+)
 
 __all__ = [
     "BicycleState",
+    "ConfigurationSource",
+    "DecisionRecord",
+    "ReorganisingController",
+    "ReorganisingParams",
     "ExecutionController",
     "ExecutionParams",
     "LQRParams",

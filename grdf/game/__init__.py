@@ -1,4 +1,5 @@
-"""grdf.game package: platoon configurations, coalition detection (Eq. 20), LLPF communication."""
+"""grdf.game package: configurations, coalitions (Eq. 20), LLPF communication, and the vehicle
+decision layer (Section V): the coalition game (GRDF, GRDF-GT) and RRL's rules."""
 
 from grdf.game.coalitions import X_LIM, Y_LIM, detect_subplatoons, lane_of, same_subplatoon_links
 from grdf.game.communication import (
@@ -23,8 +24,28 @@ from grdf.game.configurations import (
     subplatoon_of,
     validate_partition,
 )
+from grdf.game.decision import LowerDecision, LowerLayer, phase_of
+from grdf.game.lower_layer import (
+    GameLowerLayer,
+    GameParams,
+    game_decision,
+    game_params_for,
+    make_lower_layer,
+)
+from grdf.game.rules import RuleLowerLayer, RuleParams, rule_decision
 
 __all__ = [
+    "GameLowerLayer",
+    "GameParams",
+    "LowerDecision",
+    "LowerLayer",
+    "RuleLowerLayer",
+    "RuleParams",
+    "game_decision",
+    "game_params_for",
+    "make_lower_layer",
+    "phase_of",
+    "rule_decision",
     "MAX_PLATOON_SIZE",
     "MESSAGE_FIELDS",
     "MIN_PLATOON_SIZE",

@@ -5,6 +5,7 @@ from grdf.risk.field import (
     closing_speed,
     field_at,
     field_normaliser,
+    kinetic_field,
     max_risk_per_vehicle,
     platoon_risk,
 )
@@ -15,6 +16,7 @@ __all__ = [
     "closing_speed",
     "field_at",
     "field_normaliser",
+    "kinetic_field",
     "max_risk_per_vehicle",
     "platoon_risk",
     "plot_risk_field",

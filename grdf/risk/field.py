@@ -33,6 +33,7 @@ __all__ = [
     "closing_speed",
     "field_at",
     "field_normaliser",
+    "kinetic_field",
     "max_risk_per_vehicle",
     "platoon_risk",
 ]
@@ -124,8 +125,12 @@ def closing_speed(
     return _geometry(p, o, ov, ego_vel)[1]
 
 
-def _kinetic(dist: FloatArray, v_close: FloatArray, params: RiskFieldParams) -> FloatArray:
-    """Eq. 12 kernel: grm / max(d, d_min)^k1 * exp(k2 * clip(v_close))."""
+def kinetic_field(dist: FloatArray, v_close: FloatArray, params: RiskFieldParams) -> FloatArray:
+    """Eq. 12 kernel on arrays of any shape: grm / max(d, d_min)^k1 * exp(k2 * clip(v_close)).
+
+    ``dist`` [m] object-to-point distances, ``v_close`` [m/s] closing speeds of the objects
+    towards the points (see :func:`closing_speed`); divide by :func:`field_normaliser` for r_ris.
+    """
     d = np.maximum(dist, params.d_min)
     v = np.clip(v_close, -params.v_cap, params.v_cap)
     return params.grm / d**params.k1 * np.exp(params.k2 * v)
@@ -151,7 +156,7 @@ def _field_matrix(
     else:
         off = np.broadcast_to(np.asarray(obj_centre_offset, dtype=np.float64), (obj_pos.shape[0],))
     dist, v_close = _geometry(points, _shifted(obj_pos, off), obj_vel, ego_vel)
-    return _kinetic(dist, v_close, params)
+    return kinetic_field(dist, v_close, params)
 
 
 def field_at(

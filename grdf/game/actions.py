@@ -1,0 +1,83 @@
+"""The lateral actions of every CAV: keep (0), left (1), right (2), and what they mean.
+
+An action is the target lane relative to the CAV's *nearest* lane c (the lane whose centre is
+closest to its y): code 0 targets c, code 1 targets c - 1 (left: lane 0 is the leftmost), code
+2 targets c + 1.
+
+A CAV **in mid lane change** has only two actions, *continue* and *abort* (the third code is
+pruned, counted as ``mid_change``):
+
+* not yet across the lane line (its communicated target lane t differs from c): continue is
+  the code of t (1 or 2), abort is 0 (stay in c, the lane it is leaving);
+* across the line but still settling (t = c and |y - centre(c)| > ``settle_tol``): continue is
+  0, abort is the code of the side it came from (1 when it is left of the centre of c).
+
+``continuing[i]`` is the continue code (-1 for a CAV not changing lanes).  An action whose
+target lane differs from the communicated target lane is a *new* lane change (it pays the
+lane-change cost of the profits); continuing never pays.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ActionSet", "LANE_OFFSET", "action_set", "nearest_lane"]
+
+LANE_OFFSET = np.array([0, -1, 1], dtype=np.int64)  # keep, left, right
+
+
+class ActionSet(NamedTuple):
+    """Per CAV and action code: target lane and the structural pruning."""
+
+    target: NDArray[np.int64]  # (n, 3) target lane of each code (may lie off the road)
+    current: NDArray[np.int64]  # (n,) nearest lane
+    changing: NDArray[np.bool_]  # (n,) in mid lane change
+    continuing: NDArray[np.int64]  # (n,) code meaning "continue" (-1 when not changing)
+    off_road: NDArray[np.bool_]  # (n, 3) target lane outside the main road
+    mid_change: NDArray[np.bool_]  # (n, 3) the third code of a CAV in mid lane change
+    new_change: NDArray[np.bool_]  # (n, 3) target differs from the communicated target lane
+    enters: NDArray[np.bool_]  # (n, 3) target differs from the nearest lane (gap check)
+
+    @property
+    def allowed(self) -> NDArray[np.bool_]:
+        """(n, 3) actions left after the structural pruning (road edges, mid lane change)."""
+        return ~(self.off_road | self.mid_change)
+
+
+def nearest_lane(y: NDArray[np.floating], lane_width: float, lanes_count: int) -> NDArray[np.int64]:
+    """Index of the main-road lane whose centre is nearest to each y (clipped to the road)."""
+    lane = np.floor(np.asarray(y, dtype=np.float64) / lane_width + 0.5)
+    return np.clip(lane, 0, lanes_count - 1).astype(np.int64)
+
+
+def action_set(
+    y: NDArray[np.floating],
+    target_lane: NDArray[np.integer],
+    lanes_count: int,
+    lane_width: float,
+    settle_tol: float,
+) -> ActionSet:
+    """The action set of every CAV from its y [m] and communicated target lane (docstring)."""
+    y = np.asarray(y, dtype=np.float64)
+    t = np.asarray(target_lane, dtype=np.int64)
+    c = nearest_lane(y, lane_width, lanes_count)
+    n = c.size
+    target = c[:, None] + LANE_OFFSET[None, :]
+    before_line = t != c
+    offset = y - c * lane_width
+    settling = ~before_line & (np.abs(offset) > settle_tol)
+    changing = before_line | settling
+    cont = np.full(n, -1, dtype=np.int64)
+    abort = np.full(n, -1, dtype=np.int64)
+    cont[before_line] = np.where(t[before_line] < c[before_line], 1, 2)
+    abort[before_line] = 0
+    cont[settling] = 0
+    abort[settling] = np.where(offset[settling] < 0.0, 1, 2)
+    codes = np.arange(3)[None, :]
+    mid = changing[:, None] & (codes != cont[:, None]) & (codes != abort[:, None])
+    off = (target < 0) | (target >= lanes_count)
+    return ActionSet(target, c, changing, cont, off, mid, target != t[:, None],
+                     target != c[:, None])  # fmt: skip

@@ -1,0 +1,287 @@
+"""Short-horizon prediction of every joint action's paths, all joint actions at once on arrays.
+
+Time grid t_k = k dt, k = 0..K, K = horizon / dt.
+
+* **CAV lateral** (per CAV and action, then gathered per joint action): a quintic from the
+  CAV's lateral state (y, vy, ay) to the target lane centre with zero lateral speed and
+  acceleration, as the lattice planner's lateral profiles; its duration is
+  ``lane_change_time`` for a full lane width and shrinks with the remaining lateral distance
+  (never below ``min_change_time``), then the CAV holds the centre.
+* **CAV longitudinal**, the execution layer's following law, integrated jointly for all CAVs
+  of every joint action (each CAV sees where the others of *that* joint action are):
+  the CACC law of the LQR, a = k_gap (x_ref - x - d_target) + k_rel (v_ref - v), towards its
+  reference (the nearest member ahead with the same target lane, within ``follow_range``),
+  else IDM's free-road term towards ``cruise_speed``; capped by the same CACC law behind the
+  nearest other member ahead whose body overlaps its own laterally (members communicate, so
+  5 m bumper gaps are safe) and by IDM's interaction term a (1 - (s*/s)^2) with the planner's
+  following distance (jam ``idm_jam``, time gap ``idm_time_gap``) behind the nearest
+  overlapping non-member; the smallest acceleration wins, clipped to the actuator limits.  Zero-order hold over each step (x += v dt + a dt^2 / 2), speeds >= 0.
+* **Other vehicles**: constant velocity, except that a braking car (sensed ax < 0) keeps
+  braking to standstill; laterally constant lateral speed, stopping at the centre of the lane
+  it indicates (its target lane) and never past it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grdf.errors import check_range
+from grdf.game.view import F_AY, F_VY, F_Y, GameView, Others
+
+__all__ = [
+    "JointPrediction",
+    "cacc_accel",
+    "free_accel",
+    "interaction_accel",
+    "OthersPrediction",
+    "PredictionParams",
+    "lateral_paths",
+    "predict_joint",
+    "predict_others",
+    "references",
+]
+
+FloatArray = NDArray[np.float64]
+FloatLike = FloatArray | float
+
+
+@dataclass(frozen=True)
+class PredictionParams:
+    """Horizon, lane-change shape and following law of the game's prediction."""
+
+    # [s] a few seconds (the paper gives none): long enough for a lane change to put the
+    # body into the target lane (it crosses the line at ~1.5 s of a 4 s change) and for a
+    # hard brake ahead to close a gap; short enough for constant-velocity HDVs to hold
+    horizon: float = 3.0
+    dt: float = 0.5  # [s] prediction step (6 steps; bodies 5 m long, closing <= 10 m/s)
+    # [s] lateral duration of a full lane change: the planner's lane changes at 25 m/s settle
+    # in 4-6 s; the shorter end makes the prediction enter the target lane no later than the car
+    lane_change_time: float = 4.0
+    min_change_time: float = 1.5  # [s] shortest lateral move (finishing a change, re-centring)
+    d_target: float = 10.0  # [m] rear axle to rear axle behind the reference member (SPEC)
+    k_gap: float = 1.0  # [1/s^2] LQR spacing gain (continuous LQR of Q = diag(1, 2), R = 1)
+    k_rel: float = 2.0  # [1/s] LQR relative-speed gain (same design, grdf/control/lqr.py)
+    follow_range: float = 60.0  # [m] a member further ahead is not a reference (2 x Eq. 20)
+    cruise_speed: float = 25.0  # [m/s] speed of a CAV with a free road (execution default)
+    idm_accel: float = 3.0  # [m/s^2] IDM a = the planner's max_accel
+    idm_decel: float = 6.0  # [m/s^2] IDM b = the planner's max_decel
+    idm_jam: float = 3.0  # [m] IDM s0 = the planner's obstacle_gap (bumper gap at standstill)
+    idm_time_gap: float = 1.0  # [s] IDM T = the planner's obstacle_time_gap
+    idm_delta: float = 4.0  # [-] IDM exponent (Treiber's, highway-env's)
+    max_accel: float = 3.0  # [m/s^2] actuator limit (PlatoonConfig.max_accel)
+    max_decel: float = 8.0  # [m/s^2] full braking (PlatoonConfig.max_decel)
+    lat_margin: float = 0.3  # [m] bodies closer laterally than half-widths + this overlap
+
+    def __post_init__(self) -> None:
+        check_range("horizon", self.horizon, 0.5, 10.0)
+        check_range("dt", self.dt, 0.05, self.horizon)
+        check_range("lane_change_time", self.lane_change_time, 0.5, 15.0)
+        check_range("min_change_time", self.min_change_time, 0.1, self.lane_change_time)
+        check_range("d_target", self.d_target, 0.0, 100.0, low_open=True)
+        for name in ("k_gap", "k_rel", "cruise_speed", "idm_accel", "idm_decel", "idm_delta",
+                     "max_accel", "max_decel", "follow_range"):  # fmt: skip
+            check_range(name, getattr(self, name), 0.0, 1000.0, low_open=True)
+        check_range("idm_jam", self.idm_jam, 0.0, 50.0)
+        check_range("idm_time_gap", self.idm_time_gap, 0.0, 10.0)
+        check_range("lat_margin", self.lat_margin, 0.0, 2.0)
+
+    @property
+    def steps(self) -> int:
+        """Number of prediction steps K."""
+        return int(round(self.horizon / self.dt))
+
+    @property
+    def times(self) -> FloatArray:
+        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K."""
+        return np.arange(self.steps + 1, dtype=np.float64) * float(self.dt)
+
+
+def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
+             t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
+    h = d1 - d0 - v0 * T - 0.5 * a0 * T**2
+    dv = -v0 - a0 * T
+    da = -a0
+    c3 = 10.0 * h / T**3 - 4.0 * dv / T**2 + 0.5 * da / T
+    c4 = -15.0 * h / T**4 + 7.0 * dv / T**3 - da / T**2
+    c5 = 6.0 * h / T**5 - 3.0 * dv / T**4 + 0.5 * da / T**3
+    tau = np.minimum(t, T)
+    pos = d0 + v0 * tau + 0.5 * a0 * tau**2 + c3 * tau**3 + c4 * tau**4 + c5 * tau**5
+    vel = v0 + a0 * tau + 3.0 * c3 * tau**2 + 4.0 * c4 * tau**3 + 5.0 * c5 * tau**4
+    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, 0.0), dtype=np.float64)
+
+
+def lateral_paths(view: GameView, target: NDArray[np.int64],
+                  params: PredictionParams) -> tuple[FloatArray, FloatArray]:
+    """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
+    s = view.states
+    d0, v0, a0 = (s[:, f][:, None, None] for f in (F_Y, F_VY, F_AY))
+    d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
+    frac = np.abs(d1 - d0) / view.lane_width
+    T = np.clip(params.lane_change_time * frac, params.min_change_time, params.lane_change_time)
+    t = params.times[None, None, :]
+    return _quintic(d0, v0, a0, d1, T, t)
+
+
+class OthersPrediction(NamedTuple):
+    """(K+1, M) predicted x, y, vx, vy of the sensed vehicles."""
+
+    x: FloatArray
+    y: FloatArray
+    vx: FloatArray
+    vy: FloatArray
+
+
+def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
+    """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
+    indicated lane's centre (module docstring)."""
+    t = params.times[:, None]
+    b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
+    v0 = np.maximum(others.vx, 0.0)[None, :]
+    t_stop = np.where(b < 0.0, v0 / np.where(b < 0.0, -b, 1.0), np.inf)
+    tau = np.minimum(t, t_stop)
+    x = others.x[None, :] + v0 * tau + 0.5 * b * tau**2
+    vx = v0 + b * tau
+    centre = (others.target_lane * lane_width)[None, :]
+    y0 = others.y[None, :]
+    y = np.clip(y0 + others.vy[None, :] * t, np.minimum(y0, centre), np.maximum(y0, centre))
+    moving = (y != y0) & (np.abs(y - centre) > 1e-9)
+    vy = np.where(moving, others.vy[None, :], 0.0)
+    return OthersPrediction(x, y, vx, vy)
+
+
+def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> NDArray[np.int64]:
+    """(A, n) member each CAV follows: nearest member ahead (x) with the same target lane
+    within ``follow_range``, -1 for none.  ``x`` (n,) current positions, ``lanes`` (A, n)."""
+    dx = x[None, :] - x[:, None]  # (n, n): member j ahead of i by dx[i, j]
+    ahead = (dx > 0.0) & (dx <= follow_range)
+    same = lanes[:, :, None] == lanes[:, None, :]  # (A, n, n)
+    d = np.where(same & ahead[None], dx[None], np.inf)
+    j = np.argmin(d, axis=2)
+    return np.where(np.isfinite(np.take_along_axis(d, j[:, :, None], 2)[:, :, 0]), j, -1)
+
+
+class JointPrediction(NamedTuple):
+    """Paths of every joint action (K+1, A, n) and what each CAV had ahead at each step."""
+
+    x: FloatArray  # [m]
+    y: FloatArray  # [m]
+    vx: FloatArray  # [m/s]
+    vy: FloatArray  # [m/s]
+    gap: FloatArray  # [m] bumper gap to the nearest overlapping vehicle ahead (inf: none)
+    closing: FloatArray  # [m/s] own speed minus that vehicle's
+    front_member: NDArray[np.bool_]  # that vehicle is a platoon member
+    reference: NDArray[np.int64]  # (A, n) reference member (-1 none)
+
+
+def _overlaps(yc: FloatArray, yo: FloatArray, half_c: float, half_o: FloatArray,
+              margin: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Lateral body overlaps of every CAV with every other vehicle (K+1, A, n, M) and with
+    every other member (K+1, A, n, n)."""
+    k_o = np.abs(yc[..., None] - yo[:, None, None, :]) < half_c + half_o[None, None, None, :] + margin
+    k_m = np.abs(yc[..., :, None] - yc[..., None, :]) < 2.0 * half_c + margin
+    k_m &= ~np.eye(yc.shape[2], dtype=bool)
+    return k_o, k_m
+
+
+def _nearest_ahead(dx: FloatArray, ok: NDArray[np.bool_], speed: FloatArray,
+                   length: float) -> tuple[FloatArray, FloatArray]:
+    """Bumper gap (inf: none) and speed of the nearest admissible vehicle ahead, (A, n) each.
+
+    ``dx`` (A, n, N) rear-axle distances ahead, ``ok`` (A, n, N) admissible, ``speed`` (A, N).
+    """
+    g = np.where(ok & (dx > 0.0), dx, np.inf)
+    j = np.argmin(g, axis=2)
+    gap = np.take_along_axis(g, j[:, :, None], 2)[:, :, 0] - length
+    return gap, np.take_along_axis(speed, j, 1)
+
+
+def cacc_accel(dx: FloatLike, dv: FloatLike, p: PredictionParams) -> FloatArray:
+    """The LQR's CACC law: k_gap (rear-axle distance - d_target) + k_rel (v_front - v)."""
+    return np.asarray(p.k_gap * (np.asarray(dx) - p.d_target) + p.k_rel * np.asarray(dv))
+
+
+def free_accel(v: FloatLike, p: PredictionParams) -> FloatArray:
+    """IDM's free-road term a (1 - (v / v_cruise)^delta)."""
+    return np.asarray(p.idm_accel * (1.0 - (np.maximum(v, 0.0) / p.cruise_speed) ** p.idm_delta))
+
+
+def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,
+                      p: PredictionParams) -> FloatArray:
+    """IDM's interaction term a (1 - (s*/s)^2) behind a car at bumper ``gap`` (inf: none)."""
+    s_star = p.idm_jam + np.maximum(
+        v * p.idm_time_gap + v * (v - v_front) / (2.0 * np.sqrt(p.idm_accel * p.idm_decel)), 0.0)
+    with np.errstate(invalid="ignore"):
+        a = p.idm_accel * (1.0 - (s_star / np.maximum(gap, 0.1)) ** 2)
+    return np.where(np.isfinite(gap), a, np.inf)
+
+
+def _accel(v: FloatArray, x: FloatArray, ref: NDArray[np.int64], has_ref: NDArray[np.bool_],
+           gap_m: FloatArray, v_m: FloatArray, gap_o: FloatArray, v_o: FloatArray,
+           length: float, p: PredictionParams) -> FloatArray:
+    """The following law (module docstring): the smallest of the longitudinal goal (CACC to
+    the reference, else the free-road term), CACC behind the nearest other member in the
+    way, IDM's interaction term behind the nearest other vehicle in the way."""
+    x_ref = np.take_along_axis(x, ref, 1)
+    v_ref = np.take_along_axis(v, ref, 1)
+    goal = np.where(has_ref, cacc_accel(x_ref - x, v_ref - v, p), free_accel(v, p))
+    with np.errstate(invalid="ignore"):
+        member = np.where(np.isfinite(gap_m), cacc_accel(gap_m + length, v_m - v, p), np.inf)
+    a = np.minimum(np.minimum(goal, member), interaction_accel(v, gap_o, v_o, p))
+    return np.clip(a, -p.max_decel, p.max_accel)
+
+
+def predict_joint(
+    view: GameView,
+    codes: NDArray[np.integer],
+    lanes: NDArray[np.int64],
+    lat: tuple[FloatArray, FloatArray],
+    others: OthersPrediction,
+    params: PredictionParams,
+) -> JointPrediction:
+    """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
+    codes = np.asarray(codes, dtype=np.int64)
+    a_rows, n = codes.shape
+    m = others.x.shape[1]
+    k_steps = params.steps
+    members = np.arange(n)[None, :]
+    yc = np.moveaxis(lat[0][members, codes], 2, 0)  # (K+1, A, n)
+    vyc = np.moveaxis(lat[1][members, codes], 2, 0)
+    half_o = 0.5 * np.asarray(view.others.width, dtype=np.float64)
+    ov_o, ov_m = _overlaps(yc, others.y, 0.5 * view.width, half_o, params.lat_margin)
+    ref = references(view.x, lanes, params.follow_range)
+    has_ref = ref >= 0
+    ref_col = np.where(has_ref, ref, 0)
+    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
+
+    xs = np.empty((k_steps + 1, a_rows, n))
+    vs = np.empty_like(xs)
+    gaps = np.empty_like(xs)
+    close = np.empty_like(xs)
+    fmem = np.empty(xs.shape, dtype=bool)
+    x = np.broadcast_to(view.x, (a_rows, n)).copy()
+    v = np.broadcast_to(np.maximum(view.vx, 0.0), (a_rows, n)).copy()
+    v_oth = np.broadcast_to(others.vx[:, None, :], (k_steps + 1, a_rows, m))
+    length, dt = view.length, params.dt
+    for k in range(k_steps + 1):
+        xs[k], vs[k] = x, v
+        dx_o = others.x[k][None, None, :] - x[:, :, None]  # (A, n, M)
+        dx_m = x[:, None, :] - x[:, :, None]  # (A, n, n)
+        gap_o, v_o = _nearest_ahead(dx_o, ov_o[k], v_oth[k], length)
+        gap_m, v_m = _nearest_ahead(dx_m, ov_m[k], v, length)
+        member_first = gap_m <= gap_o
+        gaps[k] = np.minimum(gap_m, gap_o)
+        close[k] = v - np.where(member_first, v_m, v_o)
+        fmem[k] = member_first & np.isfinite(gap_m)
+        if k == k_steps:
+            break
+        gap_mn, v_mn = _nearest_ahead(dx_m, ov_m[k] & not_ref, v, length)
+        a = _accel(v, x, ref_col, has_ref, gap_mn, v_mn, gap_o, v_o, length, params)
+        v_new = np.maximum(v + a * dt, 0.0)
+        x = x + 0.5 * (v + v_new) * dt  # exact for constant a (a stop within dt: trapezoid)
+        v = v_new
+    return JointPrediction(xs, yc, vs, vyc, gaps, close, fmem, ref)

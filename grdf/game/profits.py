@@ -1,0 +1,247 @@
+"""Profits of every CAV in every feasible joint action (Section V, Eq. 22-26), on arrays.
+
+With the predicted paths of :mod:`grdf.game.prediction` (steps t_1..t_K; t_0 is the same for
+every action and is left out):
+
+* J_s (Eq. 23, safety) = -w_ris P_ris + k_tau min(TTC, ttc_cap) / ttc_cap
+  + k_d min(gap / d_safe, 1), each averaged over the steps.  P_ris is the normalised risk
+  field (Eq. 12, :mod:`grdf.risk.field`) at the CAV's body centre from every other vehicle
+  and member, the TTC and the bumper gap are to the nearest vehicle ahead that overlaps the
+  CAV's body laterally; d_safe is the platoon's bumper gap (d_target - length) behind a
+  member (CACC makes it safe) and the planner's following distance (jam + time gap x v)
+  behind anyone else.  The paper writes P_ris with a plus sign and the squared distance;
+  SPEC asks for signs that reward safety, so risk enters negatively and both the TTC and the
+  distance terms are capped and normalised to [0, 1] (read: docs/reading.md).
+* J_e (Eq. 24, efficiency) = mean predicted longitudinal speed / ``speed_scale``.
+* J_it (Eq. 25, integrity) = -H(S), the traffic entropy -sum_j (p_j / n_S) ln(p_j / n_S)
+  of the coalition's members over their target lanes, so the coalition's sum is -n_S H(S)
+  (SPEC: integrity is rewarded; the paper's p_j also counts background vehicles, which makes
+  no sense for the coalition's integrity).
+* Formation term (merging and holding phases only, J_mg of Eq. 22):
+  - ``tracking`` (GRDF, Eq. 26): J_tr of CAV i = -(|x_p - x_i - d_target| / spacing_scale
+    + k_y |y_p - y_i| / lateral_scale + k_v |v_p - v_i| / speed_error_scale) to its
+    predecessor p in the coalition, at the end of the horizon (0 for a coalition leader), so
+    the coalition's sum is J_tr(S) and a perfect formation scores 0;
+  - ``pdi`` (GRDF-GT): -PDI(S) of the coalition's predicted end layout (grdf.pdi, Dijkstra;
+    the other vehicles and the members outside S are obstacles), shared equally by its
+    members, so the coalition's sum is -PDI(S).
+* J_lc: a new lane change (a target lane other than the communicated one) costs ``w_lc``.
+  The paper has no such term; without it a difference of 1e-3 in the risk field starts a
+  lane change, the way MOBIL's threshold a_thr stops that.
+
+J = w_s J_s + w_e J_e + w_it J_it + (w_er J_tr or w_pdi (-PDI)) - J_lc.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grdf.errors import ConfigError, check_range
+from grdf.game.prediction import JointPrediction, OthersPrediction
+from grdf.game.view import GameView
+from grdf.pdi.graph import PDIParams, build_pdi_graph
+from grdf.pdi.solve import pdi_dijkstra
+from grdf.risk.field import RiskFieldParams, field_normaliser, kinetic_field
+
+__all__ = [
+    "FORMATIONS",
+    "ProfitParams",
+    "ProfitTable",
+    "efficiency",
+    "integrity",
+    "pdi_formation",
+    "profit_table",
+    "safety",
+    "tracking",
+]
+
+FloatArray = NDArray[np.float64]
+FORMATIONS = ("tracking", "pdi", "none")
+
+
+@dataclass(frozen=True)
+class ProfitParams:
+    """Weights and scales of the profits (every term of J is normalised to about [-1, 1])."""
+
+    w_s: float = 1.0  # [-] safety J_s: each of its three parts spans [0, 1]
+    w_e: float = 1.0  # [-] efficiency: losing 10 % speed over the horizon = one lane change
+    w_it: float = 0.5  # [-] integrity: a pair split over two lanes loses ln 2 = 0.69 (x 0.5 each)
+    # [-] J_tr: a member a lane away (lateral error 1) weighs as much as 2.5 lane changes
+    w_er: float = 0.5
+    # [1/PDI] GRDF-GT: a member in another lane costs ~2 k_l = 20 of PDI (SPEC), which is
+    # then weighed like J_tr's lateral error of one lane: w_er / 20
+    w_pdi: float = 0.025
+    w_lc: float = 0.1  # [-] cost of a new lane change (MOBIL-like threshold, see docstring)
+    w_ris: float = 2.0  # [-] the field reaches 0.1-0.3 only with bodies a few metres apart
+    k_tau: float = 1.0  # [-] TTC part of J_s
+    k_d: float = 1.0  # [-] distance part of J_s
+    ttc_cap: float = 6.0  # [s] TTCs beyond are safe (the trigger acts below 4 s)
+    member_gap: float = 5.0  # [m] safe bumper gap behind a member (d_target - length, CACC)
+    gap_jam: float = 3.0  # [m] safe bumper gap to others: the planner's obstacle_gap ...
+    gap_time: float = 1.0  # [s] ... plus its obstacle_time_gap times own speed
+    speed_scale: float = 25.0  # [m/s] J_e = speed / this (the platoon's cruising speed)
+    d_target: float = 10.0  # [m] Eq. 26 spacing between rear axles (SPEC)
+    spacing_scale: float = 10.0  # [m] spacing error normaliser (d_target)
+    k_y: float = 1.0  # [-] Eq. 26 lateral weight
+    lateral_scale: float = 4.0  # [m] lateral error normaliser (a lane width)
+    k_v: float = 1.0  # [-] Eq. 26 speed weight
+    speed_error_scale: float = 5.0  # [m/s] speed error normaliser
+    pdi_cap: float = 100.0  # [-] an unreachable member (PDI = inf) counts as this
+    risk: RiskFieldParams = field(default_factory=RiskFieldParams)
+    pdi: PDIParams = field(default_factory=PDIParams)
+
+    def __post_init__(self) -> None:
+        for name in ("w_s", "w_e", "w_it", "w_er", "w_pdi", "w_lc", "w_ris", "k_tau", "k_d",
+                     "k_y", "k_v"):  # fmt: skip
+            check_range(name, getattr(self, name), 0.0, 100.0)
+        for name in ("ttc_cap", "member_gap", "speed_scale", "d_target", "spacing_scale",
+                     "lateral_scale", "speed_error_scale", "pdi_cap"):  # fmt: skip
+            check_range(name, getattr(self, name), 0.0, 1000.0, low_open=True)
+        check_range("gap_jam", self.gap_jam, 0.0, 100.0)
+        check_range("gap_time", self.gap_time, 0.0, 10.0)
+
+
+class ProfitTable(NamedTuple):
+    """Per-CAV profits (A, n) and their weighted parts, for the rows of a prediction."""
+
+    profits: FloatArray  # total J per CAV
+    terms: dict[str, FloatArray]  # weighted parts: safety, efficiency, integrity, formation, lane_change
+
+
+def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
+          prm: RiskFieldParams) -> FloatArray:
+    """(K, A, n) normalised risk field at each CAV's body centre from every other vehicle."""
+    k1 = slice(1, None)
+    x, y, vx, vy = pred.x[k1], pred.y[k1], pred.vx[k1], pred.vy[k1]  # (K, A, n)
+    kk, a_rows, n = x.shape
+    off_c = 0.5 * view.length - view.rear_overhang
+    off_o = 0.5 * view.others.length - view.rear_overhang
+
+    def objects(o: FloatArray, c: FloatArray) -> FloatArray:
+        return np.concatenate([np.broadcast_to(o[:, None, :], (kk, a_rows, o.shape[1])), c], axis=2)
+
+    ox = objects(others.x[k1] + off_o, x + off_c)
+    oy, ovx, ovy = objects(others.y[k1], y), objects(others.vx[k1], vx), objects(others.vy[k1], vy)
+    rx = (x + off_c)[..., None] - ox[:, :, None, :]  # from object to ego, (K, A, n, M+n)
+    ry = y[..., None] - oy[:, :, None, :]
+    dist = np.hypot(rx, ry)
+    dot = (ovx[:, :, None, :] - vx[..., None]) * rx + (ovy[:, :, None, :] - vy[..., None]) * ry
+    v_close = np.divide(dot, dist, out=np.zeros_like(dot), where=dist > 0.0)
+    e = kinetic_field(dist, v_close, prm)
+    m = others.x.shape[1]
+    e[..., m:] *= ~np.eye(n, dtype=bool)  # a CAV is no risk to itself
+    return np.clip(e.max(axis=3, initial=0.0) / field_normaliser(prm), 0.0, 1.0)
+
+
+def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
+           p: ProfitParams) -> FloatArray:
+    """(A, n) J_s (Eq. 23 as read in the module docstring), unweighted."""
+    gap, closing = pred.gap[1:], pred.closing[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ttc = np.where(closing > 1e-9, np.maximum(gap, 0.0) / np.where(closing > 1e-9, closing, 1.0),
+                       np.inf)  # fmt: skip
+    ttc_part = np.minimum(ttc, p.ttc_cap) / p.ttc_cap
+    d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
+    d_part = np.clip(gap / np.maximum(d_safe, 1e-6), 0.0, 1.0)
+    risk = _risk(pred, others, view, p.risk)
+    return (-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part).mean(axis=0)
+
+
+def efficiency(pred: JointPrediction, p: ProfitParams) -> FloatArray:
+    """(A, n) J_e (Eq. 24): mean predicted longitudinal speed, normalised."""
+    return pred.vx[1:].mean(axis=0) / p.speed_scale
+
+
+def _membership(groups: Sequence[Sequence[int]], n: int) -> FloatArray:
+    """(n, C) 0/1 matrix: member i belongs to coalition c."""
+    g = np.zeros((n, len(groups)))
+    for c, grp in enumerate(groups):
+        g[list(grp), c] = 1.0
+    return g
+
+
+def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_count: int) -> FloatArray:
+    """(A, n) J_it (Eq. 25): minus the entropy of each CAV's coalition over the target lanes."""
+    a_rows, n = lanes.shape
+    member = _membership(groups, n)  # (n, C)
+    one_hot = (lanes[:, :, None] == np.arange(lanes_count)[None, None, :]).astype(np.float64)
+    counts = np.einsum("anl,nc->acl", one_hot, member)  # (A, C, L)
+    p = counts / member.sum(axis=0)[None, :, None]
+    h = -np.sum(np.where(p > 0.0, p * np.log(np.where(p > 0.0, p, 1.0)), 0.0), axis=2)  # (A, C)
+    return -(h @ member.T)
+
+
+def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
+    """(n,) the member ahead of each CAV in its coalition (-1 for coalition leaders)."""
+    pred = np.full(n, -1, dtype=np.int64)
+    for grp in groups:
+        for a, b in zip(grp[:-1], grp[1:], strict=True):
+            pred[b] = a
+    return pred
+
+
+def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitParams) -> FloatArray:
+    """(A, n) J_tr (Eq. 26): minus the end-of-horizon errors to the coalition predecessor."""
+    n = pred.x.shape[2]
+    pr = _predecessors(groups, n)
+    has = pr >= 0
+    q = np.where(has, pr, 0)
+    x, y, v = pred.x[-1], pred.y[-1], pred.vx[-1]
+    err = (np.abs(x[:, q] - x - p.d_target) / p.spacing_scale
+           + p.k_y * np.abs(y[:, q] - y) / p.lateral_scale
+           + p.k_v * np.abs(v[:, q] - v) / p.speed_error_scale)  # fmt: skip
+    return np.where(has[None, :], -err, 0.0)
+
+
+def pdi_formation(pred: JointPrediction, others: OthersPrediction, groups: Sequence[Sequence[int]],
+                  view: GameView, p: ProfitParams) -> FloatArray:
+    """(A, n) -PDI(S) / n_S of every CAV's coalition in the predicted end layout (GRDF-GT)."""
+    a_rows, n = pred.x.shape[1:]
+    out = np.zeros((a_rows, n))
+    xo, yo = others.x[-1], others.y[-1]
+    for grp in groups:
+        if len(grp) < 2:
+            continue  # a lone CAV's PDI is 0
+        g = list(grp)
+        rest = [i for i in range(n) if i not in grp]
+        for r in range(a_rows):
+            x, y = pred.x[-1, r], pred.y[-1, r]
+            graph = build_pdi_graph(x[g], y[g], np.concatenate([xo, x[rest]]),
+                                    np.concatenate([yo, y[rest]]), view.lanes_count,
+                                    view.lane_width, p.pdi)  # fmt: skip
+            value = min(pdi_dijkstra(graph).value, p.pdi_cap)
+            out[r, g] = -value / len(grp)
+    return out
+
+
+def profit_table(
+    pred: JointPrediction,
+    others: OthersPrediction,
+    view: GameView,
+    lanes: NDArray[np.int64],
+    new_change: NDArray[np.bool_],
+    groups: Sequence[Sequence[int]],
+    formation: str,
+    p: ProfitParams,
+) -> ProfitTable:
+    """J of every CAV in every row: J_sp (formation ``"none"``) or J_mg (Eq. 22)."""
+    if formation not in FORMATIONS:
+        raise ConfigError("formation", formation, f"one of {', '.join(FORMATIONS)}")
+    terms = {
+        "safety": p.w_s * safety(pred, others, view, p),
+        "efficiency": p.w_e * efficiency(pred, p),
+        "integrity": p.w_it * integrity(lanes, groups, view.lanes_count),
+        "lane_change": -p.w_lc * new_change.astype(np.float64),
+    }
+    if formation == "tracking":
+        terms["formation"] = p.w_er * tracking(pred, groups, p)
+    elif formation == "pdi":
+        terms["formation"] = p.w_pdi * pdi_formation(pred, others, groups, view, p)
+    else:
+        terms["formation"] = np.zeros_like(terms["safety"])
+    return ProfitTable(sum(terms.values()), terms)  # type: ignore[arg-type]

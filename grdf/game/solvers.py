@@ -1,0 +1,269 @@
+"""Coalition-level equilibria of the platoon's TU lateral game (Section V, Eq. 19 and 21).
+
+The game: players are the CAVs, each with the actions 0 (keep), 1 (left), 2 (right); the
+coalitions are the sub-platoons of the configuration.  A *profit table* lists the feasible
+(pruned) joint actions as rows of ``codes`` (A, n) with each CAV's profit in ``profits`` (A, n).
+A coalition's value in a row is the sum of its members' profits (Eq. 21).
+
+A row is a **coalition-level equilibrium** when no coalition can raise its own sum by more
+than ``tol`` by changing only its own members' actions to another feasible row (the other
+coalitions' actions fixed): the TU game's v(S) = max_{a_S} sum_{i in S} u_i(a_S, a_-S) of
+Eq. 19 is attained by every coalition at once.  Among the equilibria the solvers return one of
+highest total profit.  Ties (totals within ``tol``) go to the smaller ``tie_key`` (the lower
+layer passes the number of lane changes, so a tie goes to the calmer joint action), then to
+the earlier row.  When no equilibrium exists the row of highest total profit is returned with
+``equilibrium=False``.
+
+Two solvers that must agree (tests/game/test_solvers.py, against a brute force over every
+coalition and every deviation):
+
+* :func:`solve_enumeration`: the table is scattered into a dense (3,)*n tensor per coalition
+  (infeasible joint actions at -inf); a coalition's best response to every profile of the
+  others is a ``max`` over its members' axes, so the check is a handful of array operations.
+* :func:`solve_milp`: the paper's mixed-integer programme with HiGHS (scipy.optimize.milp):
+  a binary z_a selects one joint action (sum z = 1), binary one-hot x_{i,k} = sum_{a: a_i = k}
+  z_a give each CAV's action, every deviation a' of every coalition S is the linear constraint
+  sum_{a: a_-S = a'_-S} z_a (V_S(a) - V_S(a')) >= -tol (only the selected row's group
+  contributes, so no big-M is needed), and the objective maximises sum_a z_a V(a).
+  The tie rule is not part of the programme: on exact ties the MILP may return another row of
+  the same total.
+
+Tolerance: a deviation gaining at most ``tol`` does not count.  HiGHS checks constraints with
+its own feasibility tolerance (1e-7), so the two solvers agree whenever no deviation gain
+lies within ~1e-7 above ``tol``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+from grdf.errors import ConfigError
+
+__all__ = [
+    "N_ACTIONS",
+    "TOL",
+    "GameSolution",
+    "coalition_sums",
+    "equilibrium_mask",
+    "joint_actions",
+    "joint_index",
+    "solve_enumeration",
+    "solve_milp",
+]
+
+N_ACTIONS = 3  # keep, left, right
+TOL = 1e-7  # [profit] a deviation must gain more than this to count (HiGHS feasibility tol.)
+MAX_PLAYERS = 8  # 3^8 = 6561 joint actions
+
+
+class GameSolution(NamedTuple):
+    """The solvers' answer: chosen row of the profit table and what it is."""
+
+    row: int  # row of the chosen joint action in the table
+    equilibrium: bool  # the row is a coalition-level equilibrium (False: none exists)
+    n_equilibria: int  # equilibria in the table (-1: not counted, the MILP)
+    total: float  # total profit of the row
+    solver: str  # "enumeration" or "milp"
+
+
+@lru_cache(maxsize=MAX_PLAYERS + 1)
+def _joint_actions(n: int) -> NDArray[np.int8]:
+    """All 3^n joint actions, row r has digit i (CAV i's action) = (r // 3^i) % 3."""
+    r = np.arange(N_ACTIONS**n)
+    out: NDArray[np.int8] = ((r[:, None] // (N_ACTIONS ** np.arange(n))[None, :]) % N_ACTIONS).astype(np.int8)
+    out.setflags(write=False)
+    return out
+
+
+def joint_actions(n: int) -> NDArray[np.int8]:
+    """(3^n, n) read-only table of every joint action; row index = sum_i a_i 3^i."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_PLAYERS:
+        raise ConfigError("n", n, f"an integer in [1, {MAX_PLAYERS}] players")
+    return _joint_actions(int(n))
+
+
+def joint_index(codes: NDArray[np.integer]) -> NDArray[np.int64]:
+    """Row index sum_i a_i 3^i of every joint action in ``codes`` (A, n)."""
+    c = np.asarray(codes, dtype=np.int64)
+    return c @ (N_ACTIONS ** np.arange(c.shape[1], dtype=np.int64))
+
+
+def _check_table(
+    codes: NDArray[np.integer], profits: NDArray[np.floating], groups: Sequence[Sequence[int]]
+) -> tuple[NDArray[np.int64], NDArray[np.float64], tuple[tuple[int, ...], ...]]:
+    """Validate a profit table and its coalitions; return them as arrays / tuples."""
+    c = np.asarray(codes, dtype=np.int64)
+    u = np.asarray(profits, dtype=np.float64)
+    if c.ndim != 2 or c.shape[0] < 1 or not 1 <= c.shape[1] <= MAX_PLAYERS:
+        raise ConfigError("codes", c.shape, f"shape (A >= 1, n in 1..{MAX_PLAYERS})")
+    if u.shape != c.shape:
+        raise ConfigError("profits", u.shape, f"the shape of codes {c.shape}")
+    if c.min() < 0 or c.max() >= N_ACTIONS:
+        raise ConfigError("codes", "out of range", "actions 0 (keep), 1 (left), 2 (right)")
+    if not np.isfinite(u).all():
+        raise ConfigError("profits", "non-finite", "finite numbers")
+    g = tuple(tuple(int(v) for v in grp) for grp in groups)
+    flat = sorted(v for grp in g for v in grp)
+    if flat != list(range(c.shape[1])) or any(len(grp) == 0 for grp in g):
+        raise ConfigError("groups", g, f"a partition of the players 0..{c.shape[1] - 1}")
+    if np.unique(joint_index(c)).size != c.shape[0]:
+        raise ConfigError("codes", "repeated rows", "distinct joint actions")
+    return c, u, g
+
+
+def coalition_sums(profits: NDArray[np.floating], groups: Sequence[Sequence[int]]) -> NDArray[np.float64]:
+    """(A, C): every coalition's sum of its members' profits in every row (Eq. 21)."""
+    u = np.asarray(profits, dtype=np.float64)
+    member = np.zeros((u.shape[1], len(groups)))
+    for k, grp in enumerate(groups):
+        member[list(grp), k] = 1.0
+    return u @ member
+
+
+def equilibrium_mask(
+    codes: NDArray[np.integer],
+    profits: NDArray[np.floating],
+    groups: Sequence[Sequence[int]],
+    tol: float = TOL,
+) -> NDArray[np.bool_]:
+    """(A,) True for the rows no coalition can improve on by more than ``tol`` (vectorised)."""
+    c, u, g = _check_table(codes, profits, groups)
+    n = c.shape[1]
+    idx = joint_index(c)
+    sums = coalition_sums(u, g)
+    stable = np.ones(c.shape[0], dtype=bool)
+    dense = np.full(N_ACTIONS**n, -np.inf)
+    for k, grp in enumerate(g):
+        dense[idx] = sums[:, k]
+        # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor
+        axes = tuple(n - 1 - i for i in grp)
+        best = dense.reshape((N_ACTIONS,) * n).max(axis=axes, keepdims=True)
+        best_flat = np.broadcast_to(best, (N_ACTIONS,) * n).reshape(-1)
+        stable &= sums[:, k] >= best_flat[idx] - tol
+    return stable
+
+
+def _pick(candidates: NDArray[np.bool_], total: NDArray[np.float64],
+          tie_key: NDArray[np.float64], tol: float) -> int:
+    """Row of highest total among candidates; ties (within tol) by tie_key, then row order."""
+    t = np.where(candidates, total, -np.inf)
+    top = candidates & (t >= t.max() - tol)
+    key = np.where(top, tie_key, np.inf)
+    return int(np.flatnonzero(top & (key == key.min()))[0])
+
+
+def _tie_key(tie_key: NDArray[np.floating] | None, a: int) -> NDArray[np.float64]:
+    """The tie-break key as a float (A,) array (zeros when none is given)."""
+    if tie_key is None:
+        return np.zeros(a)
+    k = np.asarray(tie_key, dtype=np.float64).reshape(-1)
+    if k.shape[0] != a:
+        raise ConfigError("tie_key", k.shape, f"shape ({a},)")
+    return k
+
+
+def solve_enumeration(
+    codes: NDArray[np.integer],
+    profits: NDArray[np.floating],
+    groups: Sequence[Sequence[int]],
+    tie_key: NDArray[np.floating] | None = None,
+    tol: float = TOL,
+) -> GameSolution:
+    """Best coalition-level equilibrium by enumerating the table (module docstring)."""
+    stable = equilibrium_mask(codes, profits, groups, tol)
+    u = np.asarray(profits, dtype=np.float64)
+    total = u.sum(axis=1)
+    key = _tie_key(tie_key, u.shape[0])
+    found = bool(stable.any())
+    row = _pick(stable if found else np.ones_like(stable), total, key, tol)
+    return GameSolution(row, found, int(stable.sum()), float(total[row]), "enumeration")
+
+
+def _deviation_rows(
+    codes: NDArray[np.int64], sums: NDArray[np.float64], groups: tuple[tuple[int, ...], ...]
+) -> sp.csr_array:
+    """Rows sum_{a in group(a')} z_a (V_S(a) - V_S(a')) for every coalition S and row a'."""
+    n = codes.shape[1]
+    a_rows = codes.shape[0]
+    weights = N_ACTIONS ** np.arange(n, dtype=np.int64)
+    data, rows, cols = [], [], []
+    base = 0
+    for k, grp in enumerate(groups):
+        rest = codes.copy()
+        rest[:, list(grp)] = 0
+        key = rest @ weights  # the other coalitions' actions
+        order = np.argsort(key, kind="stable")
+        cuts = np.flatnonzero(np.diff(key[order])) + 1
+        for members in np.split(order, cuts):
+            # one constraint per deviation a' in the group, one coefficient per a in it
+            dev, sel = np.meshgrid(members, members, indexing="ij")
+            data.append((sums[sel, k] - sums[dev, k]).ravel())
+            rows.append((base + dev).ravel())
+            cols.append(sel.ravel())
+        base += a_rows
+    return sp.csr_array(
+        (np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(base, a_rows),
+    )
+
+
+def _milp_select(
+    total: NDArray[np.float64],
+    one_hot: sp.csr_array,
+    deviations: sp.csr_array | None,
+    tol: float,
+    time_limit: float,
+) -> tuple[int, int]:
+    """Solve max sum z_a total_a s.t. sum z = 1, one-hot links, deviation rows; (row, status)."""
+    a_rows = total.size
+    n_x = one_hot.shape[0]
+    # variables: z (A) then x (n * 3); x_{ik} - sum_{a: a_i = k} z_a = 0
+    link = sp.hstack([-one_hot, sp.eye(n_x)], format="csr")
+    ones = sp.csr_array(np.concatenate([np.ones(a_rows), np.zeros(n_x)])[None, :])
+    cons = [LinearConstraint(ones, 1.0, 1.0), LinearConstraint(link, 0.0, 0.0)]
+    if deviations is not None:
+        pad = sp.csr_array((deviations.shape[0], n_x))
+        cons.append(LinearConstraint(sp.hstack([deviations, pad], format="csr"), -tol, np.inf))
+    c = np.concatenate([-total, np.zeros(n_x)])
+    res = milp(c=c, constraints=cons, integrality=np.ones(c.size),
+               bounds=Bounds(np.zeros(c.size), np.ones(c.size)),
+               options={"time_limit": time_limit, "mip_rel_gap": 0.0})  # fmt: skip
+    if res.status != 0 or res.x is None:
+        return -1, int(res.status)
+    return int(np.argmax(res.x[:a_rows])), 0
+
+
+def solve_milp(
+    codes: NDArray[np.integer],
+    profits: NDArray[np.floating],
+    groups: Sequence[Sequence[int]],
+    tol: float = TOL,
+    time_limit: float = 10.0,
+) -> GameSolution:
+    """Best coalition-level equilibrium by the mixed-integer programme (module docstring)."""
+    c, u, g = _check_table(codes, profits, groups)
+    a_rows, n = c.shape
+    total = u.sum(axis=1)
+    # one-hot incidence (n * 3, A): row i*3 + k has a 1 where CAV i plays k
+    one_hot = sp.csr_array(
+        (np.ones(a_rows * n), ((np.arange(n)[None, :] * N_ACTIONS + c).ravel(),
+                               np.repeat(np.arange(a_rows), n))),
+        shape=(n * N_ACTIONS, a_rows),
+    )  # fmt: skip
+    row, status = _milp_select(total, one_hot, _deviation_rows(c, coalition_sums(u, g), g),
+                               tol, time_limit)  # fmt: skip
+    if row >= 0:
+        return GameSolution(row, True, -1, float(total[row]), "milp")
+    if status != 2:  # 2 = infeasible: no equilibrium; anything else is a solver failure
+        raise RuntimeError(f"HiGHS failed on the equilibrium programme (status {status})")
+    row, status = _milp_select(total, one_hot, None, tol, time_limit)
+    if row < 0:
+        raise RuntimeError(f"HiGHS failed on the fallback programme (status {status})")
+    return GameSolution(row, False, 0, float(total[row]), "milp")

@@ -1,0 +1,114 @@
+"""The two equilibrium solvers against an independent brute force over coalitions and deviations."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from grdf.errors import ConfigError
+from grdf.game import configuration_from_index, n_configurations
+from grdf.game.solvers import (
+    TOL,
+    equilibrium_mask,
+    joint_actions,
+    solve_enumeration,
+    solve_milp,
+)
+
+
+def brute_force(codes: np.ndarray, profits: np.ndarray, groups) -> tuple[list[int], list[float]]:
+    """Equilibrium rows and totals by looping over every row, coalition and deviation."""
+    table = {tuple(int(a) for a in c): u for c, u in zip(codes, profits)}
+    equilibria = []
+    for r, (c, u) in enumerate(zip(codes, profits)):
+        stable = True
+        for grp in groups:
+            own = sum(u[i] for i in grp)
+            for dev in itertools.product(range(3), repeat=len(grp)):
+                alt = list(int(a) for a in c)
+                for i, a in zip(grp, dev):
+                    alt[i] = a
+                alt_u = table.get(tuple(alt))
+                if alt_u is not None and sum(alt_u[i] for i in grp) > own + TOL:
+                    stable = False
+        if stable:
+            equilibria.append(r)
+    return equilibria, [float(profits[r].sum()) for r in equilibria]
+
+
+def random_table(seed: int, n: int, density: float, grid: bool):
+    """A random feasible subset of the 3^n joint actions with random profits."""
+    rng = np.random.default_rng(seed)
+    codes = joint_actions(n)
+    keep = rng.random(codes.shape[0]) < density
+    keep[rng.integers(codes.shape[0])] = True
+    codes = codes[keep]
+    if grid:  # multiples of 1/4 in [-2, 2]: many exact ties
+        profits = rng.integers(-8, 9, size=codes.shape) / 4.0
+    else:
+        profits = rng.normal(0.0, 1.0, size=codes.shape)
+    return codes, profits
+
+
+@settings(max_examples=250, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 5), cfg=st.integers(0, 15),
+       density=st.sampled_from([0.2, 0.5, 0.8, 1.0]), grid=st.booleans())
+def test_enumeration_and_milp_agree_with_brute_force(seed, n, cfg, density, grid) -> None:
+    groups = configuration_from_index(n, cfg % n_configurations(n))
+    codes, profits = random_table(seed, n, density, grid)
+    eq, totals = brute_force(codes, profits, groups)
+    mask = equilibrium_mask(codes, profits, groups)
+    assert sorted(np.flatnonzero(mask).tolist()) == eq
+    enum = solve_enumeration(codes, profits, groups)
+    milp = solve_milp(codes, profits, groups)
+    assert enum.equilibrium == milp.equilibrium == bool(eq)
+    assert enum.n_equilibria == len(eq)
+    if eq:
+        best = max(totals)
+        assert enum.row in eq and milp.row in eq
+        assert enum.total == pytest.approx(best, abs=1e-9)
+        assert milp.total == pytest.approx(best, abs=1e-9)
+    else:  # no equilibrium: the highest total of all rows
+        best = float(profits.sum(axis=1).max())
+        assert enum.total == pytest.approx(best, abs=1e-9)
+        assert milp.total == pytest.approx(best, abs=1e-9)
+    if not grid:  # no ties: the same joint action
+        assert enum.row == milp.row
+
+
+def test_tie_key_prefers_smaller_key_then_earlier_row() -> None:
+    codes = joint_actions(2)
+    profits = np.zeros((9, 2))  # every row an equilibrium, all tied
+    key = np.array([3, 2, 1, 2, 1, 1, 0, 5, 0], dtype=float)
+    assert solve_enumeration(codes, profits, ((0,), (1,)), key).row == 6
+    assert solve_enumeration(codes, profits, ((0,), (1,))).row == 0
+
+
+def test_matching_pennies_has_no_equilibrium_and_is_flagged() -> None:
+    # two singleton coalitions with actions {0, 1}: player 0 wants to match, player 1 not
+    codes = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
+    u0 = np.array([1.0, -1.0, -1.0, 1.0])
+    profits = np.stack([u0, -u0 + np.array([0.0, 0.0, 0.0, 0.5])], axis=1)
+    for sol in (solve_enumeration(codes, profits, ((0,), (1,))),
+                solve_milp(codes, profits, ((0,), (1,)))):
+        assert not sol.equilibrium
+        assert sol.row == 3 and sol.total == pytest.approx(0.5)  # 1 - 1 + 0.5
+    # the grand coalition always has an equilibrium: its best row
+    sol = solve_enumeration(codes, profits, ((0, 1),))
+    assert sol.equilibrium and sol.row == 3
+
+
+def test_bad_tables_are_rejected() -> None:
+    codes = joint_actions(2)
+    with pytest.raises(ConfigError, match="groups"):
+        solve_enumeration(codes, np.zeros((9, 2)), ((0,),))
+    with pytest.raises(ConfigError, match="profits"):
+        solve_enumeration(codes, np.full((9, 2), np.nan), ((0, 1),))
+    with pytest.raises(ConfigError, match="codes"):
+        solve_enumeration(np.vstack([codes, codes[:1]]), np.zeros((10, 2)), ((0, 1),))
+    with pytest.raises(ConfigError, match="n="):
+        joint_actions(9)
