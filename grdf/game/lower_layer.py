@@ -93,7 +93,7 @@ def _solve(codes: np.ndarray, profits: np.ndarray, groups: tuple[tuple[int, ...]
     """Run the configured solver on the profit table."""
     if params.solver == "milp":
         return solve_milp(codes, profits, groups, params.tol, params.milp_time_limit)
-    return solve_enumeration(codes, profits, groups, n_changes, params.tol)
+    return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False)
 
 
 def game_decision(view: GameView, configuration: int, params: GameParams,

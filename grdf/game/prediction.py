@@ -11,8 +11,8 @@ Time grid t_k = k dt, k = 0..K, K = horizon / dt.
   of every joint action (each CAV sees where the others of *that* joint action are):
   the CACC law of the LQR, a = k_gap (x_ref - x - d_target) + k_rel (v_ref - v), towards its
   reference (the nearest member ahead with the same target lane, within ``follow_range``),
-  else IDM's free-road term towards ``cruise_speed``; capped by the same CACC law behind the
-  nearest other member ahead whose body overlaps its own laterally (members communicate, so
+  else IDM's free-road term towards ``cruise_speed``; capped by the same CACC law behind
+  every other member ahead whose body overlaps its own laterally (members communicate, so
   5 m bumper gaps are safe) and by IDM's interaction term a (1 - (s*/s)^2) with the planner's
   following distance (jam ``idm_jam``, time gap ``idm_time_gap``) behind the nearest
   overlapping non-member; the smallest acceleration wins, clipped to the actuator limits.  Zero-order hold over each step (x += v dt + a dt^2 / 2), speeds >= 0.
@@ -110,8 +110,8 @@ def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: 
     c4 = -15.0 * h / T**4 + 7.0 * dv / T**3 - da / T**2
     c5 = 6.0 * h / T**5 - 3.0 * dv / T**4 + 0.5 * da / T**3
     tau = np.minimum(t, T)
-    pos = d0 + v0 * tau + 0.5 * a0 * tau**2 + c3 * tau**3 + c4 * tau**4 + c5 * tau**5
-    vel = v0 + a0 * tau + 3.0 * c3 * tau**2 + 4.0 * c4 * tau**3 + 5.0 * c5 * tau**4
+    pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
+    vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
     return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, 0.0), dtype=np.float64)
 
 
@@ -188,16 +188,11 @@ def _overlaps(yc: FloatArray, yo: FloatArray, half_c: float, half_o: FloatArray,
     return k_o, k_m
 
 
-def _nearest_ahead(dx: FloatArray, ok: NDArray[np.bool_], speed: FloatArray,
-                   length: float) -> tuple[FloatArray, FloatArray]:
-    """Bumper gap (inf: none) and speed of the nearest admissible vehicle ahead, (A, n) each.
-
-    ``dx`` (A, n, N) rear-axle distances ahead, ``ok`` (A, n, N) admissible, ``speed`` (A, N).
-    """
-    g = np.where(ok & (dx > 0.0), dx, np.inf)
+def _nearest(g: FloatArray, rows: NDArray[np.int64], cols: NDArray[np.int64]
+             ) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Smallest entry of ``g`` (A, n, N) along its last axis and where it is, (A, n) each."""
     j = np.argmin(g, axis=2)
-    gap = np.take_along_axis(g, j[:, :, None], 2)[:, :, 0] - length
-    return gap, np.take_along_axis(speed, j, 1)
+    return g[rows, cols, j], j
 
 
 def cacc_accel(dx: FloatLike, dv: FloatLike, p: PredictionParams) -> FloatArray:
@@ -212,27 +207,20 @@ def free_accel(v: FloatLike, p: PredictionParams) -> FloatArray:
 
 def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,
                       p: PredictionParams) -> FloatArray:
-    """IDM's interaction term a (1 - (s*/s)^2) behind a car at bumper ``gap`` (inf: none)."""
+    """IDM's interaction term a (1 - (s*/s)^2) behind a car at bumper ``gap`` (inf: none, a)."""
     s_star = p.idm_jam + np.maximum(
         v * p.idm_time_gap + v * (v - v_front) / (2.0 * np.sqrt(p.idm_accel * p.idm_decel)), 0.0)
-    with np.errstate(invalid="ignore"):
-        a = p.idm_accel * (1.0 - (s_star / np.maximum(gap, 0.1)) ** 2)
-    return np.where(np.isfinite(gap), a, np.inf)
+    ratio = s_star / np.maximum(gap, 0.1)
+    return np.asarray(p.idm_accel * (1.0 - ratio * ratio))
 
 
-def _accel(v: FloatArray, x: FloatArray, ref: NDArray[np.int64], has_ref: NDArray[np.bool_],
-           gap_m: FloatArray, v_m: FloatArray, gap_o: FloatArray, v_o: FloatArray,
-           length: float, p: PredictionParams) -> FloatArray:
-    """The following law (module docstring): the smallest of the longitudinal goal (CACC to
-    the reference, else the free-road term), CACC behind the nearest other member in the
-    way, IDM's interaction term behind the nearest other vehicle in the way."""
-    x_ref = np.take_along_axis(x, ref, 1)
-    v_ref = np.take_along_axis(v, ref, 1)
-    goal = np.where(has_ref, cacc_accel(x_ref - x, v_ref - v, p), free_accel(v, p))
-    with np.errstate(invalid="ignore"):
-        member = np.where(np.isfinite(gap_m), cacc_accel(gap_m + length, v_m - v, p), np.inf)
+def _accel(v: FloatArray, goal: FloatArray, member: FloatArray, gap_o: FloatArray,
+           v_o: FloatArray, p: PredictionParams) -> FloatArray:
+    """The following law (module docstring): the smallest of the longitudinal goal, the CACC
+    law behind the other members in the way (``member``, inf: none) and IDM's interaction
+    term behind the nearest non-member in the way (bumper ``gap_o``, inf: none)."""
     a = np.minimum(np.minimum(goal, member), interaction_accel(v, gap_o, v_o, p))
-    return np.clip(a, -p.max_decel, p.max_accel)
+    return np.minimum(np.maximum(a, -p.max_decel), p.max_accel)
 
 
 def predict_joint(
@@ -265,22 +253,29 @@ def predict_joint(
     fmem = np.empty(xs.shape, dtype=bool)
     x = np.broadcast_to(view.x, (a_rows, n)).copy()
     v = np.broadcast_to(np.maximum(view.vx, 0.0), (a_rows, n)).copy()
-    v_oth = np.broadcast_to(others.vx[:, None, :], (k_steps + 1, a_rows, m))
-    length, dt = view.length, params.dt
+    rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
+    length, dt, inf = view.length, params.dt, np.inf
     for k in range(k_steps + 1):
         xs[k], vs[k] = x, v
-        dx_o = others.x[k][None, None, :] - x[:, :, None]  # (A, n, M)
+        dx_o = others.x[k][None, None, :] - x[:, :, None]  # (A, n, M) rear axles ahead
         dx_m = x[:, None, :] - x[:, :, None]  # (A, n, n)
-        gap_o, v_o = _nearest_ahead(dx_o, ov_o[k], v_oth[k], length)
-        gap_m, v_m = _nearest_ahead(dx_m, ov_m[k], v, length)
-        member_first = gap_m <= gap_o
-        gaps[k] = np.minimum(gap_m, gap_o)
-        close[k] = v - np.where(member_first, v_m, v_o)
-        fmem[k] = member_first & np.isfinite(gap_m)
+        g_o = np.where(ov_o[k] & (dx_o > 0.0), dx_o, inf)
+        g_m = np.where(ov_m[k] & (dx_m > 0.0), dx_m, inf)
+        d_o, j_o = _nearest(g_o, rows, cols) if m else (np.full((a_rows, n), inf), cols * 0)
+        d_m, j_m = _nearest(g_m, rows, cols)
+        v_o = others.vx[k][j_o] if m else v
+        member_first = d_m <= d_o
+        gaps[k] = np.minimum(d_m, d_o) - length
+        close[k] = v - np.where(member_first, v[rows, j_m], v_o)
+        fmem[k] = member_first & (d_m < inf)
         if k == k_steps:
             break
-        gap_mn, v_mn = _nearest_ahead(dx_m, ov_m[k] & not_ref, v, length)
-        a = _accel(v, x, ref_col, has_ref, gap_mn, v_mn, gap_o, v_o, length, params)
+        # CACC behind every other member in the way; the smallest (most braking) counts
+        cacc_m = params.k_gap * (g_m - params.d_target) + params.k_rel * (v[:, None, :] - v[:, :, None])
+        member = np.where(not_ref, cacc_m, inf).min(axis=2)  # g_m = inf: not in the way
+        goal = np.where(has_ref, cacc_accel(x[rows, ref_col] - x, v[rows, ref_col] - v, params),
+                        free_accel(v, params))  # fmt: skip
+        a = _accel(v, goal, member, d_o - length, v_o, params)
         v_new = np.maximum(v + a * dt, 0.0)
         x = x + 0.5 * (v + v_new) * dt  # exact for constant a (a stop within dt: trapezoid)
         v = v_new

@@ -18,7 +18,7 @@ import numpy as np
 from grdf.errors import ConfigError, check_range
 from grdf.sim.interface import ControlInput
 
-__all__ = ["Car", "make_scene"]
+__all__ = ["Car", "make_scene", "random_scene"]
 
 
 class Car(NamedTuple):
@@ -73,3 +73,48 @@ def make_scene(
         rear_overhang=float(rear_overhang), wheelbase=float(wheelbase),
         vid=np.arange(n_all, dtype=np.int64),
     )  # fmt: skip
+
+
+def random_scene(
+    rng: np.random.Generator,
+    n: int,
+    n_others: int = 20,
+    *,
+    lanes_count: int = 3,
+    spread: float = 0.3,
+    min_gap: float = 12.0,
+) -> ControlInput:
+    """A random road: an n-CAV platoon around the middle lane, ``n_others`` HDVs around it.
+
+    Members sit about 10 m apart; each is moved to a random lane with probability ``spread``
+    (a split platoon) and may be in mid lane change.  HDVs are spread over 100 m behind to
+    200 m ahead of the platoon at 18-30 m/s, some braking or changing lanes; no two cars of a
+    lane are closer than ``min_gap`` (rear axle to rear axle).
+    """
+    check_range("n", n, 1, 8)
+    mid = lanes_count // 2
+    px = 300.0 - np.concatenate([[0.0], np.cumsum(rng.uniform(9.0, 16.0, n - 1))])
+    plane = np.where(rng.random(n) < spread, rng.integers(0, lanes_count, n), mid).astype(float)
+    changing = rng.random(n) < 0.15
+    shift = np.where(changing, rng.choice([-0.5, 0.5], n), 0.0)
+    plane = np.clip(plane + shift, 0.0, lanes_count - 1.0)
+    platoon = [Car(float(x), float(ln), float(rng.uniform(22.0, 27.0)),
+                   target_lane=int(np.floor(ln + 0.5 + 0.5 * np.sign(s))) if s else None)
+               for x, ln, s in zip(px, plane, shift)]  # fmt: skip
+    taken = [(float(x), int(round(ln))) for x, ln in zip(px, plane)]
+    others: list[Car] = []
+    for _ in range(50 * n_others):
+        if len(others) == n_others:
+            break
+        x = float(rng.uniform(px[-1] - 100.0, px[0] + 200.0))
+        lane = int(rng.integers(0, lanes_count))
+        if any(ln == lane and abs(x - x0) < min_gap for x0, ln in taken):
+            continue
+        taken.append((x, lane))
+        target, vy = lane, 0.0
+        if rng.random() < 0.1:  # an HDV changing lanes
+            target = int(np.clip(lane + rng.choice([-1, 1]), 0, lanes_count - 1))
+            vy = float(np.sign(target - lane)) * rng.uniform(0.5, 1.5)
+        accel = float(rng.uniform(-6.0, -2.0)) if rng.random() < 0.1 else 0.0
+        others.append(Car(x, float(lane), float(rng.uniform(18.0, 30.0)), target, vy, accel))
+    return make_scene(platoon, others, lanes_count=lanes_count)

@@ -132,21 +132,27 @@ def equilibrium_mask(
     profits: NDArray[np.floating],
     groups: Sequence[Sequence[int]],
     tol: float = TOL,
+    check: bool = True,
 ) -> NDArray[np.bool_]:
-    """(A,) True for the rows no coalition can improve on by more than ``tol`` (vectorised)."""
-    c, u, g = _check_table(codes, profits, groups)
+    """(A,) True for the rows no coalition can improve on by more than ``tol`` (vectorised).
+
+    ``check=False`` skips validating the table (for callers that build valid ones).
+    """
+    if check:
+        codes, profits, groups = _check_table(codes, profits, groups)
+    c = np.asarray(codes, dtype=np.int64)
     n = c.shape[1]
     idx = joint_index(c)
-    sums = coalition_sums(u, g)
+    sums = coalition_sums(profits, groups)
     stable = np.ones(c.shape[0], dtype=bool)
     dense = np.full(N_ACTIONS**n, -np.inf)
-    for k, grp in enumerate(g):
+    shape = (N_ACTIONS,) * n
+    for k, grp in enumerate(groups):
         dense[idx] = sums[:, k]
         # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor
         axes = tuple(n - 1 - i for i in grp)
-        best = dense.reshape((N_ACTIONS,) * n).max(axis=axes, keepdims=True)
-        best_flat = np.broadcast_to(best, (N_ACTIONS,) * n).reshape(-1)
-        stable &= sums[:, k] >= best_flat[idx] - tol
+        best = np.broadcast_to(dense.reshape(shape).max(axis=axes, keepdims=True), shape)
+        stable &= sums[:, k] >= best.reshape(-1)[idx] - tol
     return stable
 
 
@@ -175,9 +181,10 @@ def solve_enumeration(
     groups: Sequence[Sequence[int]],
     tie_key: NDArray[np.floating] | None = None,
     tol: float = TOL,
+    check: bool = True,
 ) -> GameSolution:
     """Best coalition-level equilibrium by enumerating the table (module docstring)."""
-    stable = equilibrium_mask(codes, profits, groups, tol)
+    stable = equilibrium_mask(codes, profits, groups, tol, check)
     u = np.asarray(profits, dtype=np.float64)
     total = u.sum(axis=1)
     key = _tie_key(tie_key, u.shape[0])
