@@ -14,7 +14,7 @@ pruned, counted as ``mid_change``):
 
 ``continuing[i]`` is the continue code (-1 for a CAV not changing lanes).  An action whose
 target lane differs from the communicated target lane is a *new* lane change (it pays the
-lane-change cost of the profits); continuing never pays.
+lane-change cost of the profits); continuing never pays, aborting pays the abort cost.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ class ActionSet(NamedTuple):
     off_road: NDArray[np.bool_]  # (n, 3) target lane outside the main road
     mid_change: NDArray[np.bool_]  # (n, 3) the third code of a CAV in mid lane change
     new_change: NDArray[np.bool_]  # (n, 3) target differs from the communicated target lane
+    abort: NDArray[np.bool_]  # (n, 3) the abort code of a CAV in mid lane change
     enters: NDArray[np.bool_]  # (n, 3) target differs from the nearest lane (gap check)
 
     @property
@@ -80,4 +81,4 @@ def action_set(
     mid = changing[:, None] & (codes != cont[:, None]) & (codes != abort[:, None])
     off = (target < 0) | (target >= lanes_count)
     return ActionSet(target, c, changing, cont, off, mid, target != t[:, None],
-                     target != c[:, None])  # fmt: skip
+                     changing[:, None] & (codes == abort[:, None]), target != c[:, None])  # fmt: skip

@@ -22,13 +22,18 @@ any of the three lower layers (``grdf``, ``grdf-gt``, ``rrl``) for a scenario.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
 from grdf.errors import ConfigError, check_range
-from grdf.game.actions import action_set
+from grdf.game.actions import ActionSet, action_set
 from grdf.game.communication import ChannelParams
-from grdf.game.configurations import configuration_from_index, index_from_configuration
+from grdf.game.configurations import (
+    Partition,
+    configuration_from_index,
+    index_from_configuration,
+)
 from grdf.game.decision import (
     LowerDecision,
     LowerLayer,
@@ -37,8 +42,8 @@ from grdf.game.decision import (
     physical_partition,
 )
 from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
-from grdf.game.profits import ProfitParams, profit_table
-from grdf.game.pruning import PruningParams, prune
+from grdf.game.profits import ProfitParams, ProfitTable, profit_table
+from grdf.game.pruning import Pruning, PruningParams, prune
 from grdf.game.rules import RuleLowerLayer, RuleParams
 from grdf.game.solvers import TOL, GameSolution, coalition_sums, solve_enumeration, solve_milp
 from grdf.game.view import GameView, LeaderInbox, SensingParams
@@ -50,7 +55,9 @@ __all__ = [
     "SOLVERS",
     "GameLowerLayer",
     "GameParams",
+    "GameTable",
     "game_decision",
+    "game_table",
     "game_params_for",
     "make_lower_layer",
 ]
@@ -96,9 +103,21 @@ def _solve(codes: np.ndarray, profits: np.ndarray, groups: tuple[tuple[int, ...]
     return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False)
 
 
-def game_decision(view: GameView, configuration: int, params: GameParams,
-                  flags: tuple[str, ...] = ()) -> LowerDecision:
-    """One decision of the coalition game on the leader's view (module docstring)."""
+class GameTable(NamedTuple):
+    """Everything one decision computes before solving: phase, actions, pruning, profits."""
+
+    phase: str  # "hold", "split" or "merge"
+    wanted: Partition  # the configuration's coalitions
+    physical: Partition  # the road's sub-platoons (Eq. 20)
+    actions: ActionSet
+    pruning: Pruning  # feasible joint actions (rows) and counts
+    lanes: np.ndarray  # (A, n) target lanes of every row
+    new_change: np.ndarray  # (A, n) a new lane change (pays w_lc)
+    table: ProfitTable  # (A, n) profits and their parts
+
+
+def game_table(view: GameView, configuration: int, params: GameParams) -> GameTable:
+    """Steps 1-4 of a decision (module docstring): the profit table of the feasible rows."""
     n = view.x.size
     wanted = configuration_from_index(n, configuration)
     physical = physical_partition(view)
@@ -109,26 +128,35 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     lat = lateral_paths(view, acts.target, pp)
     others = predict_others(view.others, view.lane_width, pp)
     pruned = prune(view, acts, lat[0], others, pp, params.pruning)
-    codes = pruned.codes
     members = np.arange(n)[None, :]
+    codes = pruned.codes
     lanes = acts.target[members, codes]
     new_change = acts.new_change[members, codes]
     pred = predict_joint(view, codes, lanes, lat, others, pp)
     formation = "none" if phase == "split" else params.formation
-    table = profit_table(pred, others, view, lanes, new_change, wanted, formation, params.profits)
-    sol = _solve(codes, table.profits, wanted, new_change.sum(axis=1), params)
-    chosen = lanes[sol.row]
-    reference, front = choose_references(view, chosen, pp.follow_range,
+    table = profit_table(pred, others, view, lanes, new_change, acts.abort[members, codes],
+                         wanted, formation, params.profits)  # fmt: skip
+    return GameTable(phase, wanted, physical, acts, pruned, lanes, new_change, table)
+
+
+def game_decision(view: GameView, configuration: int, params: GameParams,
+                  flags: tuple[str, ...] = ()) -> LowerDecision:
+    """One decision of the coalition game on the leader's view (module docstring)."""
+    g = game_table(view, configuration, params)
+    codes, profits = g.pruning.codes, g.table.profits
+    sol = _solve(codes, profits, g.wanted, g.new_change.sum(axis=1), params)
+    chosen = g.lanes[sol.row]
+    reference, front = choose_references(view, chosen, params.prediction.follow_range,
                                          params.follow_non_members)  # fmt: skip
     out_flags = flags + (() if sol.equilibrium else ("no_equilibrium",))
     return LowerDecision(
-        target_lane=chosen.astype(np.int64), reference=reference, phase=phase,
+        target_lane=chosen.astype(np.int64), reference=reference, phase=g.phase,
         configuration=int(configuration),
-        joint_action=tuple(int(a) for a in codes[sol.row]), continuing=acts.continuing,
-        front=front, physical=index_from_configuration(physical), solver=sol.solver,
-        flags=out_flags, joint_actions=codes, profits=table.profits,
-        coalition_profits=coalition_sums(table.profits, wanted), chosen=sol.row,
-        n_equilibria=sol.n_equilibria, pruning=pruned.counts, terms=table.terms,
+        joint_action=tuple(int(a) for a in codes[sol.row]), continuing=g.actions.continuing,
+        front=front, physical=index_from_configuration(g.physical), solver=sol.solver,
+        flags=out_flags, joint_actions=codes, profits=profits,
+        coalition_profits=coalition_sums(profits, g.wanted), chosen=sol.row,
+        n_equilibria=sol.n_equilibria, pruning=g.pruning.counts, terms=g.table.terms,
         states=view.states, state_age=view.age,
     )  # fmt: skip
 

@@ -53,11 +53,12 @@ FloatLike = FloatArray | float
 class PredictionParams:
     """Horizon, lane-change shape and following law of the game's prediction."""
 
-    # [s] a few seconds (the paper gives none): long enough for a lane change to put the
-    # body into the target lane (it crosses the line at ~1.5 s of a 4 s change) and for a
-    # hard brake ahead to close a gap; short enough for constant-velocity HDVs to hold
-    horizon: float = 3.0
-    dt: float = 0.5  # [s] prediction step (6 steps; bodies 5 m long, closing <= 10 m/s)
+    # [s] a few seconds (the paper gives none): one whole lane change (lane_change_time), so
+    # the profits see the CAV settled in its new lane (with 3 s the body leaves its old lane
+    # at 2.2 s and the gain of a change shows in the last 0.8 s only); long enough for a hard
+    # brake ahead to close a gap, short enough for constant-velocity HDVs to hold
+    horizon: float = 4.0
+    dt: float = 0.5  # [s] prediction step (8 steps; 5 m bodies closing at 10 m/s show)
     # [s] lateral duration of a full lane change: the planner's lane changes at 25 m/s settle
     # in 4-6 s; the shorter end makes the prediction enter the target lane no later than the car
     lane_change_time: float = 4.0
@@ -178,21 +179,17 @@ class JointPrediction(NamedTuple):
     reference: NDArray[np.int64]  # (A, n) reference member (-1 none)
 
 
-def _overlaps(yc: FloatArray, yo: FloatArray, half_c: float, half_o: FloatArray,
-              margin: float) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Lateral body overlaps of every CAV with every other vehicle (K+1, A, n, M) and with
-    every other member (K+1, A, n, n)."""
-    k_o = np.abs(yc[..., None] - yo[:, None, None, :]) < half_c + half_o[None, None, None, :] + margin
-    k_m = np.abs(yc[..., :, None] - yc[..., None, :]) < 2.0 * half_c + margin
-    k_m &= ~np.eye(yc.shape[2], dtype=bool)
-    return k_o, k_m
-
-
-def _nearest(g: FloatArray, rows: NDArray[np.int64], cols: NDArray[np.int64]
-             ) -> tuple[FloatArray, NDArray[np.int64]]:
-    """Smallest entry of ``g`` (A, n, N) along its last axis and where it is, (A, n) each."""
-    j = np.argmin(g, axis=2)
-    return g[rows, cols, j], j
+def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
+                    widths: FloatArray, p: PredictionParams
+                    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Lateral body overlaps per CAV and action: with every other vehicle (K+1, n, 3, M) and
+    with every other member and its action (K+1, n, 3, n, 3)."""
+    yc = np.moveaxis(lat_y, 2, 0)  # (K+1, n, 3)
+    half = 0.5 * view.width
+    over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
+    over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
+    over_m &= ~np.eye(view.x.size, dtype=bool)[None, :, None, :, None]
+    return over_o, over_m
 
 
 def cacc_accel(dx: FloatLike, dv: FloatLike, p: PredictionParams) -> FloatArray:
@@ -214,15 +211,6 @@ def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,
     return np.asarray(p.idm_accel * (1.0 - ratio * ratio))
 
 
-def _accel(v: FloatArray, goal: FloatArray, member: FloatArray, gap_o: FloatArray,
-           v_o: FloatArray, p: PredictionParams) -> FloatArray:
-    """The following law (module docstring): the smallest of the longitudinal goal, the CACC
-    law behind the other members in the way (``member``, inf: none) and IDM's interaction
-    term behind the nearest non-member in the way (bumper ``gap_o``, inf: none)."""
-    a = np.minimum(np.minimum(goal, member), interaction_accel(v, gap_o, v_o, p))
-    return np.minimum(np.maximum(a, -p.max_decel), p.max_accel)
-
-
 def predict_joint(
     view: GameView,
     codes: NDArray[np.integer],
@@ -232,51 +220,62 @@ def predict_joint(
     params: PredictionParams,
 ) -> JointPrediction:
     """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
+    p = params
     codes = np.asarray(codes, dtype=np.int64)
     a_rows, n = codes.shape
-    m = others.x.shape[1]
-    k_steps = params.steps
+    k_steps = p.steps
     members = np.arange(n)[None, :]
     yc = np.moveaxis(lat[0][members, codes], 2, 0)  # (K+1, A, n)
     vyc = np.moveaxis(lat[1][members, codes], 2, 0)
-    half_o = 0.5 * np.asarray(view.others.width, dtype=np.float64)
-    ov_o, ov_m = _overlaps(yc, others.y, 0.5 * view.width, half_o, params.lat_margin)
-    ref = references(view.x, lanes, params.follow_range)
+    widths = np.asarray(view.others.width, dtype=np.float64)
+    if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
+        far = np.full((k_steps + 1, 1), 1e9)
+        others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
+    over_o_tab, over_m_tab = _overlap_tables(view, lat[0], others, widths, p)
+    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
+                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
+    ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
     ref_col = np.where(has_ref, ref, 0)
     not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
 
     xs = np.empty((k_steps + 1, a_rows, n))
-    vs = np.empty_like(xs)
-    gaps = np.empty_like(xs)
-    close = np.empty_like(xs)
+    vs, gaps, close = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
     fmem = np.empty(xs.shape, dtype=bool)
     x = np.broadcast_to(view.x, (a_rows, n)).copy()
     v = np.broadcast_to(np.maximum(view.vx, 0.0), (a_rows, n)).copy()
     rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
-    length, dt, inf = view.length, params.dt, np.inf
+    length, inf = view.length, np.inf
+    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
     for k in range(k_steps + 1):
         xs[k], vs[k] = x, v
-        dx_o = others.x[k][None, None, :] - x[:, :, None]  # (A, n, M) rear axles ahead
-        dx_m = x[:, None, :] - x[:, :, None]  # (A, n, n)
-        g_o = np.where(ov_o[k] & (dx_o > 0.0), dx_o, inf)
-        g_m = np.where(ov_m[k] & (dx_m > 0.0), dx_m, inf)
-        d_o, j_o = _nearest(g_o, rows, cols) if m else (np.full((a_rows, n), inf), cols * 0)
-        d_m, j_m = _nearest(g_m, rows, cols)
-        v_o = others.vx[k][j_o] if m else v
+        x3 = x[:, :, None]
+        dx_o = others.x[k] - x3  # (A, n, M) rear axles ahead
+        dx_m = x[:, None, :] - x3  # (A, n, n)
+        g_o = np.where(over_o[k] & (dx_o > 0.0), dx_o, inf)
+        way_m = over_m[k] & (dx_m > 0.0)
+        g_m = np.where(way_m, dx_m, inf)
+        j_o, j_m = np.argmin(g_o, axis=2), np.argmin(g_m, axis=2)
+        d_o, d_m = g_o[rows, cols, j_o], g_m[rows, cols, j_m]
+        v_o = others.vx[k][j_o]
         member_first = d_m <= d_o
         gaps[k] = np.minimum(d_m, d_o) - length
         close[k] = v - np.where(member_first, v[rows, j_m], v_o)
         fmem[k] = member_first & (d_m < inf)
         if k == k_steps:
             break
-        # CACC behind every other member in the way; the smallest (most braking) counts
-        cacc_m = params.k_gap * (g_m - params.d_target) + params.k_rel * (v[:, None, :] - v[:, :, None])
-        member = np.where(not_ref, cacc_m, inf).min(axis=2)  # g_m = inf: not in the way
-        goal = np.where(has_ref, cacc_accel(x[rows, ref_col] - x, v[rows, ref_col] - v, params),
-                        free_accel(v, params))  # fmt: skip
-        a = _accel(v, goal, member, d_o - length, v_o, params)
-        v_new = np.maximum(v + a * dt, 0.0)
-        x = x + 0.5 * (v + v_new) * dt  # exact for constant a (a stop within dt: trapezoid)
+        # CACC (the LQR's law) to every member: its value at the reference is the goal, its
+        # smallest over the other members in the way caps it
+        cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
+        member = np.where(way_m & not_ref, cacc, inf).min(axis=2)
+        goal = np.where(has_ref, cacc[rows, cols, ref_col], free_accel(v, p))
+        # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
+        s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
+        q = s_star / np.maximum(d_o - length, 0.1)
+        a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q * q))
+        a = np.minimum(np.maximum(a, -p.max_decel), p.max_accel)
+        v_new = np.maximum(v + a * p.dt, 0.0)
+        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
         v = v_new
     return JointPrediction(xs, yc, vs, vyc, gaps, close, fmem, ref)

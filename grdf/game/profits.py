@@ -25,9 +25,10 @@ every action and is left out):
   - ``pdi`` (GRDF-GT): -PDI(S) of the coalition's predicted end layout (grdf.pdi, Dijkstra;
     the other vehicles and the members outside S are obstacles), shared equally by its
     members, so the coalition's sum is -PDI(S).
-* J_lc: a new lane change (a target lane other than the communicated one) costs ``w_lc``.
-  The paper has no such term; without it a difference of 1e-3 in the risk field starts a
-  lane change, the way MOBIL's threshold a_thr stops that.
+* J_lc: a new lane change (a target lane other than the communicated one) costs ``w_lc``,
+  aborting one under way ``w_abort``.  The paper has no such term; without it a difference
+  of 1e-3 in the risk field starts a lane change (MOBIL's threshold a_thr stops that), and
+  a game re-solved every 0.2 s on fresh predictions turns lane changes back and forth.
 
 J = w_s J_s + w_e J_e + w_it J_it + (w_er J_tr or w_pdi (-PDI)) - J_lc.
 """
@@ -77,6 +78,10 @@ class ProfitParams:
     # then weighed like J_tr's lateral error of one lane: w_er / 20
     w_pdi: float = 0.025
     w_lc: float = 0.1  # [-] cost of a new lane change (MOBIL-like threshold, see docstring)
+    # [-] cost of aborting a lane change: it reverses a lateral motion that the followers and
+    # the target lane's traffic already react to; 0.5 = the J_s lost when the TTC term drops
+    # by half over the whole horizon, so only a real threat turns a CAV back
+    w_abort: float = 0.5
     w_ris: float = 2.0  # [-] the field reaches 0.1-0.3 only with bodies a few metres apart
     k_tau: float = 1.0  # [-] TTC part of J_s
     k_d: float = 1.0  # [-] distance part of J_s
@@ -96,7 +101,7 @@ class ProfitParams:
     pdi: PDIParams = field(default_factory=PDIParams)
 
     def __post_init__(self) -> None:
-        for name in ("w_s", "w_e", "w_it", "w_er", "w_pdi", "w_lc", "w_ris", "k_tau", "k_d",
+        for name in ("w_s", "w_e", "w_it", "w_er", "w_pdi", "w_lc", "w_abort", "w_ris", "k_tau", "k_d",
                      "k_y", "k_v"):  # fmt: skip
             check_range(name, getattr(self, name), 0.0, 100.0)
         for name in ("ttc_cap", "member_gap", "speed_scale", "d_target", "spacing_scale",
@@ -225,6 +230,7 @@ def profit_table(
     view: GameView,
     lanes: NDArray[np.int64],
     new_change: NDArray[np.bool_],
+    abort: NDArray[np.bool_],
     groups: Sequence[Sequence[int]],
     formation: str,
     p: ProfitParams,
@@ -236,7 +242,7 @@ def profit_table(
         "safety": p.w_s * safety(pred, others, view, p),
         "efficiency": p.w_e * efficiency(pred, p),
         "integrity": p.w_it * integrity(lanes, groups, view.lanes_count),
-        "lane_change": -p.w_lc * new_change.astype(np.float64),
+        "lane_change": -np.where(abort, p.w_abort, np.where(new_change, p.w_lc, 0.0)),
     }
     if formation == "tracking":
         terms["formation"] = p.w_er * tracking(pred, groups, p)

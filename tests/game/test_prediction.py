@@ -39,7 +39,9 @@ def test_lateral_paths_are_the_planners_quintics() -> None:
             ev = evaluate(c, t, horizon=np.array([T]))
             assert np.allclose(y[i, k], ev.p[0], atol=1e-9)
             assert np.allclose(vy[i, k], ev.v[0], atol=1e-9)
-    assert y[1, 1, -1] == pytest.approx(4.0 - 4.0 * 0.896, abs=0.01)  # 3 s of a 4 s change
+    k3 = int(np.argmin(np.abs(t - 3.0)))
+    assert y[1, 1, k3] == pytest.approx(4.0 - 4.0 * 0.896, abs=0.01)  # 3 s of a 4 s change
+    assert y[1, 1, -1] == pytest.approx(0.0)  # the 4 s change is complete at the horizon
 
 
 def test_others_keep_speed_or_brake_to_a_stop_and_stop_at_their_target_lane() -> None:

@@ -134,8 +134,9 @@ def test_pruning_removes_exactly_the_infeasible_joint_actions(seed, n, n_others,
     codes = codes[on_road]
     lanes = acts.target[np.arange(n)[None, :], codes]
     new = acts.new_change[np.arange(n)[None, :], codes]
+    abort = acts.abort[np.arange(n)[None, :], codes]
     pred = predict_joint(view, codes, lanes, lat, others, P.prediction)
-    table = profit_table(pred, others, view, lanes, new, groups, "tracking", P.profits)
+    table = profit_table(pred, others, view, lanes, new, abort, groups, "tracking", P.profits)
     choice = tuple(int(a) for a in codes[solve_enumeration(codes, table.profits, groups,
                                                            new.sum(1)).row])
     if choice not in bad:
