@@ -5,10 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from grdf.baselines.cooperative import make_siplc, make_suplc
-from grdf.baselines.split_rule import SplitRuleParams, TriggerSplitSource
+from grdf.baselines.split_rule import (
+    FixedConfigurationSource,
+    SplitRuleParams,
+    TriggerSplitSource,
+)
 from grdf.baselines.trigger import TriggerParams
 from grdf.control.platoon import ExecutionController, ExecutionParams
-from grdf.control.reorganise import ReorganisingController
+from grdf.control.reorganise import ConfigurationSource, ReorganisingController
 from grdf.errors import ConfigError
 from grdf.game.lower_layer import make_lower_layer
 from grdf.sim.config import SimConfig
@@ -28,11 +32,14 @@ def _keep_lane(cfg: SimConfig) -> PlatoonController:
     return ctrl
 
 
-def _split_rule(kind: str, name: str) -> Callable[[SimConfig], PlatoonController]:
-    """The lower layer ``kind`` driven by the trigger split rule (grdf/baselines/split_rule.py)."""
+def _fixed_rule(kind: str, name: str, split: bool) -> Callable[[SimConfig], PlatoonController]:
+    """The lower layer ``kind`` driven by the trigger split rule (``split``) or held as one
+    platoon (grdf/baselines/split_rule.py)."""
 
     def make(cfg: SimConfig) -> PlatoonController:
-        source = TriggerSplitSource(SplitRuleParams(TriggerParams(reference_speed=cfg.platoon.speed)))
+        source: ConfigurationSource = (
+            TriggerSplitSource(SplitRuleParams(TriggerParams(reference_speed=cfg.platoon.speed)))
+            if split else FixedConfigurationSource(0))
         execution = ExecutionController(ExecutionParams(d_target=cfg.platoon.spacing,
                                                         default_speed=cfg.platoon.speed))
         return ReorganisingController(source, make_lower_layer(kind, cfg), execution, name=name)
@@ -45,11 +52,13 @@ def _registry() -> dict[str, Callable[[SimConfig], PlatoonController]]:
     predecessor); reference: the simulator's built-in CACC controller, the same
     behaviour without planner; siplc / suplc: the cooperative lane-change baselines;
     game-split / game-split-gt / rrl-split: the lower layers (coalition game with J_tr, with
-    -PDI, RRL's rules) with every CAV its own sub-platoon while the trigger fires."""
+    -PDI, RRL's rules) with every CAV its own sub-platoon while the trigger fires;
+    game-one: the game with the platoon held as one coalition."""
     return {"keep-lane": _keep_lane, "reference": _reference, "siplc": make_siplc,
-            "suplc": make_suplc, "game-split": _split_rule("grdf", "game-split"),
-            "game-split-gt": _split_rule("grdf-gt", "game-split-gt"),
-            "rrl-split": _split_rule("rrl", "rrl-split")}
+            "suplc": make_suplc, "game-split": _fixed_rule("grdf", "game-split", True),
+            "game-split-gt": _fixed_rule("grdf-gt", "game-split-gt", True),
+            "rrl-split": _fixed_rule("rrl", "rrl-split", True),
+            "game-one": _fixed_rule("grdf", "game-one", False)}
 
 
 def method_names() -> tuple[str, ...]:

@@ -6,7 +6,9 @@ member's TTC below 4 s, an announced cut-in beside the platoon, or a faster adja
 and for ``hold`` seconds after it last fired, every CAV is its own sub-platoon (the last
 configuration index, (0)(1)...(n-1)); otherwise the platoon is one sub-platoon (index 0),
 so the lower layer merges it back.  The registry's ``game-split``, ``game-split-gt`` and
-``rrl-split`` drive the three lower layers with it.
+``rrl-split`` drive the three lower layers with it.  :class:`FixedConfigurationSource` always
+asks for one configuration; ``game-one`` holds the platoon as one coalition (the grand
+coalition's game then decides the platoon's lane changes together).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from grdf.errors import check_range
 from grdf.game.configurations import n_configurations
 from grdf.sim.interface import ControlInput
 
-__all__ = ["SplitRuleParams", "TriggerSplitSource"]
+__all__ = ["FixedConfigurationSource", "SplitRuleParams", "TriggerSplitSource"]
 
 
 @dataclass(frozen=True)
@@ -59,3 +61,20 @@ class TriggerSplitSource:
             self.fires.append((float(inp.time), trig.reason))
         split = float(inp.time) - self.last_fire <= self.params.hold
         return n_configurations(int(plat.size)) - 1 if split else 0
+
+
+class FixedConfigurationSource:
+    """Always the same configuration index (0 = one platoon)."""
+
+    def __init__(self, index: int = 0) -> None:
+        self.index = int(index)
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """New episode: check the index against the platoon size."""
+        del rng
+        n = int(np.asarray(inp.platoon).size)
+        check_range("configuration", self.index, 0, n_configurations(n) - 1)
+
+    def configuration(self, inp: ControlInput) -> int:
+        """The fixed index."""
+        return self.index

@@ -50,7 +50,7 @@ def test_periods_records_and_determinism() -> None:
 
 def test_registry_methods_run_and_expose_target_lanes() -> None:
     cfg = scenario_config("cut-in")
-    for name in ("game-split", "game-split-gt", "rrl-split"):
+    for name in ("game-split", "game-split-gt", "rrl-split", "game-one"):
         assert name in method_names()
         ctrl = make_controller(name, cfg)
         assert isinstance(ctrl, ReorganisingController) and ctrl.name == name
@@ -58,6 +58,8 @@ def test_registry_methods_run_and_expose_target_lanes() -> None:
         assert log.controller == name
         assert ctrl.target_lanes.shape == (cfg.platoon.size,)
         assert len(ctrl.decisions) == 5
+        if name == "game-one":
+            assert {r.configuration for r in ctrl.decisions} == {0}
 
 
 def test_bad_periods_and_kinds() -> None:
