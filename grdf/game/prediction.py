@@ -246,19 +246,21 @@ def predict_joint(
     x = np.broadcast_to(view.x, (a_rows, n)).copy()
     v = np.broadcast_to(np.maximum(view.vx, 0.0), (a_rows, n)).copy()
     rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
-    length, inf = view.length, np.inf
+    length, inf, half_dt = view.length, np.inf, 0.5 * p.dt
     c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
-    for k in range(k_steps + 1):
+    inv_cruise, lo, hi = 1.0 / p.cruise_speed, -p.max_decel, p.max_accel
+    quartic = p.idm_delta == 4.0
+    for k, (xo_k, vo_k) in enumerate(zip(others.x, others.vx, strict=True)):
         xs[k], vs[k] = x, v
         x3 = x[:, :, None]
-        dx_o = others.x[k] - x3  # (A, n, M) rear axles ahead
+        dx_o = xo_k - x3  # (A, n, M) rear axles ahead
         dx_m = x[:, None, :] - x3  # (A, n, n)
         g_o = np.where(over_o[k] & (dx_o > 0.0), dx_o, inf)
         way_m = over_m[k] & (dx_m > 0.0)
         g_m = np.where(way_m, dx_m, inf)
-        j_o, j_m = np.argmin(g_o, axis=2), np.argmin(g_m, axis=2)
+        j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
         d_o, d_m = g_o[rows, cols, j_o], g_m[rows, cols, j_m]
-        v_o = others.vx[k][j_o]
+        v_o = vo_k[j_o]
         member_first = d_m <= d_o
         gaps[k] = np.minimum(d_m, d_o) - length
         close[k] = v - np.where(member_first, v[rows, j_m], v_o)
@@ -269,13 +271,21 @@ def predict_joint(
         # smallest over the other members in the way caps it
         cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
         member = np.where(way_m & not_ref, cacc, inf).min(axis=2)
-        goal = np.where(has_ref, cacc[rows, cols, ref_col], free_accel(v, p))
+        if quartic:  # IDM's free-road term with delta = 4, without a power
+            r = v * inv_cruise
+            r *= r
+            free = p.idm_accel * (1.0 - r * r)
+        else:
+            free = free_accel(v, p)
+        goal = np.where(has_ref, cacc[rows, cols, ref_col], free)
         # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
         s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
         q = s_star / np.maximum(d_o - length, 0.1)
-        a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q * q))
-        a = np.minimum(np.maximum(a, -p.max_decel), p.max_accel)
+        q *= q
+        a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
+        np.maximum(a, lo, out=a)
+        np.minimum(a, hi, out=a)
         v_new = np.maximum(v + a * p.dt, 0.0)
-        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
+        x = x + half_dt * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
         v = v_new
     return JointPrediction(xs, yc, vs, vyc, gaps, close, fmem, ref)
