@@ -25,11 +25,10 @@ Usage: grdf bench game [--sizes 2 3 4 5 6] [--scenes 40] [--reps 5] [--others 16
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 
+from grdf.bench.timing import time_us
 from grdf.game.configurations import configuration_from_index, n_configurations
 from grdf.game.lower_layer import GameLowerLayer, game_params_for, game_table, make_lower_layer
 from grdf.game.scene import random_scene
@@ -38,16 +37,6 @@ from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
 
 CFG = SimConfig()
-
-
-def _time_us(fn: Callable[[], object], reps: int) -> list[float]:
-    """Wall times in microseconds of ``reps`` calls of ``fn``."""
-    out = []
-    for _ in range(reps):
-        t0 = time.perf_counter_ns()
-        fn()
-        out.append((time.perf_counter_ns() - t0) / 1e3)
-    return out
 
 
 def _ready(layer: object, inp: ControlInput) -> None:
@@ -68,12 +57,12 @@ def time_scene(inp: ControlInput, c: int, reps: int, milp: bool) -> dict[str, li
     key = g.new_change.sum(axis=1)
     out = {
         "rows": [float(codes.shape[0])],
-        "table": _time_us(lambda: game_table(view, c, params), reps),
-        "enum": _time_us(lambda: solve_enumeration(codes, u, groups, key, check=False), reps),
-        "decide": _time_us(lambda: layer.decide(inp, c), reps),
+        "table": time_us(lambda: game_table(view, c, params), reps),
+        "enum": time_us(lambda: solve_enumeration(codes, u, groups, key, check=False), reps),
+        "decide": time_us(lambda: layer.decide(inp, c), reps),
     }
     if milp:
-        out["milp"] = _time_us(lambda: solve_milp(codes, u, groups), max(1, reps // 2))
+        out["milp"] = time_us(lambda: solve_milp(codes, u, groups), max(1, reps // 2))
         e, m = solve_enumeration(codes, u, groups, key), solve_milp(codes, u, groups)
         out["mismatch"] = [float(abs(e.total - m.total) > 1e-6)]
     return out
@@ -98,7 +87,7 @@ def time_kinds(inp: ControlInput, reps: int) -> dict[str, list[float]]:
     for kind in ("grdf", "grdf-gt", "rrl"):
         layer = make_lower_layer(kind, CFG)
         _ready(layer, inp)
-        out[kind] = _time_us(lambda: layer.decide(inp, 0), reps)  # noqa: B023 (used at once)
+        out[kind] = time_us(lambda: layer.decide(inp, 0), reps)  # noqa: B023 (used at once)
     return out
 
 

@@ -30,13 +30,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grdf.game.coalitions import detect_subplatoons
-from grdf.game.configurations import Partition
+from grdf.game.configurations import Partition, configuration_from_index
 from grdf.game.prediction import references
-from grdf.game.view import GameView
+from grdf.game.view import GameView, LeaderInbox
 from grdf.sim.interface import ControlInput
 
 __all__ = [
     "PHASES",
+    "InboxLayer",
     "LowerDecision",
     "LowerLayer",
     "choose_references",
@@ -131,3 +132,35 @@ def choose_references(
                          other_slot if follow_non_members else -1)  # fmt: skip
     return reference.astype(np.int64), front.astype(np.int64)
 
+
+
+class InboxLayer:
+    """A lower layer that decides on the leader's view (LLPF channel + sensors).
+
+    Subclasses set ``name`` and implement :meth:`decide_view`.
+    """
+
+    name = "lower-layer"
+
+    def __init__(self, inbox: LeaderInbox) -> None:
+        self.inbox = inbox
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """New episode: a fresh LLPF channel."""
+        self.inbox.reset(inp, rng)
+
+    def observe(self, inp: ControlInput) -> None:
+        """Send this step's Eq. 2 messages."""
+        self.inbox.send(inp)
+
+    def decide(self, inp: ControlInput, configuration: int) -> LowerDecision:
+        """Decide for ``configuration`` on what the channel and the sensors deliver."""
+        n = int(np.asarray(inp.platoon).size)
+        view = self.inbox.view(inp, configuration_from_index(n, configuration))
+        flags = ("missing_messages",) if bool(view.missing.any()) else ()
+        return self.decide_view(view, configuration, flags)
+
+    def decide_view(self, view: GameView, configuration: int,
+                    flags: tuple[str, ...]) -> LowerDecision:
+        """The decision on a given view (flags about the information it rests on)."""
+        raise NotImplementedError

@@ -35,6 +35,7 @@ from grdf.game.configurations import (
     index_from_configuration,
 )
 from grdf.game.decision import (
+    InboxLayer,
     LowerDecision,
     LowerLayer,
     choose_references,
@@ -48,7 +49,6 @@ from grdf.game.rules import RuleLowerLayer, RuleParams
 from grdf.game.solvers import TOL, GameSolution, coalition_sums, solve_enumeration, solve_milp
 from grdf.game.view import GameView, LeaderInbox, SensingParams
 from grdf.sim.config import SimConfig
-from grdf.sim.interface import ControlInput
 
 __all__ = [
     "KINDS",
@@ -161,34 +161,20 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     )  # fmt: skip
 
 
-def _inbox_flags(view: GameView) -> tuple[str, ...]:
-    """Flags about the information the decision rests on."""
-    return ("missing_messages",) if bool(view.missing.any()) else ()
-
-
-class GameLowerLayer:
+class GameLowerLayer(InboxLayer):
     """The coalition game behind the :class:`~grdf.game.decision.LowerLayer` interface."""
 
     def __init__(self, params: GameParams | None = None, name: str | None = None) -> None:
         """``name`` defaults to ``grdf`` (J_tr) or ``grdf-gt`` (PDI) by the formation term."""
         self.params = params if params is not None else GameParams()
         self.name = name or ("grdf-gt" if self.params.formation == "pdi" else "grdf")
-        self.inbox = LeaderInbox(self.params.channel, self.params.sensing,
-                                 self.params.bidirectional_followers)  # fmt: skip
+        super().__init__(LeaderInbox(self.params.channel, self.params.sensing,
+                                     self.params.bidirectional_followers))  # fmt: skip
 
-    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
-        """New episode: a fresh LLPF channel."""
-        self.inbox.reset(inp, rng)
-
-    def observe(self, inp: ControlInput) -> None:
-        """Send this step's Eq. 2 messages."""
-        self.inbox.send(inp)
-
-    def decide(self, inp: ControlInput, configuration: int) -> LowerDecision:
-        """Decide for ``configuration`` on what the channel and the sensors deliver."""
-        n = int(np.asarray(inp.platoon).size)
-        view = self.inbox.view(inp, configuration_from_index(n, configuration))
-        return game_decision(view, configuration, self.params, _inbox_flags(view))
+    def decide_view(self, view: GameView, configuration: int,
+                    flags: tuple[str, ...] = ()) -> LowerDecision:
+        """The game's decision on a view."""
+        return game_decision(view, configuration, self.params, flags)
 
 
 def game_params_for(cfg: SimConfig, formation: str = "tracking") -> GameParams:

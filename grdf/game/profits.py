@@ -83,8 +83,10 @@ class ProfitParams:
     # by half over the whole horizon, so only a real threat turns a CAV back
     w_abort: float = 0.5
     w_ris: float = 2.0  # [-] the field reaches 0.1-0.3 only with bodies a few metres apart
-    k_tau: float = 1.0  # [-] TTC part of J_s
-    k_d: float = 1.0  # [-] distance part of J_s
+    # [-] TTC and distance parts of J_s, each normalised to [0, 1]: equal weights, as a
+    # closing car and a short gap are the same threat seen two ways
+    k_tau: float = 1.0
+    k_d: float = 1.0
     ttc_cap: float = 6.0  # [s] TTCs beyond are safe (the trigger acts below 4 s)
     member_gap: float = 5.0  # [m] safe bumper gap behind a member (d_target - length, CACC)
     gap_jam: float = 3.0  # [m] safe bumper gap to others: the planner's obstacle_gap ...
@@ -92,11 +94,13 @@ class ProfitParams:
     speed_scale: float = 25.0  # [m/s] J_e = speed / this (the platoon's cruising speed)
     d_target: float = 10.0  # [m] Eq. 26 spacing between rear axles (SPEC)
     spacing_scale: float = 10.0  # [m] spacing error normaliser (d_target)
-    k_y: float = 1.0  # [-] Eq. 26 lateral weight
+    k_y: float = 1.0  # [-] Eq. 26 lateral weight: one lane off = one d_target of spacing off
     lateral_scale: float = 4.0  # [m] lateral error normaliser (a lane width)
-    k_v: float = 1.0  # [-] Eq. 26 speed weight
-    speed_error_scale: float = 5.0  # [m/s] speed error normaliser
-    pdi_cap: float = 100.0  # [-] an unreachable member (PDI = inf) counts as this
+    k_v: float = 1.0  # [-] Eq. 26 speed weight: 5 m/s off = one d_target of spacing off
+    speed_error_scale: float = 5.0  # [m/s] speed error normaliser: closes a 10 m gap in 2 s
+    # [-] an unreachable member (PDI = inf) counts as this: 5 lane detours (2 k_l each), more
+    # than any reachable layout of an 8-CAV platoon on 5 lanes, and finite for the solvers
+    pdi_cap: float = 100.0
     risk: RiskFieldParams = field(default_factory=RiskFieldParams)
     pdi: PDIParams = field(default_factory=PDIParams)
 

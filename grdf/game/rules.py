@@ -39,6 +39,7 @@ from grdf.game.communication import ChannelParams
 from grdf.game.configurations import configuration_from_index, index_from_configuration
 from grdf.game.decision import (
     ON_LANE,
+    InboxLayer,
     LowerDecision,
     choose_references,
     phase_of,
@@ -48,7 +49,6 @@ from grdf.game.prediction import PredictionParams, cacc_accel, free_accel, inter
 from grdf.game.pruning import PruningParams
 from grdf.game.view import F_AX, GameView, LeaderInbox, SensingParams
 from grdf.sim.config import SimConfig
-from grdf.sim.interface import ControlInput
 
 __all__ = ["RuleLowerLayer", "RuleParams", "rule_decision"]
 
@@ -265,27 +265,17 @@ def rule_decision(view: GameView, configuration: int, prm: RuleParams,
     )  # fmt: skip
 
 
-class RuleLowerLayer:
+class RuleLowerLayer(InboxLayer):
     """RRL's rule-based lower layer behind the :class:`~grdf.game.decision.LowerLayer` interface."""
 
     name = "rrl"
 
     def __init__(self, params: RuleParams | None = None) -> None:
         self.params = params if params is not None else RuleParams()
-        self.inbox = LeaderInbox(self.params.channel, self.params.sensing,
-                                 self.params.bidirectional_followers)  # fmt: skip
+        super().__init__(LeaderInbox(self.params.channel, self.params.sensing,
+                                     self.params.bidirectional_followers))  # fmt: skip
 
-    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
-        """New episode: a fresh LLPF channel."""
-        self.inbox.reset(inp, rng)
-
-    def observe(self, inp: ControlInput) -> None:
-        """Send this step's Eq. 2 messages."""
-        self.inbox.send(inp)
-
-    def decide(self, inp: ControlInput, configuration: int) -> LowerDecision:
-        """Decide for ``configuration`` by the rules."""
-        n = int(np.asarray(inp.platoon).size)
-        view = self.inbox.view(inp, configuration_from_index(n, configuration))
-        flags = ("missing_messages",) if bool(view.missing.any()) else ()
+    def decide_view(self, view: GameView, configuration: int,
+                    flags: tuple[str, ...] = ()) -> LowerDecision:
+        """The rules' decision on a view."""
         return rule_decision(view, configuration, self.params, flags)

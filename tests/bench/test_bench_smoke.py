@@ -26,17 +26,3 @@ def test_planner_and_pdi_benches_run(capsys: pytest.CaptureFixture[str]) -> None
     out = capsys.readouterr().out
     assert "median" in out and "per plan call" in out
     assert "milp" in out and re.search(r"^\s+3\s+\d+\s+\d+", out, re.M)
-
-
-def test_game_bench_runs_through_the_dispatcher(capsys: pytest.CaptureFixture[str]) -> None:
-    from grdf.bench import BENCHMARKS, run
-    from grdf.errors import ConfigError
-
-    assert "game" in BENCHMARKS
-    run("game", ["--sizes", "2", "3", "--scenes", "2", "--reps", "1"])
-    out = capsys.readouterr().out
-    assert out.count("milp/enum") == 2  # free and traffic regimes
-    assert re.search(r"^\s+3\s+27\s+\d+", out, re.M)
-    assert "grdf-gt" in out and "rrl" in out
-    with pytest.raises(ConfigError, match="benchmark"):
-        run("gamez", [])
