@@ -51,7 +51,7 @@ class ActionSet(NamedTuple):
 def nearest_lane(y: NDArray[np.floating], lane_width: float, lanes_count: int) -> NDArray[np.int64]:
     """Index of the main-road lane whose centre is nearest to each y (clipped to the road)."""
     lane = np.floor(np.asarray(y, dtype=np.float64) / lane_width + 0.5)
-    return np.clip(lane, 0, lanes_count - 1).astype(np.int64)
+    return np.minimum(np.maximum(lane, 0), lanes_count - 1).astype(np.int64)
 
 
 def action_set(

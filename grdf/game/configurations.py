@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,6 +61,12 @@ def configuration_from_index(n: int, idx: int) -> Partition:
     m = n_configurations(n)
     if isinstance(idx, bool) or not isinstance(idx, (int, np.integer)) or not 0 <= int(idx) < m:
         raise ConfigError("idx", idx, f"an integer in [0, {m - 1}] for n={n}")
+    return _partition(int(n), int(idx))
+
+
+@lru_cache(maxsize=1024)
+def _partition(n: int, idx: int) -> Partition:
+    """The partition of a valid (n, idx) (cached: the decision layers ask every step)."""
     groups: list[tuple[int, ...]] = []
     current: list[int] = [0]
     for k in range(n - 1):
@@ -89,6 +96,14 @@ def validate_partition(partition: Sequence[Sequence[int]]) -> Partition:
 
 def index_from_configuration(partition: Sequence[Sequence[int]]) -> int:
     """Index of a partition (inverse of :func:`configuration_from_index`)."""
+    if isinstance(partition, tuple) and all(isinstance(g, tuple) for g in partition):
+        return _index(partition)  # hashable: cached
+    return _index(validate_partition(partition))
+
+
+@lru_cache(maxsize=1024)
+def _index(partition: Partition) -> int:
+    """Index of a partition given as a tuple of tuples (validated, cached)."""
     groups = validate_partition(partition)
     idx = 0
     for g in groups[:-1]:

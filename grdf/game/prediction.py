@@ -58,7 +58,10 @@ class PredictionParams:
     # at 2.2 s and the gain of a change shows in the last 0.8 s only); long enough for a hard
     # brake ahead to close a gap, short enough for constant-velocity HDVs to hold
     horizon: float = 4.0
-    dt: float = 0.5  # [s] prediction step (8 steps; 5 m bodies closing at 10 m/s show)
+    # [s] prediction step, 6 steps: a car closing at 10 m/s moves 6.7 m per step, well inside
+    # the ~18 m the gap rule keeps at 25 m/s, so no unsafe gap falls between two steps, and
+    # the CACC law stays stable at this step (eigenvalues 0.62 and -0.18)
+    dt: float = 2.0 / 3.0
     # [s] lateral duration of a full lane change: the planner's lane changes at 25 m/s settle
     # in 4-6 s; the shorter end makes the prediction enter the target lane no later than the car
     lane_change_time: float = 4.0
@@ -123,7 +126,8 @@ def lateral_paths(view: GameView, target: NDArray[np.int64],
     d0, v0, a0 = (s[:, f][:, None, None] for f in (F_Y, F_VY, F_AY))
     d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
     frac = np.abs(d1 - d0) / view.lane_width
-    T = np.clip(params.lane_change_time * frac, params.min_change_time, params.lane_change_time)
+    T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
+                   params.lane_change_time)
     t = params.times[None, None, :]
     return _quintic(d0, v0, a0, d1, T, t)
 
@@ -149,7 +153,8 @@ def predict_others(others: Others, lane_width: float, params: PredictionParams) 
     vx = v0 + b * tau
     centre = (others.target_lane * lane_width)[None, :]
     y0 = others.y[None, :]
-    y = np.clip(y0 + others.vy[None, :] * t, np.minimum(y0, centre), np.maximum(y0, centre))
+    y = np.minimum(np.maximum(y0 + others.vy[None, :] * t, np.minimum(y0, centre)),
+                   np.maximum(y0, centre))
     moving = (y != y0) & (np.abs(y - centre) > 1e-9)
     vy = np.where(moving, others.vy[None, :], 0.0)
     return OthersPrediction(x, y, vx, vy)
@@ -163,7 +168,8 @@ def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> 
     same = lanes[:, :, None] == lanes[:, None, :]  # (A, n, n)
     d = np.where(same & ahead[None], dx[None], np.inf)
     j = np.argmin(d, axis=2)
-    return np.where(np.isfinite(np.take_along_axis(d, j[:, :, None], 2)[:, :, 0]), j, -1)
+    found = d[np.arange(d.shape[0])[:, None], np.arange(d.shape[1])[None, :], j] < np.inf
+    return np.where(found, j, -1)
 
 
 class JointPrediction(NamedTuple):
@@ -184,7 +190,7 @@ def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
                     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Lateral body overlaps per CAV and action: with every other vehicle (K+1, n, 3, M) and
     with every other member and its action (K+1, n, 3, n, 3)."""
-    yc = np.moveaxis(lat_y, 2, 0)  # (K+1, n, 3)
+    yc = lat_y.transpose(2, 0, 1)  # (K+1, n, 3)
     half = 0.5 * view.width
     over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
     over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
@@ -225,8 +231,8 @@ def predict_joint(
     a_rows, n = codes.shape
     k_steps = p.steps
     members = np.arange(n)[None, :]
-    yc = np.moveaxis(lat[0][members, codes], 2, 0)  # (K+1, A, n)
-    vyc = np.moveaxis(lat[1][members, codes], 2, 0)
+    yc = lat[0][members, codes].transpose(2, 0, 1)  # (K+1, A, n)
+    vyc = lat[1][members, codes].transpose(2, 0, 1)
     widths = np.asarray(view.others.width, dtype=np.float64)
     if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
         far = np.full((k_steps + 1, 1), 1e9)
@@ -240,11 +246,12 @@ def predict_joint(
     ref_col = np.where(has_ref, ref, 0)
     not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
 
+    has_ref_f = has_ref.astype(np.float64)
     xs = np.empty((k_steps + 1, a_rows, n))
-    vs, gaps, close = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
-    fmem = np.empty(xs.shape, dtype=bool)
-    x = np.broadcast_to(view.x, (a_rows, n)).copy()
-    v = np.broadcast_to(np.maximum(view.vx, 0.0), (a_rows, n)).copy()
+    vs, d_o_all, d_m_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
+    v_o_all, v_m_all = np.empty_like(xs), np.empty_like(xs)
+    x = view.x[None, :].repeat(a_rows, axis=0)
+    v = np.maximum(view.vx, 0.0)[None, :].repeat(a_rows, axis=0)
     rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
     length, inf, half_dt = view.length, np.inf, 0.5 * p.dt
     c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
@@ -259,25 +266,23 @@ def predict_joint(
         way_m = over_m[k] & (dx_m > 0.0)
         g_m = np.where(way_m, dx_m, inf)
         j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
-        d_o, d_m = g_o[rows, cols, j_o], g_m[rows, cols, j_m]
-        v_o = vo_k[j_o]
-        member_first = d_m <= d_o
-        gaps[k] = np.minimum(d_m, d_o) - length
-        close[k] = v - np.where(member_first, v[rows, j_m], v_o)
-        fmem[k] = member_first & (d_m < inf)
+        d_o = d_o_all[k] = g_o[rows, cols, j_o]
+        d_m_all[k], v_m_all[k] = g_m[rows, cols, j_m], v[rows, j_m]
+        v_o = v_o_all[k] = vo_k[j_o]
         if k == k_steps:
             break
         # CACC (the LQR's law) to every member: its value at the reference is the goal, its
         # smallest over the other members in the way caps it
         cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
-        member = np.where(way_m & not_ref, cacc, inf).min(axis=2)
+        capped = np.where(way_m & not_ref, cacc, inf)
+        member = capped[rows, cols, capped.argmin(axis=2)]
         if quartic:  # IDM's free-road term with delta = 4, without a power
             r = v * inv_cruise
             r *= r
             free = p.idm_accel * (1.0 - r * r)
         else:
             free = free_accel(v, p)
-        goal = np.where(has_ref, cacc[rows, cols, ref_col], free)
+        goal = free + has_ref_f * (cacc[rows, cols, ref_col] - free)  # CACC if it has a reference
         # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
         s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
         q = s_star / np.maximum(d_o - length, 0.1)
@@ -288,4 +293,8 @@ def predict_joint(
         v_new = np.maximum(v + a * p.dt, 0.0)
         x = x + half_dt * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
         v = v_new
+    member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
+    gaps = np.minimum(d_m_all, d_o_all) - length
+    close = vs - np.where(member_first, v_m_all, v_o_all)
+    fmem = member_first & (d_m_all < inf)
     return JointPrediction(xs, yc, vs, vyc, gaps, close, fmem, ref)

@@ -63,6 +63,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 FORMATIONS = ("tracking", "pdi", "none")
+_SELF = 1.0e6  # [m] where a CAV's own column of the risk field is moved (its field vanishes)
 
 
 @dataclass(frozen=True)
@@ -130,21 +131,19 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     kk, a_rows, n = x.shape
     off_c = 0.5 * view.length - view.rear_overhang
     off_o = 0.5 * view.others.length - view.rear_overhang
-
-    def objects(o: FloatArray, c: FloatArray) -> FloatArray:
-        return np.concatenate([np.broadcast_to(o[:, None, :], (kk, a_rows, o.shape[1])), c], axis=2)
-
-    ox = objects(others.x[k1] + off_o, x + off_c)
-    oy, ovx, ovy = objects(others.y[k1], y), objects(others.vx[k1], vx), objects(others.vy[k1], vy)
-    rx = (x + off_c)[..., None] - ox[:, :, None, :]  # from object to ego, (K, A, n, M+n)
-    ry = y[..., None] - oy[:, :, None, :]
-    dist = np.hypot(rx, ry)
-    dot = (ovx[:, :, None, :] - vx[..., None]) * rx + (ovy[:, :, None, :] - vy[..., None]) * ry
-    v_close = np.divide(dot, dist, out=np.zeros_like(dot), where=dist > 0.0)
-    e = kinetic_field(dist, v_close, prm)
     m = others.x.shape[1]
-    e[..., m:] *= ~np.eye(n, dtype=bool)  # a CAV is no risk to itself
-    return np.clip(e.max(axis=3, initial=0.0) / field_normaliser(prm), 0.0, 1.0)
+    # objects: the other vehicles (first M) and the members (last n) of each row, (4, K, A, M+n)
+    obj = np.empty((4, kk, a_rows, m + n))
+    obj[:, :, :, :m] = np.stack([others.x[k1] + off_o, others.y[k1], others.vx[k1],
+                                 others.vy[k1]])[:, :, None, :]  # fmt: skip
+    obj[:, :, :, m:] = np.stack([x + off_c, y, vx, vy])
+    rx = (x + off_c)[..., None] - obj[0][:, :, None, :]  # from object to ego, (K, A, n, M+n)
+    ry = y[..., None] - obj[1][:, :, None, :]
+    rx[..., m:] += _SELF * np.eye(n)  # a CAV is no risk to itself: put itself far away
+    dist = np.hypot(rx, ry)
+    dot = (obj[2][:, :, None, :] - vx[..., None]) * rx + (obj[3][:, :, None, :] - vy[..., None]) * ry
+    e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
+    return np.minimum(e.max(axis=3, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
 
 
 def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
@@ -156,7 +155,7 @@ def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
                        np.inf)  # fmt: skip
     ttc_part = np.minimum(ttc, p.ttc_cap) / p.ttc_cap
     d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
-    d_part = np.clip(gap / np.maximum(d_safe, 1e-6), 0.0, 1.0)
+    d_part = np.minimum(np.maximum(gap / np.maximum(d_safe, 1e-6), 0.0), 1.0)
     risk = _risk(pred, others, view, p.risk)
     return (-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part).mean(axis=0)
 
@@ -178,10 +177,9 @@ def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_c
     """(A, n) J_it (Eq. 25): minus the entropy of each CAV's coalition over the target lanes."""
     a_rows, n = lanes.shape
     member = _membership(groups, n)  # (n, C)
-    one_hot = (lanes[:, :, None] == np.arange(lanes_count)[None, None, :]).astype(np.float64)
-    counts = np.einsum("anl,nc->acl", one_hot, member)  # (A, C, L)
-    p = counts / member.sum(axis=0)[None, :, None]
-    h = -np.sum(np.where(p > 0.0, p * np.log(np.where(p > 0.0, p, 1.0)), 0.0), axis=2)  # (A, C)
+    one_hot = (lanes[:, None, :] == np.arange(lanes_count)[None, :, None]).astype(np.float64)
+    p = (one_hot @ member) / member.sum(axis=0)  # (A, L, C) share of each coalition per lane
+    h = -(p * np.log(np.maximum(p, 1e-300))).sum(axis=1)  # (A, C); p = 0 adds 0 * finite
     return -(h @ member.T)
 
 

@@ -23,6 +23,7 @@ Per joint action (counted per pruned joint action):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -117,6 +118,13 @@ def same_space(
     return meet & moving & distinct
 
 
+@lru_cache(maxsize=16)
+def _pairs(n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Indices (i, j) of every pair of CAVs i < j."""
+    i, j = np.triu_indices(n, 1)
+    return i.astype(np.int64), j.astype(np.int64)
+
+
 def prune(
     view: GameView,
     acts: ActionSet,
@@ -135,10 +143,8 @@ def prune(
     per_vehicle = ok[members, codes].all(axis=1)
     cand = codes[per_vehicle]
     conflict = same_space(view, acts, lat_y, pred, params)
-    clash = np.zeros(cand.shape[0], dtype=bool)
-    for i in range(n - 1):  # pairs i < j: at most 28 for n = 8, each one gather over all rows
-        j = np.arange(i + 1, n)
-        clash |= conflict[i, cand[:, i][:, None], j[None, :], cand[:, j]].any(axis=1)
+    pi, pj = _pairs(n)  # every pair i < j, gathered for all rows at once
+    clash = conflict[pi, cand[:, pi], pj, cand[:, pj]].any(axis=1)
     counts = {
         "off_road": int(off.sum()),
         "mid_change": int(mid.sum()),

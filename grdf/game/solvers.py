@@ -149,10 +149,16 @@ def equilibrium_mask(
     shape = (N_ACTIONS,) * n
     for k, grp in enumerate(groups):
         dense[idx] = sums[:, k]
-        # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor
+        # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor; the
+        # coalition's best response to every profile of the others is a max over its axes
         axes = tuple(n - 1 - i for i in grp)
-        best = np.broadcast_to(dense.reshape(shape).max(axis=axes, keepdims=True), shape)
-        stable &= sums[:, k] >= best.reshape(-1)[idx] - tol
+        best = dense.reshape(shape).max(axis=axes, keepdims=True).reshape(-1)
+        # flat index of each row's profile of the others in ``best``: CAV i outside the
+        # coalition has stride 3^(number of CAVs j < i outside it)
+        outside = np.ones(n, dtype=bool)
+        outside[list(grp)] = False
+        stride = np.where(outside, N_ACTIONS ** (np.cumsum(outside) - outside), 0)
+        stable &= sums[:, k] >= best[c @ stride] - tol
     return stable
 
 

@@ -130,8 +130,8 @@ def eq2_states(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]
     h, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
     yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # kinematic bicycle
     c, s = np.cos(h), np.sin(h)
-    return np.stack([inp.target_lane[idx].astype(np.float64), inp.x[idx], inp.y[idx], v * c,
-                     v * s, a * c - v * s * yaw_rate, a * s + v * c * yaw_rate], axis=1)  # fmt: skip
+    return np.array([inp.target_lane[idx], inp.x[idx], inp.y[idx], v * c, v * s,
+                     a * c - v * s * yaw_rate, a * s + v * c * yaw_rate], dtype=np.float64).T
 
 
 def _read_members(
@@ -165,9 +165,9 @@ def _sense_others(
     x_back = float(inp.x[plat].min()) - params.perception_behind
     mask = inp.active & (inp.x >= x_back) & (inp.x <= x_front)
     mask[plat] = False
-    i = np.flatnonzero(mask)
+    i = mask.nonzero()[0]
     h = inp.heading[i]
-    cols = np.stack([inp.x[i], inp.y[i], inp.speed[i] * np.cos(h), inp.speed[i] * np.sin(h)])
+    cols = np.array([inp.x[i], inp.y[i], inp.speed[i] * np.cos(h), inp.speed[i] * np.sin(h)])
     std = np.asarray(params.noise_std, dtype=np.float64)
     if rng is not None and np.any(std > 0.0) and i.size:
         cols = cols + rng.standard_normal(cols.shape) * std[:, None]
@@ -205,6 +205,7 @@ class LeaderInbox:
         self.bidirectional = bool(bidirectional_followers)
         self.channel: CommunicationChannel | None = None
         self._rng: np.random.Generator | None = None
+        self._partition: Partition = ()
 
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
         """New episode: a fresh channel (message noise from ``rng``) for the platoon."""
@@ -216,6 +217,7 @@ class LeaderInbox:
         self._rng = np.random.default_rng(int(seeds[1]))
         adj = llpf_adjacency([tuple(range(n))], self.bidirectional)
         self.channel = CommunicationChannel(n, channel_rng, self.channel_params, adj)
+        self._partition = (tuple(range(n)),)
 
     def _channel(self) -> CommunicationChannel:
         if self.channel is None:
@@ -229,6 +231,8 @@ class LeaderInbox:
     def view(self, inp: ControlInput, partition: Partition) -> GameView:
         """The leader's view now; links of ``partition`` apply to messages sent from now on."""
         ch = self._channel()
-        ch.set_configuration(partition, self.bidirectional)
+        if partition != self._partition:
+            ch.set_configuration(partition, self.bidirectional)
+            self._partition = tuple(tuple(g) for g in partition)
         return build_view(inp, ch.receive(int(inp.step)), ch.params.delay_steps, self.sensing,
                           self._rng)

@@ -132,7 +132,7 @@ def kinetic_field(dist: FloatArray, v_close: FloatArray, params: RiskFieldParams
     towards the points (see :func:`closing_speed`); divide by :func:`field_normaliser` for r_ris.
     """
     d = np.maximum(dist, params.d_min)
-    v = np.clip(v_close, -params.v_cap, params.v_cap)
+    v = np.minimum(np.maximum(v_close, -params.v_cap), params.v_cap)  # (np.clip is slower)
     return params.grm / d**params.k1 * np.exp(params.k2 * v)
 
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from grdf.errors import ConfigError
 from grdf.game import GameParams, LowerDecision, make_lower_layer, phase_of
-from grdf.game.scene import Car, make_scene
+from grdf.game.scene import Car, make_scene, random_scene
 from grdf.pdi import compute_pdi
 from grdf.sim.config import SimConfig
 
@@ -146,3 +148,31 @@ def test_bad_input() -> None:
         GameParams(solver="cplex")
     with pytest.raises(ConfigError, match="idx"):
         decide("grdf", LINE, [], 4)  # 3 CAVs have configurations 0..3
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 4), n_others=st.integers(0, 20),
+       cfg=st.integers(0, 7), kind=st.sampled_from(KINDS))
+def test_random_roads_give_finite_profits_and_valid_decisions(seed, n, n_others, cfg,
+                                                              kind) -> None:
+    rng = np.random.default_rng(seed)
+    inp = random_scene(rng, n, n_others, min_gap=0.0)  # cars may even sit on each other
+    layer = make_lower_layer(kind, CFG)
+    layer.reset(inp, np.random.default_rng(0))
+    layer.observe(inp)
+    d = layer.decide(inp, cfg % (1 << (n - 1)))
+    assert np.isfinite(d.profits).all()
+    assert ((d.target_lane >= 0) & (d.target_lane < inp.lanes_count)).all()
+    members = set(inp.platoon.tolist())
+    assert all(r == -1 or r in members for r in d.reference.tolist())
+    assert d.phase in ("hold", "split", "merge")
+    if kind != "rrl":
+        assert tuple(d.joint_actions[d.chosen]) == d.joint_action
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_cars_on_top_of_members_keep_the_profits_finite(kind: str) -> None:
+    # a crashed car exactly at the leader's place and an HDV exactly at member 1's
+    d = decide(kind, [Car(100.0, 1), Car(90.0, 1)],
+               [Car(90.0, 1, 25.0), Car(100.0, 1, 0.0, crashed=True)], 0)
+    assert np.isfinite(d.profits).all() and d.target_lane.shape == (2,)

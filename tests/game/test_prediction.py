@@ -39,8 +39,8 @@ def test_lateral_paths_are_the_planners_quintics() -> None:
             ev = evaluate(c, t, horizon=np.array([T]))
             assert np.allclose(y[i, k], ev.p[0], atol=1e-9)
             assert np.allclose(vy[i, k], ev.v[0], atol=1e-9)
-    k3 = int(np.argmin(np.abs(t - 3.0)))
-    assert y[1, 1, k3] == pytest.approx(4.0 - 4.0 * 0.896, abs=0.01)  # 3 s of a 4 s change
+    s = t[-2] / P.lane_change_time  # the step before the horizon's end, of a 4 s change
+    assert y[1, 1, -2] == pytest.approx(4.0 - 4.0 * (10 * s**3 - 15 * s**4 + 6 * s**5))
     assert y[1, 1, -1] == pytest.approx(0.0)  # the 4 s change is complete at the horizon
 
 
