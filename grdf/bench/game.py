@@ -20,6 +20,7 @@ milp/enum >= 20 at n = 3.  The two solvers' totals are compared on every table
 (``mismatch``: tables where they differ).
 
 Usage: grdf bench game [--sizes 2 3 4 5 6] [--scenes 40] [--reps 5] [--others 16]
+(or python -m grdf.bench.game with the same options)
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import argparse
 import numpy as np
 
 from grdf.bench.timing import time_us
+from grdf.errors import check_range
 from grdf.game.configurations import configuration_from_index, n_configurations
 from grdf.game.lower_layer import GameLowerLayer, game_params_for, game_table, make_lower_layer
 from grdf.game.scene import random_scene
@@ -127,21 +129,44 @@ def _print_regime(name: str, sizes: list[int], args: argparse.Namespace, n_other
                       for kind, v in k.items()))
 
 
-def main(argv: list[str] | None = None) -> None:
+DESCRIPTION = __doc__
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options (checked again in :func:`run`)."""
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2, 3, 4, 5, 6],
+                    help="[-] platoon sizes, each in 1..8")
+    ap.add_argument("--scenes", type=int, default=40,
+                    help="[-] random scenes per size and regime, 1..100000")
+    ap.add_argument("--reps", type=int, default=5,
+                    help="[-] timed calls per scene and operation, 1..1000")
+    ap.add_argument("--others", type=int, default=16, help="[-] HDVs in the traffic regime, 0..200")
+    ap.add_argument("--free-others", type=int, default=0,
+                    help="[-] HDVs in the free regime, 0..200")
+    ap.add_argument("--milp-max", type=int, default=6, help="[-] largest n timed with the MILP")
+    ap.add_argument("--seed", type=int, default=0, help="[-] scene generator seed")
+
+
+def run(args: argparse.Namespace) -> None:
     """Run the benchmark and print the tables."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--sizes", type=int, nargs="+", default=[2, 3, 4, 5, 6], help="platoon sizes")
-    ap.add_argument("--scenes", type=int, default=40, help="random scenes per size and regime")
-    ap.add_argument("--reps", type=int, default=5, help="timed calls per scene and operation")
-    ap.add_argument("--others", type=int, default=16, help="HDVs in the traffic regime")
-    ap.add_argument("--free-others", type=int, default=0, help="HDVs in the free regime")
-    ap.add_argument("--milp-max", type=int, default=6, help="largest n timed with the MILP")
-    ap.add_argument("--seed", type=int, default=0, help="scene generator seed")
-    args = ap.parse_args(argv)
+    for n in args.sizes:
+        check_range("sizes", n, 1, 8)
+    check_range("scenes", args.scenes, 1, 100_000)
+    check_range("reps", args.reps, 1, 1000)
+    check_range("others", args.others, 0, 200)
+    check_range("free_others", args.free_others, 0, 200)
     print("coalition-game lower layer (grdf.game): GRDF decision = prediction + pruning + "
           "profits + equilibrium")
     _print_regime("free", args.sizes, args, args.free_others)
     _print_regime("traffic", args.sizes, args, args.others)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark from its own command line (``python -m grdf.bench.game``)."""
+    ap = argparse.ArgumentParser(description=DESCRIPTION,
+                                 formatter_class=argparse.RawTextHelpFormatter)
+    add_arguments(ap)
+    run(ap.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -6,16 +6,16 @@ import re
 
 import pytest
 
-from grdf.bench import BENCHMARKS, run
+from grdf.bench import game
 from grdf.errors import ConfigError
 
 
-def test_game_bench_runs_through_the_dispatcher(capsys: pytest.CaptureFixture[str]) -> None:
-    assert "game" in BENCHMARKS
-    run("game", ["--sizes", "2", "3", "--scenes", "2", "--reps", "1"])
+def test_game_bench_prints_both_regimes(capsys: pytest.CaptureFixture[str]) -> None:
+    game.main(["--sizes", "2", "3", "--scenes", "2", "--reps", "1"])
     out = capsys.readouterr().out
     assert out.count("milp/enum") == 2  # free and traffic regimes
     assert re.search(r"^\s+3\s+27\s+\d+", out, re.M)
     assert "grdf-gt" in out and "rrl" in out
-    with pytest.raises(ConfigError, match="benchmark"):
-        run("gamez", [])
+    assert game.DESCRIPTION and callable(game.add_arguments) and callable(game.run)
+    with pytest.raises(ConfigError, match="sizes"):
+        game.main(["--sizes", "9"])
