@@ -217,6 +217,65 @@ def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,
     return np.asarray(p.idm_accel * (1.0 - ratio * ratio))
 
 
+class _JointSetup(NamedTuple):
+    """What the joint integration of :func:`predict_joint` looks up at every step."""
+
+    others: OthersPrediction  # (K+1, M), a far stand-in when there is none
+    over_o: NDArray[np.bool_]  # (K+1, A, n, M) lateral overlap with every other vehicle
+    over_m: NDArray[np.bool_]  # (K+1, A, n, n) ... with every other member
+    ref: NDArray[np.int64]  # (A, n) reference member, -1 none
+    ref_col: NDArray[np.int64]  # (A, n) reference column (0 when none)
+    has_ref: FloatArray  # (A, n) 1.0 with a reference
+    not_ref: NDArray[np.bool_]  # (A, n, n) False at each CAV's reference
+
+
+def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
+                 lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
+    """Overlaps and references of every row (per-action tables gathered per joint action)."""
+    n = codes.shape[1]
+    members = np.arange(n)[None, :]
+    widths = np.asarray(view.others.width, dtype=np.float64)
+    if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
+        far = np.full((p.steps + 1, 1), 1e9)
+        others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
+    over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
+    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
+                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
+    ref = references(view.x, lanes, p.follow_range)
+    has_ref = ref >= 0
+    ref_col = np.where(has_ref, ref, 0)
+    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
+    return _JointSetup(others, over_o, over_m, ref, ref_col, has_ref.astype(np.float64), not_ref)
+
+
+def _following(v: FloatArray, dx_m: FloatArray, way_m: NDArray[np.bool_], d_o: FloatArray,
+               v_o: FloatArray, js: _JointSetup, length: float, p: PredictionParams
+               ) -> FloatArray:
+    """(A, n) acceleration of the following law (module docstring) at one step."""
+    rows, cols = np.arange(v.shape[0])[:, None], np.arange(v.shape[1])[None, :]
+    # CACC (the LQR's law) to every member: its value at the reference is the goal, its
+    # smallest over the other members in the way caps it
+    cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
+    capped = np.where(way_m & js.not_ref, cacc, np.inf)
+    member = capped[rows, cols, capped.argmin(axis=2)]
+    if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
+        r = v * (1.0 / p.cruise_speed)
+        r *= r
+        free = p.idm_accel * (1.0 - r * r)
+    else:
+        free = free_accel(v, p)
+    goal = free + js.has_ref * (cacc[rows, cols, js.ref_col] - free)  # CACC with a reference
+    # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
+    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
+    s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
+    q = s_star / np.maximum(d_o - length, 0.1)
+    q *= q
+    a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
+    np.maximum(a, -p.max_decel, out=a)
+    return np.minimum(a, p.max_accel, out=a)
+
+
 def predict_joint(
     view: GameView,
     codes: NDArray[np.integer],
@@ -227,74 +286,37 @@ def predict_joint(
 ) -> JointPrediction:
     """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
     p = params
-    codes = np.asarray(codes, dtype=np.int64)
-    a_rows, n = codes.shape
-    k_steps = p.steps
+    rows_codes: NDArray[np.int64] = np.asarray(codes, dtype=np.int64)
+    a_rows, n = rows_codes.shape
     members = np.arange(n)[None, :]
-    yc = lat[0][members, codes].transpose(2, 0, 1)  # (K+1, A, n)
-    vyc = lat[1][members, codes].transpose(2, 0, 1)
-    widths = np.asarray(view.others.width, dtype=np.float64)
-    if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
-        far = np.full((k_steps + 1, 1), 1e9)
-        others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
-    over_o_tab, over_m_tab = _overlap_tables(view, lat[0], others, widths, p)
-    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
-    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
-                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
-    ref = references(view.x, lanes, p.follow_range)
-    has_ref = ref >= 0
-    ref_col = np.where(has_ref, ref, 0)
-    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
-
-    has_ref_f = has_ref.astype(np.float64)
-    xs = np.empty((k_steps + 1, a_rows, n))
+    js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
+    xs = np.empty((p.steps + 1, a_rows, n))
     vs, d_o_all, d_m_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
     v_o_all, v_m_all = np.empty_like(xs), np.empty_like(xs)
     x = view.x[None, :].repeat(a_rows, axis=0)
     v = np.maximum(view.vx, 0.0)[None, :].repeat(a_rows, axis=0)
     rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
-    length, inf, half_dt = view.length, np.inf, 0.5 * p.dt
-    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
-    inv_cruise, lo, hi = 1.0 / p.cruise_speed, -p.max_decel, p.max_accel
-    quartic = p.idm_delta == 4.0
-    for k, (xo_k, vo_k) in enumerate(zip(others.x, others.vx, strict=True)):
+    for k, (xo_k, vo_k) in enumerate(zip(js.others.x, js.others.vx, strict=True)):
         xs[k], vs[k] = x, v
         x3 = x[:, :, None]
         dx_o = xo_k - x3  # (A, n, M) rear axles ahead
         dx_m = x[:, None, :] - x3  # (A, n, n)
-        g_o = np.where(over_o[k] & (dx_o > 0.0), dx_o, inf)
-        way_m = over_m[k] & (dx_m > 0.0)
-        g_m = np.where(way_m, dx_m, inf)
+        g_o = np.where(js.over_o[k] & (dx_o > 0.0), dx_o, np.inf)
+        way_m = js.over_m[k] & (dx_m > 0.0)
+        g_m = np.where(way_m, dx_m, np.inf)
         j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
         d_o = d_o_all[k] = g_o[rows, cols, j_o]
         d_m_all[k], v_m_all[k] = g_m[rows, cols, j_m], v[rows, j_m]
         v_o = v_o_all[k] = vo_k[j_o]
-        if k == k_steps:
+        if k == p.steps:
             break
-        # CACC (the LQR's law) to every member: its value at the reference is the goal, its
-        # smallest over the other members in the way caps it
-        cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
-        capped = np.where(way_m & not_ref, cacc, inf)
-        member = capped[rows, cols, capped.argmin(axis=2)]
-        if quartic:  # IDM's free-road term with delta = 4, without a power
-            r = v * inv_cruise
-            r *= r
-            free = p.idm_accel * (1.0 - r * r)
-        else:
-            free = free_accel(v, p)
-        goal = free + has_ref_f * (cacc[rows, cols, ref_col] - free)  # CACC if it has a reference
-        # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
-        s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
-        q = s_star / np.maximum(d_o - length, 0.1)
-        q *= q
-        a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
-        np.maximum(a, lo, out=a)
-        np.minimum(a, hi, out=a)
+        a = _following(v, dx_m, way_m, d_o, v_o, js, view.length, p)
         v_new = np.maximum(v + a * p.dt, 0.0)
-        x = x + half_dt * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
+        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
         v = v_new
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
-    gaps = np.minimum(d_m_all, d_o_all) - length
     close = vs - np.where(member_first, v_m_all, v_o_all)
-    fmem = member_first & (d_m_all < inf)
-    return JointPrediction(xs, yc, vs, vyc, gaps, close, fmem, ref)
+    return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
+                           lat[1][members, rows_codes].transpose(2, 0, 1),
+                           np.minimum(d_m_all, d_o_all) - view.length, close,
+                           member_first & (d_m_all < np.inf), js.ref)  # fmt: skip

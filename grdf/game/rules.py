@@ -228,7 +228,11 @@ def rejoin_ok(view: GameView, f: int, p: int, lane: int, lanes: NDArray[np.int64
 def _rule_lanes(view: GameView, groups: tuple[tuple[int, ...], ...], acts: ActionSet,
                 prm: RuleParams) -> NDArray[np.int64]:
     """Target lanes of every CAV by the rules, sub-platoon by sub-platoon, front to back."""
-    lanes = np.where(acts.changing, view.target_lane, acts.current).astype(np.int64)
+    # a CAV in mid lane change continues it (unless that leaves the road: it aborts)
+    n = acts.current.size
+    cont = acts.target[np.arange(n), np.maximum(acts.continuing, 0)]
+    on_road = (cont >= 0) & (cont < view.lanes_count)
+    lanes = np.where(acts.changing & on_road, cont, acts.current).astype(np.int64)
     for grp in groups:
         lead = grp[0]
         if not acts.changing[lead]:

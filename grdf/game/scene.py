@@ -98,8 +98,10 @@ def random_scene(
     changing = rng.random(n) < 0.15
     shift = np.where(changing, rng.choice([-0.5, 0.5], n), 0.0)
     plane = np.clip(plane + shift, 0.0, lanes_count - 1.0)
+    top = lanes_count - 1
     platoon = [Car(float(x), float(ln), float(rng.uniform(22.0, 27.0)),
-                   target_lane=int(np.floor(ln + 0.5 + 0.5 * np.sign(s))) if s else None)
+                   target_lane=int(min(max(np.floor(ln + 0.5 + 0.5 * np.sign(s)), 0), top))
+                   if s else None)
                for x, ln, s in zip(px, plane, shift)]  # fmt: skip
     taken = [(float(x), int(round(ln))) for x, ln in zip(px, plane)]
     others: list[Car] = []

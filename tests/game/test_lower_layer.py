@@ -176,3 +176,10 @@ def test_cars_on_top_of_members_keep_the_profits_finite(kind: str) -> None:
     d = decide(kind, [Car(100.0, 1), Car(90.0, 1)],
                [Car(90.0, 1, 25.0), Car(100.0, 1, 0.0, crashed=True)], 0)
     assert np.isfinite(d.profits).all() and d.target_lane.shape == (2,)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_target_lane_off_the_road_is_not_continued(kind: str) -> None:
+    # member 1 reports a target lane right of the rightmost lane (a bad message)
+    d = decide(kind, [Car(100.0, 2), Car(90.0, 2, target_lane=3)], [], 0)
+    assert d.target_lane.tolist() == [2, 2]
