@@ -1,0 +1,322 @@
+"""Short-horizon prediction of every joint action's paths, all joint actions at once on arrays.
+
+Time grid t_k = k dt, k = 0..K, K = horizon / dt.
+
+* **CAV lateral** (per CAV and action, then gathered per joint action): a quintic from the
+  CAV's lateral state (y, vy, ay) to the target lane centre with zero lateral speed and
+  acceleration, as the lattice planner's lateral profiles; its duration is
+  ``lane_change_time`` for a full lane width and shrinks with the remaining lateral distance
+  (never below ``min_change_time``), then the CAV holds the centre.
+* **CAV longitudinal**, the execution layer's following law, integrated jointly for all CAVs
+  of every joint action (each CAV sees where the others of *that* joint action are):
+  the CACC law of the LQR, a = k_gap (x_ref - x - d_target) + k_rel (v_ref - v), towards its
+  reference (the nearest member ahead with the same target lane, within ``follow_range``),
+  else IDM's free-road term towards ``cruise_speed``; capped by the same CACC law behind
+  every other member ahead whose body overlaps its own laterally (members communicate, so
+  5 m bumper gaps are safe) and by IDM's interaction term a (1 - (s*/s)^2) with the planner's
+  following distance (jam ``idm_jam``, time gap ``idm_time_gap``) behind the nearest
+  overlapping non-member; the smallest acceleration wins, clipped to the actuator limits.  Zero-order hold over each step (x += v dt + a dt^2 / 2), speeds >= 0.
+* **Other vehicles**: constant velocity, except that a braking car (sensed ax < 0) keeps
+  braking to standstill; laterally constant lateral speed, stopping at the centre of the lane
+  it indicates (its target lane) and never past it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grdf.errors import check_range
+from grdf.game.view import F_AY, F_VY, F_Y, GameView, Others
+
+__all__ = [
+    "JointPrediction",
+    "cacc_accel",
+    "free_accel",
+    "interaction_accel",
+    "OthersPrediction",
+    "PredictionParams",
+    "lateral_paths",
+    "predict_joint",
+    "predict_others",
+    "references",
+]
+
+FloatArray = NDArray[np.float64]
+FloatLike = FloatArray | float
+
+
+@dataclass(frozen=True)
+class PredictionParams:
+    """Horizon, lane-change shape and following law of the game's prediction."""
+
+    # [s] a few seconds (the paper gives none): one whole lane change (lane_change_time), so
+    # the profits see the CAV settled in its new lane (with 3 s the body leaves its old lane
+    # at 2.2 s and the gain of a change shows in the last 0.8 s only); long enough for a hard
+    # brake ahead to close a gap, short enough for constant-velocity HDVs to hold
+    horizon: float = 4.0
+    # [s] prediction step, 6 steps: a car closing at 10 m/s moves 6.7 m per step, well inside
+    # the ~18 m the gap rule keeps at 25 m/s, so no unsafe gap falls between two steps, and
+    # the CACC law stays stable at this step (eigenvalues 0.62 and -0.18)
+    dt: float = 2.0 / 3.0
+    # [s] lateral duration of a full lane change: the planner's lane changes at 25 m/s settle
+    # in 4-6 s; the shorter end makes the prediction enter the target lane no later than the car
+    lane_change_time: float = 4.0
+    min_change_time: float = 1.5  # [s] shortest lateral move (finishing a change, re-centring)
+    d_target: float = 10.0  # [m] rear axle to rear axle behind the reference member (SPEC)
+    k_gap: float = 1.0  # [1/s^2] LQR spacing gain (continuous LQR of Q = diag(1, 2), R = 1)
+    k_rel: float = 2.0  # [1/s] LQR relative-speed gain (same design, grdf/control/lqr.py)
+    follow_range: float = 60.0  # [m] a member further ahead is not a reference (2 x Eq. 20)
+    cruise_speed: float = 25.0  # [m/s] speed of a CAV with a free road (execution default)
+    idm_accel: float = 3.0  # [m/s^2] IDM a = the planner's max_accel
+    idm_decel: float = 6.0  # [m/s^2] IDM b = the planner's max_decel
+    idm_jam: float = 3.0  # [m] IDM s0 = the planner's obstacle_gap (bumper gap at standstill)
+    idm_time_gap: float = 1.0  # [s] IDM T = the planner's obstacle_time_gap
+    idm_delta: float = 4.0  # [-] IDM exponent (Treiber's, highway-env's)
+    max_accel: float = 3.0  # [m/s^2] actuator limit (PlatoonConfig.max_accel)
+    max_decel: float = 8.0  # [m/s^2] full braking (PlatoonConfig.max_decel)
+    lat_margin: float = 0.3  # [m] bodies closer laterally than half-widths + this overlap
+
+    def __post_init__(self) -> None:
+        check_range("horizon", self.horizon, 0.5, 10.0)
+        check_range("dt", self.dt, 0.05, self.horizon)
+        check_range("lane_change_time", self.lane_change_time, 0.5, 15.0)
+        check_range("min_change_time", self.min_change_time, 0.1, self.lane_change_time)
+        check_range("d_target", self.d_target, 0.0, 100.0, low_open=True)
+        for name in ("k_gap", "k_rel", "cruise_speed", "idm_accel", "idm_decel", "idm_delta",
+                     "max_accel", "max_decel", "follow_range"):  # fmt: skip
+            check_range(name, getattr(self, name), 0.0, 1000.0, low_open=True)
+        check_range("idm_jam", self.idm_jam, 0.0, 50.0)
+        check_range("idm_time_gap", self.idm_time_gap, 0.0, 10.0)
+        check_range("lat_margin", self.lat_margin, 0.0, 2.0)
+
+    @property
+    def steps(self) -> int:
+        """Number of prediction steps K."""
+        return int(round(self.horizon / self.dt))
+
+    @property
+    def times(self) -> FloatArray:
+        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K."""
+        return np.arange(self.steps + 1, dtype=np.float64) * float(self.dt)
+
+
+def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
+             t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
+    h = d1 - d0 - v0 * T - 0.5 * a0 * T**2
+    dv = -v0 - a0 * T
+    da = -a0
+    c3 = 10.0 * h / T**3 - 4.0 * dv / T**2 + 0.5 * da / T
+    c4 = -15.0 * h / T**4 + 7.0 * dv / T**3 - da / T**2
+    c5 = 6.0 * h / T**5 - 3.0 * dv / T**4 + 0.5 * da / T**3
+    tau = np.minimum(t, T)
+    pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
+    vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
+    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, 0.0), dtype=np.float64)
+
+
+def lateral_paths(view: GameView, target: NDArray[np.int64],
+                  params: PredictionParams) -> tuple[FloatArray, FloatArray]:
+    """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
+    s = view.states
+    d0, v0, a0 = (s[:, f][:, None, None] for f in (F_Y, F_VY, F_AY))
+    d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
+    frac = np.abs(d1 - d0) / view.lane_width
+    T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
+                   params.lane_change_time)
+    t = params.times[None, None, :]
+    return _quintic(d0, v0, a0, d1, T, t)
+
+
+class OthersPrediction(NamedTuple):
+    """(K+1, M) predicted x, y, vx, vy of the sensed vehicles."""
+
+    x: FloatArray
+    y: FloatArray
+    vx: FloatArray
+    vy: FloatArray
+
+
+def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
+    """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
+    indicated lane's centre (module docstring)."""
+    t = params.times[:, None]
+    b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
+    v0 = np.maximum(others.vx, 0.0)[None, :]
+    t_stop = np.where(b < 0.0, v0 / np.where(b < 0.0, -b, 1.0), np.inf)
+    tau = np.minimum(t, t_stop)
+    x = others.x[None, :] + v0 * tau + 0.5 * b * tau**2
+    vx = v0 + b * tau
+    centre = (others.target_lane * lane_width)[None, :]
+    y0 = others.y[None, :]
+    y = np.minimum(np.maximum(y0 + others.vy[None, :] * t, np.minimum(y0, centre)),
+                   np.maximum(y0, centre))
+    moving = (y != y0) & (np.abs(y - centre) > 1e-9)
+    vy = np.where(moving, others.vy[None, :], 0.0)
+    return OthersPrediction(x, y, vx, vy)
+
+
+def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> NDArray[np.int64]:
+    """(A, n) member each CAV follows: nearest member ahead (x) with the same target lane
+    within ``follow_range``, -1 for none.  ``x`` (n,) current positions, ``lanes`` (A, n)."""
+    dx = x[None, :] - x[:, None]  # (n, n): member j ahead of i by dx[i, j]
+    ahead = (dx > 0.0) & (dx <= follow_range)
+    same = lanes[:, :, None] == lanes[:, None, :]  # (A, n, n)
+    d = np.where(same & ahead[None], dx[None], np.inf)
+    j = np.argmin(d, axis=2)
+    found = d[np.arange(d.shape[0])[:, None], np.arange(d.shape[1])[None, :], j] < np.inf
+    return np.where(found, j, -1)
+
+
+class JointPrediction(NamedTuple):
+    """Paths of every joint action (K+1, A, n) and what each CAV had ahead at each step."""
+
+    x: FloatArray  # [m]
+    y: FloatArray  # [m]
+    vx: FloatArray  # [m/s]
+    vy: FloatArray  # [m/s]
+    gap: FloatArray  # [m] bumper gap to the nearest overlapping vehicle ahead (inf: none)
+    closing: FloatArray  # [m/s] own speed minus that vehicle's
+    front_member: NDArray[np.bool_]  # that vehicle is a platoon member
+    reference: NDArray[np.int64]  # (A, n) reference member (-1 none)
+
+
+def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
+                    widths: FloatArray, p: PredictionParams
+                    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Lateral body overlaps per CAV and action: with every other vehicle (K+1, n, 3, M) and
+    with every other member and its action (K+1, n, 3, n, 3)."""
+    yc = lat_y.transpose(2, 0, 1)  # (K+1, n, 3)
+    half = 0.5 * view.width
+    over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
+    over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
+    over_m &= ~np.eye(view.x.size, dtype=bool)[None, :, None, :, None]
+    return over_o, over_m
+
+
+def cacc_accel(dx: FloatLike, dv: FloatLike, p: PredictionParams) -> FloatArray:
+    """The LQR's CACC law: k_gap (rear-axle distance - d_target) + k_rel (v_front - v)."""
+    return np.asarray(p.k_gap * (np.asarray(dx) - p.d_target) + p.k_rel * np.asarray(dv))
+
+
+def free_accel(v: FloatLike, p: PredictionParams) -> FloatArray:
+    """IDM's free-road term a (1 - (v / v_cruise)^delta)."""
+    return np.asarray(p.idm_accel * (1.0 - (np.maximum(v, 0.0) / p.cruise_speed) ** p.idm_delta))
+
+
+def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,
+                      p: PredictionParams) -> FloatArray:
+    """IDM's interaction term a (1 - (s*/s)^2) behind a car at bumper ``gap`` (inf: none, a)."""
+    s_star = p.idm_jam + np.maximum(
+        v * p.idm_time_gap + v * (v - v_front) / (2.0 * np.sqrt(p.idm_accel * p.idm_decel)), 0.0)
+    ratio = s_star / np.maximum(gap, 0.1)
+    return np.asarray(p.idm_accel * (1.0 - ratio * ratio))
+
+
+class _JointSetup(NamedTuple):
+    """What the joint integration of :func:`predict_joint` looks up at every step."""
+
+    others: OthersPrediction  # (K+1, M), a far stand-in when there is none
+    over_o: NDArray[np.bool_]  # (K+1, A, n, M) lateral overlap with every other vehicle
+    over_m: NDArray[np.bool_]  # (K+1, A, n, n) ... with every other member
+    ref: NDArray[np.int64]  # (A, n) reference member, -1 none
+    ref_col: NDArray[np.int64]  # (A, n) reference column (0 when none)
+    has_ref: FloatArray  # (A, n) 1.0 with a reference
+    not_ref: NDArray[np.bool_]  # (A, n, n) False at each CAV's reference
+
+
+def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
+                 lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
+    """Overlaps and references of every row (per-action tables gathered per joint action)."""
+    n = codes.shape[1]
+    members = np.arange(n)[None, :]
+    widths = np.asarray(view.others.width, dtype=np.float64)
+    if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
+        far = np.full((p.steps + 1, 1), 1e9)
+        others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
+    over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
+    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
+                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
+    ref = references(view.x, lanes, p.follow_range)
+    has_ref = ref >= 0
+    ref_col = np.where(has_ref, ref, 0)
+    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
+    return _JointSetup(others, over_o, over_m, ref, ref_col, has_ref.astype(np.float64), not_ref)
+
+
+def _following(v: FloatArray, dx_m: FloatArray, way_m: NDArray[np.bool_], d_o: FloatArray,
+               v_o: FloatArray, js: _JointSetup, length: float, p: PredictionParams
+               ) -> FloatArray:
+    """(A, n) acceleration of the following law (module docstring) at one step."""
+    rows, cols = np.arange(v.shape[0])[:, None], np.arange(v.shape[1])[None, :]
+    # CACC (the LQR's law) to every member: its value at the reference is the goal, its
+    # smallest over the other members in the way caps it
+    cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
+    capped = np.where(way_m & js.not_ref, cacc, np.inf)
+    member = capped[rows, cols, capped.argmin(axis=2)]
+    if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
+        r = v * (1.0 / p.cruise_speed)
+        r *= r
+        free = p.idm_accel * (1.0 - r * r)
+    else:
+        free = free_accel(v, p)
+    goal = free + js.has_ref * (cacc[rows, cols, js.ref_col] - free)  # CACC with a reference
+    # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
+    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
+    s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
+    q = s_star / np.maximum(d_o - length, 0.1)
+    q *= q
+    a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
+    np.maximum(a, -p.max_decel, out=a)
+    return np.minimum(a, p.max_accel, out=a)
+
+
+def predict_joint(
+    view: GameView,
+    codes: NDArray[np.integer],
+    lanes: NDArray[np.int64],
+    lat: tuple[FloatArray, FloatArray],
+    others: OthersPrediction,
+    params: PredictionParams,
+) -> JointPrediction:
+    """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
+    p = params
+    rows_codes: NDArray[np.int64] = np.asarray(codes, dtype=np.int64)
+    a_rows, n = rows_codes.shape
+    members = np.arange(n)[None, :]
+    js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
+    xs = np.empty((p.steps + 1, a_rows, n))
+    vs, d_o_all, d_m_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
+    v_o_all, v_m_all = np.empty_like(xs), np.empty_like(xs)
+    x = view.x[None, :].repeat(a_rows, axis=0)
+    v = np.maximum(view.vx, 0.0)[None, :].repeat(a_rows, axis=0)
+    rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
+    for k, (xo_k, vo_k) in enumerate(zip(js.others.x, js.others.vx, strict=True)):
+        xs[k], vs[k] = x, v
+        x3 = x[:, :, None]
+        dx_o = xo_k - x3  # (A, n, M) rear axles ahead
+        dx_m = x[:, None, :] - x3  # (A, n, n)
+        g_o = np.where(js.over_o[k] & (dx_o > 0.0), dx_o, np.inf)
+        way_m = js.over_m[k] & (dx_m > 0.0)
+        g_m = np.where(way_m, dx_m, np.inf)
+        j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
+        d_o = d_o_all[k] = g_o[rows, cols, j_o]
+        d_m_all[k], v_m_all[k] = g_m[rows, cols, j_m], v[rows, j_m]
+        v_o = v_o_all[k] = vo_k[j_o]
+        if k == p.steps:
+            break
+        a = _following(v, dx_m, way_m, d_o, v_o, js, view.length, p)
+        v_new = np.maximum(v + a * p.dt, 0.0)
+        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
+        v = v_new
+    member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
+    close = vs - np.where(member_first, v_m_all, v_o_all)
+    return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
+                           lat[1][members, rows_codes].transpose(2, 0, 1),
+                           np.minimum(d_m_all, d_o_all) - view.length, close,
+                           member_first & (d_m_all < np.inf), js.ref)  # fmt: skip
