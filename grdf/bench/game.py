@@ -19,7 +19,7 @@ and of RRL's rules at n = 3.  Targets (issue 10): decide <= 1 ms median at n = 3
 milp/enum >= 20 at n = 3.  The two solvers' totals are compared on every table
 (``mismatch``: tables where they differ).
 
-Usage: grdf bench game [--sizes 2 3 4 5 6] [--scenes 40] [--reps 5] [--others 16]
+Usage: grdf bench game [--sizes 2 3 4 5 6 8] [--scenes 40] [--reps 5] [--others 16]
 (or python -m grdf.bench.game with the same options)
 """
 
@@ -134,7 +134,7 @@ DESCRIPTION = __doc__
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The benchmark's options (checked again in :func:`run`)."""
-    ap.add_argument("--sizes", type=int, nargs="+", default=[2, 3, 4, 5, 6],
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2, 3, 4, 5, 6, 8],
                     help="[-] platoon sizes, each in 1..8")
     ap.add_argument("--scenes", type=int, default=40,
                     help="[-] random scenes per size and regime, 1..100000")
@@ -143,7 +143,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--others", type=int, default=16, help="[-] HDVs in the traffic regime, 0..200")
     ap.add_argument("--free-others", type=int, default=0,
                     help="[-] HDVs in the free regime, 0..200")
-    ap.add_argument("--milp-max", type=int, default=6, help="[-] largest n timed with the MILP")
+    ap.add_argument("--milp-max", type=int, default=8, help="[-] largest n timed with the MILP")
     ap.add_argument("--seed", type=int, default=0, help="[-] scene generator seed")
 
 
