@@ -20,12 +20,11 @@ Usage: python benchmarks/pdi.py [--sizes 3 5 8] [--layouts 200] [--reps 5] [--li
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 
 from grdf.bench import standalone
+from grdf.bench.timing import time_us
 from grdf.cliargs import Distinct, integer, seed
 from grdf.pdi import PDIGraph, PDIParams, build_pdi_graph, compute_pdi, pdi_dijkstra, pdi_milp
 
@@ -45,16 +44,6 @@ def random_layout(
     return px, py, ox, oy
 
 
-def _time_us(fn: Callable[[], object], reps: int) -> list[float]:
-    """Wall times in microseconds of ``reps`` calls of ``fn``."""
-    out = []
-    for _ in range(reps):
-        t0 = time.perf_counter_ns()
-        fn()
-        out.append((time.perf_counter_ns() - t0) / 1e3)
-    return out
-
-
 def time_layout(
     px: np.ndarray, py: np.ndarray, ox: np.ndarray, oy: np.ndarray, reps: int, params: PDIParams
 ) -> tuple[dict[str, list[float]], PDIGraph]:
@@ -65,15 +54,15 @@ def time_layout(
 
     g = build()
     t = {
-        "build": _time_us(build, reps),
-        "heap": _time_us(lambda: pdi_dijkstra(g), reps),
-        "csr": _time_us(lambda: build().csr, reps),
+        "build": time_us(build, reps),
+        "heap": time_us(lambda: pdi_dijkstra(g), reps),
+        "csr": time_us(lambda: build().csr, reps),
     }
     t["csr"] = [c - b for c, b in zip(t["csr"], t["build"], strict=True)]
     _ = g.csr  # built once; the scipy timing below is the solve alone
-    t["scipy"] = _time_us(lambda: pdi_dijkstra(g, "scipy"), reps)
-    t["milp"] = _time_us(lambda: pdi_milp(g), max(1, reps // 2))
-    t["total"] = _time_us(
+    t["scipy"] = time_us(lambda: pdi_dijkstra(g, "scipy"), reps)
+    t["milp"] = time_us(lambda: pdi_milp(g), max(1, reps // 2))
+    t["total"] = time_us(
         lambda: compute_pdi(px, py, ox, oy, LANES, LANE_WIDTH, params, "dijkstra"), reps
     )
     return t, g
