@@ -47,6 +47,12 @@ class Road:
             return np.minimum(np.maximum(lane, 0), top_arr)
         return np.minimum(np.maximum(lane, 0), top)
 
+    def on_ramp(self, x: np.ndarray) -> np.ndarray:
+        """Whether the ramp lane exists at x (always False without a ramp)."""
+        if not self.config.ramp:
+            return np.zeros(np.shape(x), dtype=bool)
+        return (x >= self.config.ramp_start) & (x <= self.config.merge_end)
+
     def in_merge_zone(self, x: np.ndarray) -> np.ndarray:
         """Whether x lies inside the merge zone (always False without a ramp)."""
         if not self.config.ramp:

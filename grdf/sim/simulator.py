@@ -23,13 +23,14 @@ from grdf.sim.road import Road
 from grdf.sim.state import CAV, HDV, VehicleArrays
 from grdf.sim.traffic import (
     draw_lane_speeds,
-    free_at,
     initial_positions,
+    insertion_speed,
+    lane_members,
     place_hdvs,
-    safe_speed,
 )
 
 MAX_SPEED = 40.0  # [m/s] highway-env Vehicle.MAX_SPEED
+RAMP_SPAWN_GAP = 10.0  # [m] bumper gaps a ramp arrival needs (the ramp queue is slow)
 
 
 class Event(NamedTuple):
@@ -269,6 +270,7 @@ class Simulator:
         cfg, v, rng, road = self.config, self.v, self.rng, self.road
         tr = cfg.traffic
         x_ref = float(v.x[self.platoon[0]])
+        v_ref = float(v.speed[self.platoon[0]])
         lo, hi = x_ref - tr.window_behind, x_ref + tr.window_ahead
         span_km = (tr.window_behind + tr.window_ahead) / 1000.0
         u = rng.random(road.lanes_count)
@@ -278,11 +280,13 @@ class Simulator:
             if deficit <= 0 or u[k] > min(1.0, deficit) * 0.5:
                 continue
             desired = float(draw_lane_speeds(rng, lt, 1)[0])
-            ahead = desired < cfg.platoon.speed
+            # Slower drivers enter ahead (the window will catch them up), faster ones
+            # behind, judged against the window's own speed (its leader's).
+            ahead = desired < v_ref
             xs = hi - 1.0 if ahead else lo + 1.0
-            if not free_at(v, v.lane, k, xs, tr.spawn_gap):
+            sp = insertion_speed(v, lane_members(v, road, k), xs, desired, tr.spawn_gap)
+            if sp is None:
                 continue
-            sp = safe_speed(v, v.lane, k, xs, desired)
             self._next_vid = place_hdvs(v, rng, cfg, road, np.array([xs]), np.array([k]),
                                         np.array([desired]), np.array([sp]),
                                         np.zeros(1, dtype=bool), self._next_vid)
@@ -292,8 +296,9 @@ class Simulator:
             xs = max(rc.ramp_start, lo + 1.0)
             if self._ramp_pending > 0 and xs < rc.merge_end - 30.0:
                 lane_r = road.lanes_count
-                if free_at(v, v.lane, lane_r, xs, 15.0):
-                    sp = safe_speed(v, v.lane, lane_r, xs, tr.ramp_speed)
+                sp = insertion_speed(v, lane_members(v, road, lane_r) & road.on_ramp(v.x),
+                                     xs, tr.ramp_speed, RAMP_SPAWN_GAP)
+                if sp is not None:
                     self._next_vid = place_hdvs(
                         v, rng, cfg, road, np.array([xs]), np.array([lane_r]),
                         np.array([cfg.platoon.speed]), np.array([sp]), np.ones(1, dtype=bool),

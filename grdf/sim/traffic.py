@@ -115,27 +115,63 @@ def initial_positions(
     """Positions of a Poisson-like stream of the given density [veh/km] on [x_lo, x_hi].
 
     Gaps are ``min_gap + Exp(mean = 1000/density - min_gap)``, started at a random phase.
+    An empty interval (``x_hi <= x_lo``, e.g. a merge zone behind the traffic window)
+    holds no vehicle.
     """
-    if density <= 0:
+    if density <= 0 or x_hi <= x_lo:
         return np.zeros(0)
-    mean = max(1000.0 / density - min_gap, 0.5)
+    # (the mean gap is capped at 1000 km, so that vanishing densities stay finite)
+    mean = min(max(1000.0 / density - min_gap, 0.5), 1.0e6)
     n_max = int((x_hi - x_lo) / min_gap) + 2
     gaps = min_gap + rng.exponential(mean, size=n_max)
     xs = x_lo + rng.random() * gaps[0] + np.cumsum(gaps) - gaps[0]
     return xs[xs <= x_hi]
 
 
-def free_at(v: VehicleArrays, lane_of: np.ndarray, lane: int, x: float, gap: float) -> bool:
-    """No active vehicle on ``lane`` within ``gap`` of x."""
-    m = v.active & (lane_of == lane)
-    return not np.any(np.abs(v.x[m] - x) < gap)
+# Safe insertion (SUMO inserts a vehicle only where it is safe for it and its follower):
+# each of the two must be able to shed its closing speed on the other by braking no
+# harder than INSERT_DECEL within the bumper gap beyond INSERT_JAM.
+INSERT_DECEL = 2.0  # [m/s^2] a comfortable braking, well below every style's b
+INSERT_JAM = 5.0  # [m] highway-env's jam distance s0
 
 
-def safe_speed(v: VehicleArrays, lane_of: np.ndarray, lane: int, x: float, speed: float) -> float:
-    """Cap a spawn speed so the new vehicle is not already too close to the one ahead."""
-    m = v.active & (lane_of == lane) & (v.x > x)
-    if not m.any():
-        return speed
-    j = np.flatnonzero(m)[np.argmin(v.x[m])]
-    gap = v.x[j] - x - HDV_LENGTH
-    return float(min(speed, max(v.speed[j] + 0.3 * max(gap - 10.0, 0.0), 0.0)))
+def lane_members(v: VehicleArrays, road: Road, lane: int) -> np.ndarray:
+    """Active vehicles that occupy ``lane``: their body centre is on it (within half a
+    lane width + 1 m of its centre line) or they are changing into it."""
+    off = 0.5 * v.length - v.rear_overhang
+    yc = v.y + off * np.sin(v.heading)
+    near = np.abs(yc - road.lane_width * lane) <= 0.5 * road.lane_width + 1.0
+    return v.active & (near | (v.target_lane == lane))
+
+
+def insertion_speed(v: VehicleArrays, members: np.ndarray, x: float, desired: float,
+                    min_gap: float) -> float | None:
+    """Speed at which an HDV of the default size can enter at rear axle ``x`` among
+    ``members`` of one lane, or None where it cannot.
+
+    Both bumper gaps, to the leader and to the follower, must be at least ``min_gap``.
+    The speed is ``desired``, lowered so that the newcomer can shed its closing speed on
+    the leader (dv^2 / (2 INSERT_DECEL) <= gap - INSERT_JAM); None when the follower
+    could not shed its own closing speed on the newcomer at that speed in the same way
+    (a newcomer is never put in faster than it wants to go: IDM would brake it hard).
+    """
+    m = np.flatnonzero(members)
+    xm = v.x[m]
+    front_rear = x - HDV_REAR_OVERHANG
+    ahead, behind = m[xm > x], m[xm <= x]
+    v_hi, v_lo = desired, 0.0
+    if ahead.size:
+        j = ahead[np.argmin(v.x[ahead])]
+        gap = v.x[j] - v.rear_overhang[j] - (front_rear + HDV_LENGTH)
+        if gap < min_gap:
+            return None
+        v_hi = min(v_hi, float(v.speed[j]) + np.sqrt(2.0 * INSERT_DECEL * max(gap - INSERT_JAM, 0.0)))
+    if behind.size:
+        j = behind[np.argmax(v.x[behind])]
+        gap = front_rear - (v.x[j] - v.rear_overhang[j] + v.length[j])
+        if gap < min_gap:
+            return None
+        v_lo = float(v.speed[j]) - np.sqrt(2.0 * INSERT_DECEL * max(gap - INSERT_JAM, 0.0))
+    if v_lo > v_hi:
+        return None
+    return float(max(v_hi, 0.0))
