@@ -26,6 +26,7 @@ import numpy as np
 from grdf.game.coalitions import detect_subplatoons
 from grdf.risk.ttc import ttc_to_front
 from grdf.sim.episode import EpisodeLog
+from grdf.sim.road import lane_index
 
 TTC_CAP = 20.0  # [s] min TTC is reported as at most this
 SUCCESS_WINDOW = 15.0  # [s] a split must be restored within this to count as success
@@ -52,7 +53,7 @@ def min_ttc_series(
     Arrays are (T, N) over vehicle slots.  "In its lane": reference point within
     lane_width/2 + 1 m of the member's lane centre line (the simulator's neighbour rule).
     """
-    lane_c = np.round(y[:, platoon] / lane_width) * lane_width  # (T, n)
+    lane_c = lane_index(y[:, platoon], lane_width) * lane_width  # (T, n)
     ttc = ttc_to_front(x, y, speed, active, platoon, lane_c, lane_width, length)
     return np.minimum(ttc.min(axis=1), cap)
 

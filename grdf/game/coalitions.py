@@ -9,8 +9,8 @@ same physical sub-platoon iff
   between them", Section V).  "Other" means background vehicles/obstacles and also any platoon
   member other than i and i+1 (e.g. a member that overtook), since it physically splits the pair.
 
-Lanes: if lane arrays are not given they are derived from y as ``floor(y / lane_width + 0.5)``
-(nearest lane centre, ties rounded up - no banker's rounding).  Positions are reference points
+Lanes: if lane arrays are not given they are derived from y by ``grdf.sim.road.lane_index``
+(nearest lane centre; exactly on a lane line, the lower index).  Positions are reference points
 (rear axles).  The result is a contiguous partition in the format of
 :mod:`grdf.game.configurations`, directly comparable with the upper layer's action.
 """
@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import ConfigError, check_range
 from grdf.game.configurations import MAX_PLATOON_SIZE, Partition
+from grdf.sim.road import lane_index
 
 __all__ = ["X_LIM", "Y_LIM", "detect_subplatoons", "lane_of", "same_subplatoon_links"]
 
@@ -30,9 +31,9 @@ Y_LIM = 1.5  # [m] Eq. 20 lateral limit between consecutive members
 
 
 def lane_of(y: ArrayLike, lane_width: float = 4.0) -> NDArray[np.int64]:
-    """Lane index of lateral positions: nearest lane centre k * lane_width (ties round up)."""
+    """Lane index of lateral positions: nearest lane centre (grdf.sim.road.lane_index)."""
     check_range("lane_width", lane_width, 0.0, None, low_open=True)
-    return np.floor(np.asarray(y, dtype=np.float64) / lane_width + 0.5).astype(np.int64)
+    return lane_index(y, lane_width)
 
 
 def _vec(name: str, value: ArrayLike | None, n: int | None = None) -> NDArray[np.float64]:

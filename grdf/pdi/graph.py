@@ -43,6 +43,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import ConfigError, check_range
+from grdf.sim.road import lane_index
 
 __all__ = ["NODE_FREE", "NODE_OTHER", "NODE_PLATOON", "PDIGraph", "PDIParams", "build_pdi_graph"]
 
@@ -197,8 +198,8 @@ def build_pdi_graph(
     # than span + 10 d_n_max, same-lane keys by at most span
     big = 2.0 * span + 10.0 * prm.d_n_max + 1.0
     top = lanes_count - 1
-    p_lane = np.minimum(np.maximum(np.floor(py / lane_width + 0.5), 0), top)
-    o_lane_f = np.floor(oy / lane_width + 0.5)
+    p_lane = np.minimum(np.maximum(lane_index(py, lane_width), 0), top)
+    o_lane_f = lane_index(oy, lane_width)
     o_idx = ((ox >= lo) & (ox <= hi) & (o_lane_f >= 0) & (o_lane_f <= top)).nonzero()[0]
     n_o = o_idx.size
     n_occ = n_p + n_o

@@ -8,6 +8,7 @@ import numpy as np
 
 from grdf.planning.prediction import Boxes, half_extents
 from grdf.planning.types import FrenetState, LatticeParams, Surroundings
+from grdf.sim.road import lane_index
 
 
 def dynamics_ok(
@@ -115,7 +116,7 @@ def make_pairs(
 
 def ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
     """(C, K) bool: the ego's body is inside its current lane (that of d[:, 0])."""
-    centre = round(float(d[0, 0]) / p.lane_width) * p.lane_width
+    centre = float(lane_index(d[0, 0], p.lane_width)) * p.lane_width
     return np.asarray(np.abs(d - centre) <= 0.5 * (p.lane_width - p.ego_width) + p.tolerance)
 
 

@@ -103,6 +103,7 @@ from grdf.planning.types import (
     PlanResult,
     Surroundings,
 )
+from grdf.sim.road import lane_index
 
 
 def time_grid(params: LatticeParams) -> np.ndarray:
@@ -383,7 +384,7 @@ def emergency_trajectory(
     vel = np.maximum(vel, 0.0)
     acc = np.where(stopped, 0.0, acc)
     pos = state.s + np.cumsum(0.5 * (vel + np.roll(vel, 1)) * dt)
-    centre = np.round(state.d / p.lane_width) * p.lane_width
+    centre = float(lane_index(state.d, p.lane_width)) * p.lane_width
     c = quintic_coeffs(state.d, state.d_d, state.d_dd, centre, 0.0, 0.0, p.t_max)
     lat = evaluate(c, t, p.t_max)
     return pos, vel, acc, lat.p[0], lat.v[0], lat.a[0]
@@ -539,7 +540,7 @@ def plan(
         state = state._replace(s_dd=min(max(state.s_dd, -p.max_decel), p.max_accel))
     grid = _grid(tuple(p.horizons), float(p.dt))
     t, T, h_grid = grid.t, grid.T, grid.h_idx  # h_grid: grid index of each horizon
-    centre = round(state.d / p.lane_width) * p.lane_width
+    centre = float(lane_index(state.d, p.lane_width)) * p.lane_width
     centres = np.array(sorted({float(decision.target_d), centre}))
     lat_d = np.array(sorted({c + o for c in centres.tolist() for o in p.lateral_offsets}))
     others = drop_followers(state, others, p)

@@ -3,8 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from grdf.sim.config import RoadConfig
+
+
+def lane_index(y: npt.ArrayLike, lane_width: float) -> np.ndarray:
+    """Index of the lane whose centre line (k * lane_width) is nearest to each y.
+
+    The one lane-of-y rule of grdf: exactly on a lane line, y = (k + 1/2) lane_width, the
+    lower index k wins (lane 0 is the leftmost, so the tie goes left).  No clipping to
+    the road: a y beyond the edges gives an index outside it.
+    """
+    return np.ceil(np.asarray(y, dtype=float) / lane_width - 0.5).astype(np.int64)
 
 
 class Road:
@@ -33,13 +44,14 @@ class Road:
         return np.asarray(lane, dtype=float) * self.lane_width
 
     def closest_lane(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Index of the lane whose centre is nearest, among lanes that exist at x.
+        """Index of the lane whose centre is nearest (:func:`lane_index`), among lanes
+        that exist at x.
 
-        Ties (exactly on a lane line) go to the lower index.  The ramp lane exists only
-        on [ramp_start, merge_end]; elsewhere its side of the road belongs to the
-        rightmost main lane.
+        The simulator passes body centres (highway-env judges lanes there).  The ramp
+        lane exists only on [ramp_start, merge_end]; elsewhere its side of the road
+        belongs to the rightmost main lane.
         """
-        lane = np.ceil(y / self.lane_width - 0.5).astype(np.int64)
+        lane = lane_index(y, self.lane_width)
         top = self.lanes_count - 1
         if self.has_ramp:
             on_ramp_x = (x >= self.config.ramp_start) & (x <= self.config.merge_end)
