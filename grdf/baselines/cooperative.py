@@ -26,7 +26,7 @@ import numpy as np
 
 from grdf.baselines.trigger import GapParams, TriggerParams, evaluate_trigger, gap_is_safe
 from grdf.control.platoon import ExecutionController, ExecutionParams
-from grdf.errors import check_range
+from grdf.errors import ConfigError, check_range
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
 
@@ -42,7 +42,7 @@ class CooperativeParams:
 
     def __post_init__(self) -> None:
         if not isinstance(self.decide_every, int) or not 1 <= self.decide_every <= 100:
-            raise ValueError(f"decide_every={self.decide_every!r} must be an integer in [1, 100]")
+            raise ConfigError("decide_every", self.decide_every, "an integer in [1, 100]")
         check_range("arrived_tolerance", self.arrived_tolerance, 0.05, 2.0)
 
 
@@ -168,11 +168,18 @@ class SuPLC(CooperativeLaneChange):
             self.last_change_end = float(inp.time)
 
 
+def _params(cfg: SimConfig) -> tuple[CooperativeParams, ExecutionParams]:
+    """The baselines' parameters for a scenario: its platoon's speed and spacing."""
+    p = cfg.platoon
+    return (CooperativeParams(trigger=TriggerParams(reference_speed=p.speed)),
+            ExecutionParams(d_target=p.spacing, default_speed=p.speed))
+
+
 def make_siplc(cfg: SimConfig) -> SiPLC:
-    """SiPLC configured for a scenario."""
-    return SiPLC(CooperativeParams(trigger=TriggerParams(reference_speed=cfg.platoon.speed)))
+    """SiPLC configured for a scenario (its platoon's reference speed and spacing)."""
+    return SiPLC(*_params(cfg))
 
 
 def make_suplc(cfg: SimConfig) -> SuPLC:
-    """SuPLC configured for a scenario."""
-    return SuPLC(CooperativeParams(trigger=TriggerParams(reference_speed=cfg.platoon.speed)))
+    """SuPLC configured for a scenario (its platoon's reference speed and spacing)."""
+    return SuPLC(*_params(cfg))

@@ -5,9 +5,10 @@ when, and only when, no platoon lane change is under way, ``cooldown`` seconds h
 since the last one, and either
 
 - **risk ahead**: some member's time-to-collision to the vehicle ahead of it in its lane
-  is below ``ttc_trigger``, or an HDV whose target lane (its indicator) is the platoon's
-  lane is beside the platoon, from ``behind`` m behind the last member to ``ahead`` m
-  ahead of the leader (a cut-in is announced); or
+  is below ``ttc_trigger``; or, only with ``react_to_cut_ins`` (off by default), an HDV
+  whose target lane (its indicator) is the platoon's lane is beside the platoon, from
+  ``behind`` m behind the last member to ``ahead`` m ahead of the leader (a cut-in is
+  announced); or
 - **speed advantage**: the leader is slower than its reference speed by ``dv_min`` and
   the adjacent lane's first vehicle ahead (within ``look_ahead``) is faster by ``dv_min``
   than the current lane's, or that lane is free within ``look_ahead``.
@@ -15,6 +16,11 @@ since the last one, and either
 The target is the adjacent main lane with the most free road ahead of the leader (ties go
 left); the ramp is never a target.  Whether the platoon then actually moves, and how, is
 the method's business (SiPLC: all at once if the whole platoon fits; SuPLC: one by one).
+
+SPEC ("Methods to compare"): SiPLC and SuPLC have no special response to a cut-in beyond
+car following and braking, so the default trigger ignores signalled cut-ins; the cut-in
+trigger is kept as an option (``TriggerParams(react_to_cut_ins=True)``) for studies of
+a more alert baseline.
 """
 
 from __future__ import annotations
@@ -41,6 +47,8 @@ class TriggerParams:
     behind: float = 10.0  # [m] ... and this far behind the last member
     cooldown: float = 5.0  # [s] after a platoon lane change before the next trigger
     reference_speed: float = 25.0  # [m/s]
+    # SPEC: the baselines do not respond to a cut-in beyond car following and braking.
+    react_to_cut_ins: bool = False
 
     def __post_init__(self) -> None:
         check_range("ttc_trigger", self.ttc_trigger, 0.0, 30.0)
@@ -154,7 +162,7 @@ def evaluate_trigger(inp: ControlInput, current_lane: int, params: TriggerParams
     lanes = np.full(pl.size, current_lane)
     if np.min(member_ttc(inp, lanes)) < params.ttc_trigger:
         reason = "risk"
-    else:
+    elif params.react_to_cut_ins:
         others = inp.active.copy()
         others[pl] = False
         announced = (others & (inp.target_lane == current_lane) & (inp.lane != current_lane)

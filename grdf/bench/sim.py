@@ -46,8 +46,8 @@ import numpy as np
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.config import LaneTraffic, PlatoonConfig, SimConfig, TrafficConfig
 from grdf.sim.reference import ReferenceController
+from grdf.sim.scene import Scene, SceneVehicle
 from grdf.sim.simulator import Simulator
-from grdf.sim.state import HDV
 
 FREQ = 15.0  # [Hz] highway-env's default simulation frequency
 LANES = 3
@@ -148,31 +148,17 @@ def same_hdv_config(pl: Placement, steps: int) -> SimConfig:
 
 
 def place_same_hdvs(sim: Simulator, pl: Placement) -> np.ndarray:
-    """Reset ``sim`` and fill it with exactly the placed HDVs (the platoon slot parked
-    and deactivated); returns their slots."""
-    sim.reset(0)
-    v = sim.v
-    v.active[sim.platoon] = False  # parked at x = 0, it only anchors the traffic window
-    s = np.arange(1, 1 + pl.n)
-    v.active[s] = True
-    v.kind[s] = HDV
-    v.vid[s] = 1 + np.arange(pl.n)
-    v.x[s] = pl.x - CENTRE_TO_REAR_AXLE
-    v.y[s] = LANE_WIDTH * pl.lane
-    v.heading[s] = 0.0
-    v.speed[s] = pl.speed
-    v.target_speed[s] = pl.target_speed
-    v.length[s], v.width[s], v.wheelbase[s], v.rear_overhang[s] = 5.0, 2.0, 3.0, 1.0
-    v.style[s] = 1
-    v.comfort_acc_max[s], v.comfort_acc_min[s] = 3.0, -5.0
-    v.jam_distance[s], v.time_headway[s], v.delta[s] = 5.0, 1.5, pl.delta
-    v.politeness[s], v.min_acc_gain[s], v.max_braking_imposed[s] = 0.0, 0.2, 2.0
-    v.lane_change_delay[s] = 1.0
-    v.timer[s] = ((pl.x + LANE_WIDTH * pl.lane) * np.pi) % 1.0  # highway-env's start phase
-    v.lane[s] = pl.lane
-    v.target_lane[s] = pl.lane
-    sim._prev_lane[:] = v.lane
-    return s
+    """Reset ``sim`` with exactly the placed HDVs as its scene (highway-env's "normal"
+    drivers, no platoon on the road); returns their slots."""
+    scene = Scene(tuple(
+        SceneVehicle(x=float(pl.x[i] - CENTRE_TO_REAR_AXLE), lane=int(pl.lane[i]),
+                     speed=float(pl.speed[i]), target_speed=float(pl.target_speed[i]),
+                     delta=float(pl.delta[i]),
+                     # highway-env's start phase of the MOBIL timer
+                     timer=float((pl.x[i] + LANE_WIDTH * pl.lane[i]) * np.pi % 1.0))
+        for i in range(pl.n)), platoon=False)
+    sim.reset(0, scene=scene)
+    return np.flatnonzero(sim.v.active)
 
 
 def grdf_sim_with(pl: Placement, steps: int) -> tuple[Simulator, np.ndarray]:
@@ -267,7 +253,7 @@ def best_of(repeats: int, fn: Callable[[], Any]) -> Any:
 # ----------------------------------------------------------------------- profile
 def profile_grdf(pl: Placement, steps: int) -> None:
     """cProfile listing and a per-phase breakdown of grdf's Simulator.step."""
-    import grdf.sim.simulator as simmod
+    import grdf.sim.step as stepmod
 
     sim, _ = grdf_sim_with(pl, steps)
     zero = np.zeros(1)
@@ -296,12 +282,12 @@ def profile_grdf(pl: Placement, steps: int) -> None:
 
         setattr(owner, name, timed)
 
-    for name in ("lane_occupancy", "abort_conflicting_changes", "driver_table",
+    for name in ("occupancy", "abort_conflicting_changes", "driver_table",
                  "mobil_from_table", "idm_from_table", "steering_cascade", "integrate",
-                 "_collisions"):
-        wrap(simmod, name)
-    for name in ("_trigger_hard_brake", "_cut_in_events", "_top_up_traffic"):
-        wrap(simmod.Simulator, name)
+                 "_collisions", "apply_cav_commands"):
+        wrap(stepmod, name)
+    for name in ("trigger_hard_brake", "cut_in_events", "top_up_traffic"):
+        wrap(Simulator, name)
     try:
         sim, _ = grdf_sim_with(pl, steps)
         t0 = time.perf_counter()

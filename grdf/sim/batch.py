@@ -22,8 +22,9 @@ import numpy as np
 from grdf.errors import ConfigError
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
-from grdf.sim.simulator import Commands, Simulator, StepInfo, step_episodes
+from grdf.sim.simulator import Commands, Simulator, Slots, StepInfo
 from grdf.sim.state import VehicleArrays
+from grdf.sim.step import step_episodes
 
 
 class SimulatorBatch:
@@ -42,8 +43,8 @@ class SimulatorBatch:
         # The road of every slot; one episode needs no grouping.
         self.group = np.repeat(np.arange(self.size), cap) if self.size > 1 else None
         self.episodes = [
-            Simulator(config, _block=(self.v.block(b * cap, (b + 1) * cap),
-                                      self.prev_lane[b * cap:(b + 1) * cap]))
+            Simulator(config, Slots(self.v.block(b * cap, (b + 1) * cap),
+                                    self.prev_lane[b * cap:(b + 1) * cap]))
             for b in range(self.size)
         ]
 

@@ -12,6 +12,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from grdf.errors import ConfigError, check_range
 
 SCENARIOS = ("cut-in", "hard-brake", "free")
@@ -61,6 +63,12 @@ class DriverStyle:
     comfort_acc_max: float = 3.0  # [m/s^2] IDM a (highway-env COMFORT_ACC_MAX)
     comfort_acc_min: float = -5.0  # [m/s^2] IDM -b (highway-env COMFORT_ACC_MIN)
     jam_distance: float = 5.0  # [m] IDM s0, bumper to bumper (highway-env 5 m + length)
+    # highway-env measures IDM gaps centre to centre: s + 5 m against s* + 5 m for its 5 m
+    # cars (grdf.sim.idm).  That keeps the braking bounded as the gap vanishes (at s = 0
+    # only a [1 - ((s0 + 5) / 5)^2]), harmless with its s0 = 5 m but not with a short s0:
+    # such drivers creep into the car ahead in a queue.  0 = Treiber's IDM on the bumper
+    # gap, collision-free in car following.
+    gap_offset: float = 5.0  # [m]
     time_headway: float = 1.5  # [s] IDM T (highway-env TIME_WANTED)
     delta: float = 4.0  # [-] IDM exponent; drawn in delta_range per vehicle
     delta_range: tuple[float, float] = (3.5, 4.5)  # [-] highway-env DELTA_RANGE
@@ -71,18 +79,21 @@ class DriverStyle:
     desired_speed_factor: float = 1.0  # [-] desired speed = factor * lane's mean speed draw
     spread: float = 0.0  # [-] relative std of a, T, s0 between drivers of this style
     # Forced lane change (Hidas 2005): when MOBIL's safety test fails, a driver held below
-    # forced_below x its desired speed still goes if its front is clear by forced_gap and
-    # the new follower can open a forced_gap behind it within forced_time braking no
-    # harder than forced_decel (0 = never forces).
+    # forced_below x its desired speed still goes if both bumper gaps are at least
+    # forced_gap and the new follower, braking from the moment the driver signals, keeps
+    # forced_gap braking no harder than forced_decel (0 = never forces).
     forced_decel: float = 0.0  # [m/s^2]
     forced_below: float = 0.7  # [-] of the desired speed
-    forced_time: float = 1.5  # [s]
     forced_gap: float = 1.0  # [m] bumper gap
+    # ... and only once held there this long (impatience grows with the time spent
+    # waiting: Hidas 2005's forced merging, SUMO's lcImpatience).
+    forced_patience: float = 3.0  # [s]
 
     def __post_init__(self) -> None:
         check_range(f"{self.name}.comfort_acc_max", self.comfort_acc_max, 0.0, 10.0, low_open=True)
         check_range(f"{self.name}.comfort_acc_min", self.comfort_acc_min, -12.0, 0.0, high_open=True)
         check_range(f"{self.name}.jam_distance", self.jam_distance, 0.0, 20.0)
+        check_range(f"{self.name}.gap_offset", self.gap_offset, 0.0, 20.0)
         check_range(f"{self.name}.time_headway", self.time_headway, 0.0, 5.0, low_open=True)
         check_range(f"{self.name}.politeness", self.politeness, 0.0, 1.0)
         check_range(f"{self.name}.max_braking_imposed", self.max_braking_imposed, 0.0, 12.0)
@@ -90,9 +101,9 @@ class DriverStyle:
         check_range(f"{self.name}.desired_speed_factor", self.desired_speed_factor, 0.3, 2.0)
         check_range(f"{self.name}.spread", self.spread, 0.0, 0.5)
         check_range(f"{self.name}.forced_decel", self.forced_decel, 0.0, 12.0)
-        check_range(f"{self.name}.forced_time", self.forced_time, 0.1, 10.0)
         check_range(f"{self.name}.forced_below", self.forced_below, 0.0, 1.0)
         check_range(f"{self.name}.forced_gap", self.forced_gap, 0.0, 20.0)
+        check_range(f"{self.name}.forced_patience", self.forced_patience, 0.0, 60.0)
         lo, hi = self.delta_range
         if not 1.0 <= lo <= hi <= 10.0:
             raise ConfigError(f"{self.name}.delta_range", self.delta_range, "1 <= low <= high <= 10")
@@ -106,14 +117,74 @@ class DriverStyle:
 NORMAL = DriverStyle()
 AGGRESSIVE = DriverStyle(
     name="aggressive", comfort_acc_max=4.0, comfort_acc_min=-6.0, jam_distance=1.5,
-    time_headway=0.6, politeness=0.0, min_acc_gain=0.0, max_braking_imposed=9.0,
-    lane_change_delay=0.5, desired_speed_factor=1.15, spread=0.1, forced_decel=5.0,
+    gap_offset=0.0,
+    time_headway=0.6, politeness=0.0, min_acc_gain=0.0, max_braking_imposed=4.0,
+    lane_change_delay=0.5, desired_speed_factor=1.15, spread=0.1, forced_decel=8.0,
 )
 DEFENSIVE = DriverStyle(
     name="defensive", comfort_acc_max=2.0, comfort_acc_min=-4.0, jam_distance=7.0,
+    gap_offset=0.0,
     time_headway=2.0, politeness=0.5, min_acc_gain=0.5, max_braking_imposed=1.0,
     lane_change_delay=2.0, desired_speed_factor=0.9, spread=0.1,
 )
+
+
+@dataclass(frozen=True)
+class DriverModel:
+    """Where grdf's human drivers go beyond highway-env's ``IDMVehicle`` (see
+    :mod:`grdf.sim.drivers`); :meth:`highway_env` switches every extension off."""
+
+    # Emergency braking on a dry road reaches 8-9 m/s^2 (tyre friction ~0.9 g); IDM's b is
+    # each style's *comfortable* deceleration.  highway-env clips every command at 6.
+    emergency_decel: float = 9.0  # [m/s^2] b_max, limit of every HDV command
+    # ACC model coolness (Kesting et al. 2010 use 0.99); 0 = IDM alone (highway-env).
+    coolness: float = 0.99  # [-]
+    # A car committed to a lane change counts in its target lane at once, so its new
+    # follower yields from that moment (LC2013's informed follower); highway-env's
+    # follower reacts only once the changer is within 1 m of its lane.
+    blinker: bool = True
+    # A car counts on every lane its (rotated) body reaches into; highway-env counts it
+    # where its centre is within 1 m of the lane (the same for an unrotated 2 m wide car,
+    # but a car changing lane slowly at a steep angle still sweeps its old lane with its
+    # tail after its centre has left it).
+    body_lanes: bool = True
+    # Gap acceptance on predicted positions for every lane change: both bumper gaps at
+    # least min_change_gap, and each party able to stop closing in at <= emergency_decel.
+    gap_acceptance: bool = True
+    min_change_gap: float = 1.0  # [m]
+    # A driver considers a new lane change only once settled within settle_offset of its
+    # lane's centre; highway-env's MOBIL runs as soon as the lane line is crossed, so a
+    # car merging from the ramp can sweep on across the next lane in one manoeuvre.
+    settle_offset: float = 0.5  # [m] (inf = anywhere)
+    # Heading reference limit of the lane-change steering.  highway-env allows pi/4, which
+    # its lateral speed command (4 m / 0.6 s) reaches below about 9 m/s: a slow car then
+    # turns across at 45 degrees and sweeps its tail into the follower in its old lane.
+    # 0.25 rad is above what the command asks at highway speeds (0.27 rad at 25 m/s only
+    # in the first instant) and gives a 2-3 s lane change in slow traffic.
+    max_heading: float = 0.25  # [rad]
+    # Crashed HDVs are taken off the road after this time (SUMO removes or teleports
+    # collided vehicles); the collision stays in the event log.  inf = never.
+    wreck_clear_time: float = 5.0  # [s]
+    # A crashed car skids to a stop at emergency_decel (wheels locked); highway-env stops
+    # it with a = -v, 25 m/s^2 at 25 m/s, faster than any follower can brake.
+    wreck_skid: bool = True
+
+    def __post_init__(self) -> None:
+        check_range("drivers.emergency_decel", self.emergency_decel, 1.0, 12.0)
+        check_range("drivers.coolness", self.coolness, 0.0, 1.0)
+        check_range("drivers.min_change_gap", self.min_change_gap, 0.0, 20.0)
+        check_range("drivers.settle_offset", self.settle_offset, 0.0, None, low_open=True)
+        check_range("drivers.max_heading", self.max_heading, 0.0, np.pi / 4, low_open=True)
+        check_range("drivers.wreck_clear_time", self.wreck_clear_time, 0.0, None, low_open=True)
+
+    @classmethod
+    def highway_env(cls) -> DriverModel:
+        """highway-env's ``IDMVehicle`` as it is: 6 m/s^2 clip, IDM alone, no blinker, lanes
+        at the centre + 1 m, no gap acceptance beyond MOBIL, MOBIL anywhere in the lane,
+        lane changes at up to 45 degrees, wrecks stay and stop with a = -v."""
+        return cls(emergency_decel=6.0, coolness=0.0, blinker=False, body_lanes=False,
+                   gap_acceptance=False, settle_offset=float("inf"), max_heading=np.pi / 4,
+                   wreck_clear_time=float("inf"), wreck_skid=False)
 
 
 @dataclass(frozen=True)
@@ -146,7 +217,7 @@ class TrafficConfig:
     ramp_aggressive_share: float = 0.5  # [-] share of aggressive drivers on the ramp
     window_behind: float = 150.0  # [m] traffic kept behind the platoon's leader
     window_ahead: float = 300.0  # [m] traffic kept ahead of the platoon's leader
-    spawn_gap: float = 25.0  # [m] free distance needed to spawn at a window edge
+    spawn_gap: float = 10.0  # [m] bumper gap a newcomer needs to both neighbours at a window edge
     capacity: int = 160  # [-] vehicle slots (HDVs + CAVs)
 
     def __post_init__(self) -> None:
@@ -228,14 +299,17 @@ class SimConfig:
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     platoon: PlatoonConfig = field(default_factory=PlatoonConfig)
     hard_brake: HardBrakeConfig = field(default_factory=HardBrakeConfig)
-    frequency: float = 15.0  # [Hz] simulation rate (highway-env's default)
+    drivers: DriverModel = field(default_factory=DriverModel)
+    # highway-env's default rate; below 2 Hz the drivers' explicit Euler steering loop is
+    # unstable whatever its gains (see grdf.sim.drivers.steering_cascade).
+    frequency: float = 15.0  # [Hz] simulation rate
     duration: float = 40.0  # [s] episode length
     stop_on_platoon_collision: bool = True  # end the episode at the platoon's first crash
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
             raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)}")
-        check_range("frequency", self.frequency, 1.0, 200.0)
+        check_range("frequency", self.frequency, 2.0, 200.0)
         check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
         if len(self.traffic.lanes) != self.road.lanes_count:
             raise ConfigError("traffic.lanes", len(self.traffic.lanes),
@@ -245,6 +319,12 @@ class SimConfig:
                               f"an integer in [0, {self.road.lanes_count - 1}]")
         if self.traffic.capacity < self.platoon.size + 1:
             raise ConfigError("capacity", self.traffic.capacity, ">= platoon.size + 1")
+        b_max = self.drivers.emergency_decel
+        for s in self.traffic.styles:  # nobody counts on a follower braking beyond b_max
+            for name in ("max_braking_imposed", "forced_decel"):
+                if getattr(s, name) > b_max:
+                    raise ConfigError(f"{s.name}.{name}", getattr(s, name),
+                                      f"at most drivers.emergency_decel = {b_max:g} m/s^2")
 
     @property
     def dt(self) -> float:

@@ -30,10 +30,11 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.sim.config import SimConfig
-from grdf.sim.episode import EpisodeLog
-from grdf.sim.neighbours import LaneOccupancy, lane_occupancy, neighbours_in_lane
+from grdf.sim.drivers import bumper_gap, centres_of, occupancy
+from grdf.sim.episode import RECORDED, EpisodeLog
+from grdf.sim.neighbours import LaneOccupancy, neighbours_in_lane
 from grdf.sim.road import Road
-from grdf.sim.state import CAV
+from grdf.sim.state import CAV, VehicleArrays
 from grdf.sim.traffic import HDV_LENGTH, HDV_REAR_OVERHANG
 
 CHANGING_OFFSET = 0.3  # [m] off the target lane's centre: still changing (or drifting)
@@ -52,7 +53,7 @@ MANOEUVRES = (
 )
 
 
-OccupancyAt = Callable[[int], LaneOccupancy]
+FrameAt = Callable[[int], tuple[VehicleArrays, LaneOccupancy]]
 
 
 class Party(NamedTuple):
@@ -95,17 +96,23 @@ class Crash(NamedTuple):
         return "-".join(kinds)
 
 
-def _bumper_gap(a: dict[str, np.ndarray], k: int, r: int, f: int, config: SimConfig) -> float:
-    """Bumper gap along x from slot ``r``'s front to slot ``f``'s rear in frame ``k`` [m]."""
+def frame_vehicles(a: dict[str, np.ndarray], k: int, config: SimConfig) -> VehicleArrays:
+    """The recorded frame ``k`` as vehicle arrays (geometry of the unrecorded fields from
+    the configuration: CAVs the platoon's, HDVs highway-env's proportions)."""
+    cap = a["x"].shape[1]
+    v = VehicleArrays.empty(cap)
+    for name in RECORDED:
+        getattr(v, name)[:] = a[name][k]
     p = config.platoon
+    cav = v.kind == CAV
+    v.rear_overhang[:] = np.where(cav, p.rear_overhang, HDV_REAR_OVERHANG * v.length / HDV_LENGTH)
+    return v
 
-    def span(s: int) -> tuple[float, float]:
-        cav = a["kind"][k, s] == CAV
-        overhang = p.rear_overhang if cav else HDV_REAR_OVERHANG
-        length = p.length if cav else HDV_LENGTH
-        return float(a["x"][k, s]) - overhang, float(a["x"][k, s]) - overhang + length
 
-    return span(f)[0] - span(r)[1]
+def _bumper_gap(fr: VehicleArrays, r: int, f: int) -> float:
+    """Bumper gap along the road from slot ``r``'s front to slot ``f``'s rear [m]."""
+    c = centres_of(fr)
+    return float(bumper_gap(fr, c, np.array(r), np.array(f)))
 
 
 def _party(a: dict[str, np.ndarray], k: int, s: int, lane_width: float) -> Party:
@@ -139,16 +146,16 @@ def _manoeuvre(rear: Party, front: Party, alongside: bool) -> tuple[str, int, in
     return "new follower into changer", rear.vid, front.vid
 
 
-def _neighbours_of(occ: LaneOccupancy, a: dict[str, np.ndarray], k: int, s: int,
-                   lanes: list[int]) -> np.ndarray:
-    """Leaders and followers of slot ``s`` on the given lanes in frame ``k`` (flat)."""
+def _neighbours_of(occ: LaneOccupancy, fr: VehicleArrays, s: int, lanes: list[int]) -> np.ndarray:
+    """Leaders and followers of slot ``s`` on the given lanes (flat: fronts, then rears),
+    by the simulator's own neighbour rule."""
     q = np.asarray(lanes, dtype=np.int64)
-    front, rear = neighbours_in_lane(occ, q, np.full(q.size, s), a["x"][k])
+    front, rear = neighbours_in_lane(occ, q, np.full(q.size, s), centres_of(fr).x)
     return np.concatenate([front, rear])
 
 
 def _decision(a: dict[str, np.ndarray], k: int, r: int, f: int, changer: int,
-              config: SimConfig, occupancy: OccupancyAt) -> tuple[float, float, float, bool]:
+              config: SimConfig, frames: FrameAt) -> tuple[float, float, float, bool]:
     """(age, bumper gap, closing speed, other party seen) at the latest lane-change
     decision of the changer (the last frame where its target lane left its lane, with
     both parties already on the road); nan/False when there is none."""
@@ -162,10 +169,10 @@ def _decision(a: dict[str, np.ndarray], k: int, r: int, f: int, changer: int,
     if starts.size == 0:
         return float("nan"), float("nan"), float("nan"), False
     k0 = int(starts[-1])
-    seen = bool(np.any(_neighbours_of(occupancy(k0), a, k0, s,
-                                      [int(a["target_lane"][k0, s])]) == o))
+    fr, occ = frames(k0)
+    seen = bool(np.any(_neighbours_of(occ, fr, s, [int(a["target_lane"][k0, s])]) == o))
     dv = float(a["speed"][k0, r] - a["speed"][k0, f])
-    return (k - k0) / config.frequency, _bumper_gap(a, k0, r, f, config), dv, seen
+    return (k - k0) / config.frequency, _bumper_gap(fr, r, f), dv, seen
 
 
 def _on_road_for(a: dict[str, np.ndarray], k: int, s: int, frequency: float) -> float:
@@ -183,12 +190,12 @@ def explain_crashes(log: EpisodeLog, config: SimConfig) -> list[Crash]:
     road = Road(config.road)
     w = road.lane_width
     out: list[Crash] = []
-    cache: dict[int, LaneOccupancy] = {}
+    cache: dict[int, tuple[VehicleArrays, LaneOccupancy]] = {}
 
-    def occupancy(k: int) -> LaneOccupancy:
+    def frames(k: int) -> tuple[VehicleArrays, LaneOccupancy]:
         if k not in cache:
-            cache[k] = lane_occupancy(a["x"][k], a["y"][k], a["active"][k], road.lane_y, w,
-                                      road.lane_x_min, road.lane_x_max)
+            fr = frame_vehicles(a, k, config)
+            cache[k] = fr, occupancy(fr, road, centres_of(fr), None, config.drivers)
         return cache[k]
 
     for e in log.events:
@@ -205,14 +212,14 @@ def explain_crashes(log: EpisodeLog, config: SimConfig) -> list[Crash]:
         i, j = int(sa[0]), int(sb[0])
         r, f = (i, j) if a["x"][k, i] <= a["x"][k, j] else (j, i)
         rear, front = _party(a, k, r, w), _party(a, k, f, w)
-        gap = _bumper_gap(a, k, r, f, config)
+        fr, occ = frames(k)
+        gap = _bumper_gap(fr, r, f)
         man, striker, changer = _manoeuvre(rear, front, alongside=gap < -ALONGSIDE)
-        saw = bool(np.any(_neighbours_of(occupancy(k), a, k, r,
-                                         [rear.lane, rear.target_lane])[:2] == f))
+        saw = bool(np.any(_neighbours_of(occ, fr, r, [rear.lane, rear.target_lane])[:2] == f))
         dv = rear.speed - front.speed
         b_need = dv * dv / (2.0 * max(gap, 0.05)) if dv > 0 else 0.0
         out.append(Crash(float(e.time), rear, front, man, striker, saw, gap, dv, b_need,
-                         *_decision(a, k, r, f, changer, config, occupancy),
+                         *_decision(a, k, r, f, changer, config, frames),
                          min(_on_road_for(a, k, r, config.frequency),
                              _on_road_for(a, k, f, config.frequency))))
     return out

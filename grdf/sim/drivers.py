@@ -1,8 +1,31 @@
-"""Human drivers: IDM acceleration, MOBIL lane changes and the steering cascade.
+"""Human drivers: car following, lane changes and the steering cascade.
 
-All functions work on whole arrays of vehicles.  They follow highway-env's
+All functions work on whole arrays of vehicles.  The formulas are highway-env's
 ``IDMVehicle.act`` / ``change_lane_policy`` / ``mobil`` / ``steering_control`` so that
-grdf's traffic can be cross-checked against that simulator (tests/sim).
+grdf's traffic can be cross-checked against that simulator (tests/sim), with these
+extensions (each one a field of :class:`~grdf.sim.config.DriverModel`, all off in
+``DriverModel.highway_env()``):
+
+- lanes, neighbours and gaps are judged at the body centre, as in highway-env (grdf's
+  reference point is the rear axle);
+- **braking limit**: every command is clipped at the physical limit b_max (about
+  9 m/s^2, emergency braking on a dry road) instead of highway-env's 6 m/s^2, while IDM's
+  comfortable b stays each driver's own (Treiber & Kesting, *Traffic Flow Dynamics*,
+  ch. 11: b is the comfortable, not the maximum deceleration);
+- **ACC model** (Kesting, Treiber & Helbing 2010): IDM blended with the
+  constant-acceleration heuristic, so a follower does not brake at the limit for a car
+  that cuts in at a short gap but at its own speed;
+- **blinker**: a car committed to a lane change counts in its target lane at once, so
+  the follower there starts yielding (brakes for it) from that moment, as SUMO's LC2013
+  informs the follower a lane changer needs (``informFollower``); highway-env's follower
+  reacts only once the changer is within 1 m of its lane;
+- **gap acceptance** on predicted positions: a lane change needs a bumper gap to both
+  new neighbours, and each of them (and the changer) must be able to stop closing in
+  before that gap is used up, braking no harder than b_max (MOBIL's b_safe judges
+  comfort, this judges physics);
+- **forced lane changes** (Hidas 2005): aggressive drivers held in congestion go when
+  the new follower, braking at most ``forced_decel`` from the moment they signal, keeps
+  ``forced_gap`` behind them.
 """
 
 from __future__ import annotations
@@ -11,20 +34,99 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.idm import IDMParams, clamp, desired_gap, idm_acceleration
-from grdf.sim.neighbours import NONE, LaneOccupancy, neighbours_in_lane
+from grdf.sim.collision import body_centres
+from grdf.sim.config import DriverModel
+from grdf.sim.idm import (
+    IDMParams,
+    acc_blend,
+    cah_acceleration,
+    clamp,
+    desired_gap,
+    idm_acceleration,
+)
+from grdf.sim.neighbours import (
+    NONE,
+    ON_LANE_MARGIN,
+    LaneOccupancy,
+    lane_occupancy,
+    neighbours_in_lane,
+)
 from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
 
-ACC_MAX = 6.0  # [m/s^2] highway-env IDMVehicle.ACC_MAX (command clip)
+ACC_MAX = 6.0  # [m/s^2] highway-env IDMVehicle.ACC_MAX (clip of positive commands)
 KP_LATERAL = 1.0 / 0.6  # [1/s] highway-env ControlledVehicle.KP_LATERAL
 KP_HEADING = 1.0 / 0.2  # [1/s] highway-env ControlledVehicle.KP_HEADING
 MAX_STEERING_ANGLE = np.pi / 3  # [rad] highway-env
 RAMP_OBSTACLE_LENGTH = 2.0  # [m] highway-env RoadObject.LENGTH of the merge obstacle
+HIGHWAY_ENV = DriverModel.highway_env()
+
+
+class Centres(NamedTuple):
+    """Body centres of every slot [m] (the reference point is the rear axle)."""
+
+    x: np.ndarray
+    y: np.ndarray
+
+
+def centres_of(v: VehicleArrays) -> Centres:
+    """Body centres of every slot."""
+    return Centres(*body_centres(v.x, v.y, v.heading, v.length, v.rear_overhang))
+
+
+def vehicle_lanes(v: VehicleArrays, road: Road, c: Centres | None = None) -> np.ndarray:
+    """Lane index of every slot, judged at the body centre as highway-env does."""
+    c = centres_of(v) if c is None else c
+    return road.closest_lane(c.x, c.y)
+
+
+def lane_margin(v: VehicleArrays, model: DriverModel) -> np.ndarray | float:
+    """How far beyond a lane's half width a body centre may lie and still count on the
+    lane [m]: the half lateral extent of the rotated body, 0.5 (L |sin h| + W |cos h|),
+    with ``model.body_lanes``, else highway-env's fixed 1 m."""
+    if not model.body_lanes:
+        return ON_LANE_MARGIN
+    return 0.5 * (v.length * np.abs(np.sin(v.heading)) + v.width * np.abs(np.cos(v.heading)))
+
+
+def occupancy(v: VehicleArrays, road: Road, c: Centres, group: np.ndarray | None = None,
+              model: DriverModel | None = None) -> LaneOccupancy:
+    """Lane memberships of every slot, sorted for neighbour queries.
+
+    A car is on a lane when its body centre is within half a lane width plus
+    :func:`lane_margin` of the lane's centre line (highway-env: ``on_lane(margin=1)``);
+    with ``model.blinker`` a car whose target lane is another also counts on its target
+    lane from the moment it commits to the change.  ``model`` None: highway-env's rules.
+    """
+    model = model or HIGHWAY_ENV
+    extra = None
+    if model.blinker:
+        sig = np.flatnonzero(v.active & (v.target_lane != v.lane) & (v.target_lane >= 0)
+                             & (v.target_lane < road.n_lanes))
+        extra = (v.target_lane[sig], sig)
+    return lane_occupancy(c.x, c.y, v.active, road.lane_y, road.lane_width, road.lane_x_min,
+                          road.lane_x_max, margin=lane_margin(v, model), group=group,
+                          extra=extra)
+
+
+def lane_members(v: VehicleArrays, road: Road, lane: int, model: DriverModel) -> np.ndarray:
+    """Active vehicles that count on ``lane`` by the rules of :func:`occupancy`."""
+    c = centres_of(v)
+    m = v.active & (np.abs(c.y - road.lane_width * lane)
+                    <= 0.5 * road.lane_width + lane_margin(v, model))
+    if model.blinker:
+        m |= v.active & (v.target_lane == lane)
+    return m
+
+
+def bumper_gap(v: VehicleArrays, c: Centres, rear: np.ndarray, front: np.ndarray) -> np.ndarray:
+    """Bumper gap [m] from ``rear``'s front to ``front``'s rear along the road (centre
+    distance minus half of each length)."""
+    return c.x[front] - c.x[rear] - 0.5 * (v.length[front] + v.length[rear])
 
 
 def pair_acceleration(
-    v: VehicleArrays, ego: np.ndarray, front: np.ndarray, params: IDMParams
+    v: VehicleArrays, c: Centres, ego: np.ndarray, front: np.ndarray, params: IDMParams
 ) -> np.ndarray:
     """IDM acceleration of vehicles ``ego`` behind ``front`` judged with ``params``.
 
@@ -37,22 +139,19 @@ def pair_acceleration(
     e = np.maximum(ego, 0)
     f = np.maximum(front, 0)
     dv = v.speed[e] - v.speed[f] * np.cos(v.heading[f] - v.heading[e])
-    acc = idm_acceleration(
-        v.speed[e], v.target_speed[e], v.x[f] - v.x[e], dv, has_front,
-        v.length[e], v.length[f], params,
-    )
+    acc = idm_acceleration(v.speed[e], v.target_speed[e], bumper_gap(v, c, e, f), dv,
+                           has_front, params)
     return np.where(has_ego, acc, 0.0)
 
 
 def ramp_obstacle_acceleration(
-    v: VehicleArrays, idx: np.ndarray, merge_end: float, params: IDMParams
+    v: VehicleArrays, c: Centres, idx: np.ndarray, merge_end: float, params: IDMParams
 ) -> np.ndarray:
-    """IDM acceleration towards the stationary obstacle that closes the ramp lane."""
-    return idm_acceleration(
-        v.speed[idx], v.target_speed[idx], merge_end - v.x[idx], v.speed[idx],
-        np.ones(idx.shape, dtype=bool), v.length[idx], np.full(idx.shape, RAMP_OBSTACLE_LENGTH),
-        params,
-    )
+    """IDM acceleration towards the stationary obstacle (centred on the merge zone's end)
+    that closes the ramp lane."""
+    gap = merge_end - c.x[idx] - 0.5 * (v.length[idx] + RAMP_OBSTACLE_LENGTH)
+    return idm_acceleration(v.speed[idx], v.target_speed[idx], gap, v.speed[idx],
+                            np.ones(idx.shape, dtype=bool), params)
 
 
 class DriverTable(NamedTuple):
@@ -71,53 +170,66 @@ class DriverTable(NamedTuple):
     acc: np.ndarray
 
 
-def driver_table(v: VehicleArrays, occ: LaneOccupancy, idx: np.ndarray | None = None) -> DriverTable:
+def driver_table(v: VehicleArrays, occ: LaneOccupancy, c: Centres,
+                 idx: np.ndarray | None = None) -> DriverTable:
     """One neighbour query (3 lanes per vehicle) and one batched IDM evaluation."""
     me = np.arange(v.capacity) if idx is None else idx
     lane = v.lane[me]
     n = me.size
     q_lane = np.concatenate([lane, lane - 1, lane + 1])
-    front, rear = neighbours_in_lane(occ, q_lane, np.concatenate([me, me, me]), v.x)
+    front, rear = neighbours_in_lane(occ, q_lane, np.concatenate([me, me, me]), c.x)
     front, rear = front.reshape(3, n), rear.reshape(3, n)
     cf, cr = front[0], rear[0]
     egos = np.concatenate([me, cr, cr, rear[1], rear[1], me, rear[2], rear[2], me]).reshape(9, n)
     fronts = np.concatenate([cf, me, cf, front[1], me, front[1], front[2], me, front[2]]).reshape(9, n)
-    acc = pair_acceleration(v, egos, fronts, v.idm(me))
+    acc = pair_acceleration(v, c, egos, fronts, v.idm(me))
     return DriverTable(front, rear, acc)
 
 
+def gaps_acceptable(
+    v: VehicleArrays, c: Centres, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray,
+    gap_min: np.ndarray | float, b_rear: np.ndarray | float, b_own: np.ndarray | float,
+) -> np.ndarray:
+    """Gap acceptance on predicted positions for moving ``me`` between ``new_front`` and
+    ``new_rear`` (NONE: no such neighbour).
+
+    Both bumper gaps must be at least ``gap_min`` now, and stay so on the predicted
+    paths: the new follower, braking at b from the moment the change is signalled while
+    the changer keeps its speed, closes in by dv^2 / (2 b), so it needs
+    b = dv^2 / (2 (g_rear - gap_min)) <= ``b_rear``; the changer behind its new leader
+    likewise needs its own b <= ``b_own``.
+    """
+    f, r = np.maximum(new_front, 0), np.maximum(new_rear, 0)
+    has_f, has_r = new_front != NONE, new_rear != NONE
+    g_front = np.where(has_f, bumper_gap(v, c, me, f), np.inf)
+    g_rear = np.where(has_r, bumper_gap(v, c, r, me), np.inf)
+    dv_r = np.where(has_r, np.maximum(v.speed[r] - v.speed[me], 0.0), 0.0)
+    dv_f = np.where(has_f, np.maximum(v.speed[me] - v.speed[f], 0.0), 0.0)
+    need_r = dv_r * dv_r / (2.0 * np.maximum(g_rear - gap_min, 1e-9))  # 0 without a follower
+    need_f = dv_f * dv_f / (2.0 * np.maximum(g_front - gap_min, 1e-9))
+    return ((g_front >= gap_min) & (g_rear >= gap_min) & (need_r <= b_rear) & (need_f <= b_own))
+
+
 def forced_change_ok(
-    v: VehicleArrays, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray
+    v: VehicleArrays, c: Centres, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray
 ) -> np.ndarray:
     """Forced lane change (Hidas 2005) of the vehicles ``me`` into the lane whose
     neighbours are ``new_front`` / ``new_rear``.
 
-    The front must be clear by ``forced_gap`` (bumper to bumper); the new follower must
-    be able to open a ``forced_gap`` behind the vehicle within ``forced_time`` by braking
-    at b_req = 2 (forced_gap - g_rear + dv T) / T^2 <= ``forced_decel``, where dv is its
-    closing speed; and the driver must keep forced_gap to its new leader braking no
-    harder than its own comfortable deceleration b.  Only drivers held below ``forced_below`` x their desired speed
-    force; drivers with ``forced_decel = 0`` never do.
+    Only drivers held below ``forced_below`` x their desired speed for ``forced_patience``
+    seconds force, and never those with ``forced_decel = 0``.  They go when :func:`gaps_acceptable` holds with
+    ``forced_gap`` and the new follower braking at most ``forced_decel`` (the braking
+    they are ready to impose), themselves at most their comfortable b.
     """
-    gap_min, T = v.forced_gap[me], v.forced_time[me]
-    f, r = np.maximum(new_front, 0), np.maximum(new_rear, 0)
-    x_me = v.x[me] - v.rear_overhang[me]
-    g_front = np.where(new_front != NONE, (v.x[f] - v.rear_overhang[f]) - (x_me + v.length[me]),
-                       np.inf)
-    g_rear = np.where(new_rear != NONE, x_me - (v.x[r] - v.rear_overhang[r] + v.length[r]), np.inf)
-    dv = np.where(new_rear != NONE, v.speed[r] - v.speed[me], 0.0)
-    b_req = np.maximum(2.0 * (gap_min - g_rear + dv * T) / (T * T), 0.0)
-    # ... and the driver itself must be able to keep forced_gap to its new leader.
-    dv_f = np.where(new_front != NONE, v.speed[me] - v.speed[f], 0.0)
-    b_own = np.maximum(2.0 * (gap_min - g_front + dv_f * T) / (T * T), 0.0)
-    stuck = v.speed[me] < v.forced_below[me] * v.target_speed[me]
-    return ((v.forced_decel[me] > 0) & stuck & (g_front >= gap_min)
-            & (g_rear > -0.5 * v.length[me]) & (b_req <= v.forced_decel[me])
-            & (b_own <= -v.comfort_acc_min[me]))
+    stuck = v.held[me] >= v.forced_patience[me]
+    return ((v.forced_decel[me] > 0) & stuck
+            & gaps_acceptable(v, c, me, new_front, new_rear, v.forced_gap[me],
+                              v.forced_decel[me], -v.comfort_acc_min[me]))
 
 
 def mobil_from_table(
-    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray | None = None
+    v: VehicleArrays, road: Road, table: DriverTable, c: Centres, model: DriverModel,
+    me: np.ndarray | None = None,
 ) -> np.ndarray:
     """MOBIL's new target lane for the vehicles ``me`` (all slots when None) whose
     table columns are given.
@@ -126,9 +238,12 @@ def mobil_from_table(
     passes, so "right" wins when both pass; ramp vehicles (a planned route) need only
     the two safety criteria and may only move left, inside the merge zone.  Drivers
     that force (aggressive ones) replace the new follower's safety test by
-    :func:`forced_change_ok` when it fails.  Both sides are judged in one (2, n) batch.
+    :func:`forced_change_ok` when it fails.  With ``model.gap_acceptance`` every change
+    also needs :func:`gaps_acceptable` at the physical limit.  Both sides are judged in
+    one (2, n) batch.
     """
     sel: np.ndarray | slice = slice(None) if me is None else me
+    idx = np.arange(v.capacity) if me is None else me
     lane = v.lane[sel]
     acc = table.acc
     self_a, old_following_a, old_following_pred_a = acc[0], acc[1], acc[2]
@@ -146,9 +261,12 @@ def mobil_from_table(
     # Safety: the new follower must not brake harder than b_safe ...
     safe = new_following_pred_a >= -b_safe
     if (v.forced_decel[sel] > 0).any():  # ... or, for forcing drivers, be able to make room.
-        idx = np.arange(v.capacity) if me is None else me
-        safe |= forced_change_ok(v, idx, table.front[1:], table.rear[1:])
+        safe |= forced_change_ok(v, c, idx, table.front[1:], table.rear[1:])
     ok = allowed & safe
+    if model.gap_acceptance:
+        b_max = model.emergency_decel
+        ok &= gaps_acceptable(v, c, idx, table.front[1:], table.rear[1:], model.min_change_gap,
+                              b_max, b_max)
     # MOBIL incentive with politeness p.
     gain = self_pred_a - self_a + v.politeness[sel] * (
         new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
@@ -160,16 +278,21 @@ def mobil_from_table(
 
 
 def mobil_decisions(
-    v: VehicleArrays, road: Road, occ: LaneOccupancy, deciders: np.ndarray
+    v: VehicleArrays, road: Road, deciders: np.ndarray, model: DriverModel,
+    group: np.ndarray | None = None,
 ) -> np.ndarray:
-    """New target lane of each vehicle in ``deciders`` by MOBIL (its own lane if none)."""
+    """New target lane of each vehicle in ``deciders`` by MOBIL (its own lane if none),
+    with the lanes and neighbours the simulator would see now."""
     if deciders.size == 0:
         return v.lane[deciders].copy()
-    return mobil_from_table(v, road, driver_table(v, occ, deciders), deciders)
+    c = centres_of(v)
+    occ = occupancy(v, road, c, group, model)
+    return mobil_from_table(v, road, driver_table(v, occ, c, deciders), c, model, deciders)
 
 
 def abort_conflicting_changes(
     v: VehicleArrays,
+    c: Centres,
     changing: np.ndarray,
     group: np.ndarray | None = None,
     others: np.ndarray | None = None,
@@ -192,47 +315,52 @@ def abort_conflicting_changes(
     if group is not None:
         same &= group[e][:, None] == group[o][None, :]
     other_not_in = v.lane[o][None, :] != tgt[:, None]
-    d = v.x[o][None, :] - v.x[e][:, None]
     col = (slice(None), None)  # row vehicle judges the column vehicle ahead of it
-    params = IDMParams(*(a[col] for a in v.idm(e)))
+    ahead = c.x[o][None, :] > c.x[e][col]
+    gap = bumper_gap(v, c, e[col], o[None, :])
+    params = IDMParams(*(np.asarray(a)[col] for a in v.idm(e)))
     dv = v.speed[e][col] - v.speed[o][None, :] * np.cos(v.heading[o][None, :] - v.heading[e][col])
-    d_star = desired_gap(v.speed[e][col], dv, v.length[e][col], v.length[o][None, :], params)
-    return (same & other_not_in & (d > 0) & (d < d_star)).any(axis=1)
-    tgt = v.target_lane[changing]
-    # Pairs among changers with the same target lane; changers are few, so pairwise is cheap.
-    same = (tgt[:, None] == tgt[None, :]) & ~np.eye(changing.size, dtype=bool)
-    if group is not None:
-        g = group[changing]
-        same &= g[:, None] == g[None, :]
-    other_not_in = v.lane[changing][None, :] != tgt[:, None]
-    d = v.x[changing][None, :] - v.x[changing][:, None]
-    e = changing
-    col = (slice(None), None)  # row vehicle judges the column vehicle ahead of it
-    params = IDMParams(*(a[col] for a in v.idm(e)))
-    dv = v.speed[e][col] - v.speed[e][None, :] * np.cos(v.heading[e][None, :] - v.heading[e][col])
-    d_star = desired_gap(v.speed[e][col], dv, v.length[e][col], v.length[e][None, :], params)
-    abort = (same & other_not_in & (d > 0) & (d < d_star)).any(axis=1)
-    return abort
+    # highway-env: centre distance d < d* with d* = s* + 5 m, i.e. bumper gap < s*.
+    return (same & other_not_in & ahead & (gap < desired_gap(v.speed[e][col], dv, params))
+            ).any(axis=1)
+
+
+def _acc_on(v: VehicleArrays, c: Centres, me: np.ndarray, front: np.ndarray,
+            a_idm: np.ndarray, coolness: float) -> np.ndarray:
+    """The ACC model's acceleration of ``me`` behind ``front`` given its IDM part."""
+    has = front != NONE
+    f = np.maximum(front, 0)
+    gap = bumper_gap(v, c, me, f)
+    a_cah = cah_acceleration(v.speed[me], v.speed[f], v.accel[f], gap, v.comfort_acc_max[me])
+    a = acc_blend(a_idm, a_cah, -v.comfort_acc_min[me], coolness)
+    return np.where(has & (gap > 0.0), a, a_idm)
 
 
 def idm_from_table(
-    v: VehicleArrays, road: Road, table: DriverTable, me: np.ndarray | None = None
+    v: VehicleArrays, road: Road, table: DriverTable, c: Centres, model: DriverModel,
+    me: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Longitudinal command of the vehicles ``me`` (all slots when None): IDM on the
-    current lane and, while changing, on the target lane (the smaller); the ramp
-    obstacle on the ramp; clipped to ACC_MAX (highway-env's ``IDMVehicle.act``)."""
+    """Longitudinal command of the vehicles ``me`` (all slots when None): the car
+    following on the current lane and, while changing, on the target lane (the smaller);
+    the ramp obstacle on the ramp; clipped to [-b_max, ACC_MAX] (highway-env's
+    ``IDMVehicle.act`` clips at +-6 m/s^2)."""
     sel: np.ndarray | slice = slice(None) if me is None else me
+    idx = np.arange(v.capacity) if me is None else me
     lane, target = v.lane[sel], v.target_lane[sel]
     acc = table.acc
-    acc_cmd = np.where(target == lane - 1, np.minimum(acc[0], acc[5]), acc[0])
-    acc_cmd = np.where(target == lane + 1, np.minimum(acc_cmd, acc[8]), acc_cmd)
+    own, left, right = acc[0], acc[5], acc[8]
+    if model.coolness > 0.0:
+        own = _acc_on(v, c, idx, table.front[0], own, model.coolness)
+        left = _acc_on(v, c, idx, table.front[1], left, model.coolness)
+        right = _acc_on(v, c, idx, table.front[2], right, model.coolness)
+    acc_cmd = np.where(target == lane - 1, np.minimum(own, left), own)
+    acc_cmd = np.where(target == lane + 1, np.minimum(acc_cmd, right), acc_cmd)
     if road.has_ramp:
         on_ramp = lane == road.lanes_count
         if on_ramp.any():
-            idx = np.arange(v.capacity) if me is None else me
-            acc_o = ramp_obstacle_acceleration(v, idx, road.config.merge_end, v.idm(sel))
+            acc_o = ramp_obstacle_acceleration(v, c, idx, road.config.merge_end, v.idm(sel))
             acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
-    return clamp(acc_cmd, -ACC_MAX, ACC_MAX)
+    return clamp(acc_cmd, -model.emergency_decel, ACC_MAX)
 
 
 def steering_cascade(
@@ -242,17 +370,29 @@ def steering_cascade(
     y_target: np.ndarray,
     wheelbase: np.ndarray,
     max_steering: float | np.ndarray = MAX_STEERING_ANGLE,
+    dt: float = 0.0,
+    max_heading: float = np.pi / 4,
 ) -> np.ndarray:
     """highway-env's steering cascade onto a straight lane centre, for a rear-axle bicycle.
 
     lateral position -> lateral speed command -> heading reference -> heading-rate
-    command -> front-wheel angle delta = atan(wheelbase * psi_dot / v).
+    command -> front-wheel angle delta = atan(wheelbase * psi_dot / v); the heading
+    reference is limited to +-``max_heading`` (highway-env: pi/4).
+
+    With a step ``dt`` > 0 the gains are capped for the explicit Euler update: the
+    heading-rate gain at 1 / dt (the heading then reaches its reference in one step and
+    never overshoots it) and the lateral gain at 0.5 / dt (the lateral loop, one step
+    behind the heading, then has poles of modulus 0.71).  At highway-env's 15 Hz both
+    caps (15 /s, 7.5 /s) are above KP_HEADING = 5 /s and KP_LATERAL = 1.67 /s and change
+    nothing; at 2 Hz the uncapped loops diverge (heading up to 2.4 rad).
     """
     v_nz = np.where(np.abs(speed) > 1e-2, speed, np.where(speed >= 0, 1e-2, -1e-2))
-    lateral_speed_command = -KP_LATERAL * (y - y_target)
+    kp_lat = KP_LATERAL if dt <= 0.0 else min(KP_LATERAL, 0.5 / dt)
+    lateral_speed_command = -kp_lat * (y - y_target)
     heading_command = np.arcsin(clamp(lateral_speed_command / v_nz, -1.0, 1.0))
-    heading_ref = clamp(heading_command, -np.pi / 4, np.pi / 4)
+    heading_ref = clamp(heading_command, -max_heading, max_heading)
     err = (heading_ref - heading + np.pi) % (2 * np.pi) - np.pi
-    heading_rate_command = KP_HEADING * err
+    kp = KP_HEADING if dt <= 0.0 else min(KP_HEADING, 1.0 / dt)
+    heading_rate_command = kp * err
     steering = np.arctan(wheelbase * heading_rate_command / v_nz)
     return clamp(steering, -max_steering, max_steering)

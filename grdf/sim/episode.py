@@ -15,7 +15,7 @@ from grdf.sim.interface import PlatoonController
 from grdf.sim.simulator import Commands, Event, Simulator
 
 RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lane", "target_lane",
-            "crashed", "style")
+            "crashed", "style", "length", "target_speed")
 
 
 @dataclass

@@ -1,10 +1,23 @@
-"""Intelligent Driver Model, vectorised over vehicles (highway-env's formulas).
+"""Intelligent Driver Model and the ACC model's constant-acceleration heuristic, vectorised.
 
-highway-env's ``IDMVehicle.acceleration`` measures the distance between the two
-vehicles' reference points and wants ``DISTANCE_WANTED = 5 m + LENGTH``.  grdf
-writes the same thing as ``d0 = s0 + (L_ego + L_front) / 2`` so that it stays a
-bumper-to-bumper jam distance of ``s0`` when lengths differ; with 5 m cars the two
-are identical.
+Gaps are real bumper gaps s between two bodies along the road (centre distance minus
+half of each length), so any mix of lengths is right.  highway-env's
+``IDMVehicle.acceleration`` measures the distance between body centres of its 5 m cars
+and wants ``DISTANCE_WANTED = 5 m + LENGTH`` plus the dynamic part; in bumper gaps that is
+IDM with both gap and desired gap shifted by ``gap_offset`` c = 5 m:
+
+    a = a_max [1 - (v/v0)^delta - ((s* + c) / (s + c))^2],
+    s* = s0 + v T + v dv / (2 sqrt(a_max b))
+
+(c = 0 is Treiber's original IDM).  The equilibrium gap at speed v is therefore
+s_e = (s0 + c + v T) / sqrt(1 - (v/v0)^delta) - c.
+
+The ACC model (Kesting, Treiber & Helbing 2010, Phil. Trans. R. Soc. A 368) blends IDM
+with the constant-acceleration heuristic (CAH) so that a driver does not brake far
+harder than needed when a car cuts in at a short gap but no closing speed:
+
+    a_ACC = a_IDM                                                if a_IDM >= a_CAH
+          = (1 - c_cool) a_IDM + c_cool [a_CAH + b tanh((a_IDM - a_CAH) / b)]  otherwise.
 """
 
 from __future__ import annotations
@@ -14,6 +27,8 @@ from typing import NamedTuple
 import numpy as np
 
 NOT_ZERO_EPS = 1e-2  # highway-env utils.not_zero
+HIGHWAY_ENV_GAP_OFFSET = 5.0  # [m] highway-env's IDM distances are centre to centre of 5 m cars
+CAH_MIN_GAP = 0.1  # [m] below this bumper gap the CAH is undefined: IDM alone decides
 
 
 class IDMParams(NamedTuple):
@@ -24,6 +39,7 @@ class IDMParams(NamedTuple):
     jam_distance: np.ndarray  # [m] s0, bumper to bumper
     time_headway: np.ndarray  # [s] T
     delta: np.ndarray  # [-]
+    gap_offset: np.ndarray | float = HIGHWAY_ENV_GAP_OFFSET  # [m] c (module docstring)
 
 
 def clamp(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.ndarray:
@@ -31,38 +47,24 @@ def clamp(x: np.ndarray, lo: float | np.ndarray, hi: float | np.ndarray) -> np.n
     return np.minimum(np.maximum(x, lo), hi)
 
 
-def desired_gap(
-    speed: np.ndarray,
-    dv: np.ndarray,
-    length_ego: np.ndarray,
-    length_front: np.ndarray,
-    p: IDMParams,
-) -> np.ndarray:
-    """IDM desired distance d* between reference points [m].
-
-    d* = s0 + (L_e + L_f)/2 + v T + v dv / (2 sqrt(a b)), with dv the closing speed
-    (ego minus front, projected on the ego's direction).
-    """
+def desired_gap(speed: np.ndarray, dv: np.ndarray, p: IDMParams) -> np.ndarray:
+    """IDM desired bumper gap s* = s0 + v T + v dv / (2 sqrt(a b)) [m], with dv the
+    closing speed (ego minus front, projected on the ego's direction)."""
     ab = -p.comfort_acc_max * p.comfort_acc_min
-    d0 = p.jam_distance + 0.5 * (length_ego + length_front)
-    return d0 + speed * p.time_headway + speed * dv / (2.0 * np.sqrt(ab))
+    return p.jam_distance + speed * p.time_headway + speed * dv / (2.0 * np.sqrt(ab))
 
 
 def idm_acceleration(
     speed: np.ndarray,
     target_speed: np.ndarray,
-    distance: np.ndarray,
+    gap: np.ndarray,
     dv: np.ndarray,
     has_front: np.ndarray,
-    length_ego: np.ndarray,
-    length_front: np.ndarray,
     p: IDMParams,
 ) -> np.ndarray:
-    """IDM acceleration [m/s^2] as highway-env's ``IDMVehicle.acceleration``.
-
-    a = a_max [1 - (max(v,0)/|v0|)^delta] - a_max (d*/d)^2   (the second term only
-    where ``has_front``); ``distance`` is between reference points along the lane.
-    """
+    """IDM acceleration [m/s^2] on bumper ``gap`` (module docstring); the interaction term
+    only where ``has_front``.  With ``gap_offset`` = 5 m this is highway-env's
+    ``IDMVehicle.acceleration`` for its 5 m cars."""
     speed = np.asarray(speed, dtype=float)
     # |not_zero(x)| == max(|x|, eps): the target speed enters as |.| and the distance
     # squared, so the cheaper form gives highway-env's values exactly.
@@ -70,6 +72,40 @@ def idm_acceleration(
         1.0 - np.power(np.maximum(speed, 0.0) / np.maximum(np.abs(target_speed), NOT_ZERO_EPS),
                        p.delta)
     )
-    d_star = desired_gap(speed, dv, length_ego, length_front, p)
-    inter = p.comfort_acc_max * np.square(d_star / np.maximum(np.abs(distance), NOT_ZERO_EPS))
-    return free - np.where(has_front, inter, 0.0)
+    ratio = (desired_gap(speed, dv, p) + p.gap_offset) / np.maximum(
+        np.abs(gap + p.gap_offset), NOT_ZERO_EPS)
+    return free - np.where(has_front, p.comfort_acc_max * np.square(ratio), 0.0)
+
+
+def equilibrium_gap(speed: float, target_speed: float, p: IDMParams) -> float:
+    """Bumper gap [m] at which IDM holds ``speed`` behind a leader of the same speed."""
+    root = np.sqrt(1.0 - (speed / target_speed) ** p.delta)
+    return float((p.jam_distance + p.gap_offset + speed * p.time_headway) / root - p.gap_offset)
+
+
+def cah_acceleration(
+    speed: np.ndarray, lead_speed: np.ndarray, lead_accel: np.ndarray, gap: np.ndarray,
+    acc_max: np.ndarray,
+) -> np.ndarray:
+    """Constant-acceleration heuristic [m/s^2]: the acceleration that just avoids a crash
+    if the leader keeps its (bounded) acceleration, Kesting et al. 2010, Eq. 2.4."""
+    a_l = np.minimum(lead_accel, acc_max)
+    s = np.maximum(gap, CAH_MIN_GAP)
+    denom = lead_speed * lead_speed - 2.0 * s * a_l  # >= 0 whenever the first case applies
+    # (a leader standing still with a_l = 0 is 0/0 in the first case; its limit is the
+    # second case, -v^2 / (2 s))
+    stops = (lead_speed * (speed - lead_speed) <= -2.0 * s * a_l) & (denom > 1e-9)
+    a_stop = speed * speed * a_l / np.where(stops, denom, 1.0)
+    closing = np.maximum(speed - lead_speed, 0.0)
+    return np.where(stops, a_stop, a_l - closing * closing / (2.0 * s))
+
+
+def acc_blend(a_idm: np.ndarray, a_cah: np.ndarray, comfort_decel: np.ndarray,
+              coolness: float) -> np.ndarray:
+    """ACC model acceleration from its IDM and CAH parts (module docstring, Eq. 2.5);
+    ``comfort_decel`` is b > 0, ``coolness`` c in [0, 1] (0: IDM alone)."""
+    if coolness == 0.0:
+        return a_idm
+    blend = (1.0 - coolness) * a_idm + coolness * (
+        a_cah + comfort_decel * np.tanh((a_idm - a_cah) / comfort_decel))
+    return np.where(a_idm >= a_cah, a_idm, blend)

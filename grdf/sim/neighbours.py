@@ -22,7 +22,7 @@ ON_LANE_MARGIN = 1.0  # [m] highway-env on_lane(margin=1)
 
 
 def on_lane(y: np.ndarray, lane_centre: np.ndarray | float, lane_width: float,
-            margin: float = ON_LANE_MARGIN) -> np.ndarray:
+            margin: np.ndarray | float = ON_LANE_MARGIN) -> np.ndarray:
     """Whether reference points ``y`` count on lanes centred at ``lane_centre`` (broadcast):
     within half a lane width plus ``margin`` of the centre line."""
     return np.abs(y - lane_centre) <= 0.5 * lane_width + margin
@@ -47,19 +47,25 @@ def lane_occupancy(
     lane_width: float,
     lane_x_min: np.ndarray,
     lane_x_max: np.ndarray,
-    margin: float = ON_LANE_MARGIN,
+    margin: np.ndarray | float = ON_LANE_MARGIN,
     group: np.ndarray | None = None,
+    extra: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> LaneOccupancy:
     """Sort every (lane, vehicle) membership by lane, then x (one ``argsort``).
 
+    ``margin``: [m] beyond the half lane width, one for all or one per vehicle.
     ``group``: the road (batch episode) of each vehicle, None when all share one road.
+    ``extra``: (lanes, vehicles) memberships to add (e.g. signalled lane changes).
     """
+    m = np.asarray(margin)
     member = (
         active[None, :]
-        & on_lane(y[None, :], lane_y[:, None], lane_width, margin)
+        & on_lane(y[None, :], lane_y[:, None], lane_width, m[None, :] if m.ndim else m)
         & (x[None, :] >= lane_x_min[:, None])
         & (x[None, :] <= lane_x_max[:, None])
     )
+    if extra is not None and extra[1].size:
+        member[extra[0], extra[1]] = True
     lane, veh = np.nonzero(member)
     if group is not None:
         lane = group[veh] * lane_y.size + lane

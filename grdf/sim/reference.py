@@ -84,8 +84,10 @@ class ReferenceController:
                            np.full(n, 4.0))
         t = np.maximum(target, 0)
         dv = inp.speed[ego] - inp.speed[t] * np.cos(inp.heading[t] - inp.heading[ego])
-        return idm_acceleration(inp.speed[ego], np.full(n, p.reference_speed), inp.x[t] - inp.x[ego],
-                                dv, target >= 0, inp.length[ego], inp.length[t], params)
+        # bumper gap between rear axles of bodies with the platoon's rear overhang
+        gap = inp.x[t] - inp.x[ego] - inp.length[ego]
+        return idm_acceleration(inp.speed[ego], np.full(n, p.reference_speed), gap, dv,
+                                target >= 0, params)
 
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """CACC/ACC accelerations and lane-keeping steering for the platoon."""
@@ -100,5 +102,6 @@ class ReferenceController:
             foreign = radar[1:] != pred
             acc[1:] = np.where(foreign, np.minimum(cacc, acc[1:]), cacc)
         steer = steering_cascade(inp.y[pl], inp.heading[pl], inp.speed[pl],
-                                 self.lanes * inp.lane_width, np.full(pl.size, inp.wheelbase))
+                                 self.lanes * inp.lane_width, np.full(pl.size, inp.wheelbase),
+                                 dt=inp.dt)
         return acc, steer

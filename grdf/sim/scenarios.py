@@ -30,16 +30,20 @@ def _cut_in() -> SimConfig:
                       merge_length=400.0)
     traffic = TrafficConfig(
         lanes=(
-            LaneTraffic(density=14.0, speed_mean=28.0, speed_std=2.0),
-            LaneTraffic(density=8.0, speed_mean=25.0, speed_std=2.0),
-            # Congested merge lane: dense, drivers wanting ~24 m/s but held to ~10-15 m/s;
-            # 60 % aggressive, so cut-ins into the middle lane are the rule.
-            LaneTraffic(density=50.0, speed_mean=24.0, speed_std=2.0,
-                        style_weights=(0.08, 0.32, 0.6)),
+            LaneTraffic(density=8.0, speed_mean=27.0, speed_std=2.0),
+            # The platoon's lane: light and fast outside disturbances.
+            LaneTraffic(density=6.0, speed_mean=27.0, speed_std=2.0),
+            # Dense lane next to the ramp, half its drivers aggressive (they want ~29 m/s):
+            # held up by the merging ramp queue, they cut into the middle lane.
+            LaneTraffic(density=50.0, speed_mean=25.0, speed_std=2.0,
+                        style_weights=(0.1, 0.4, 0.5)),
         ),
-        ramp_flow=0.8,
-        ramp_speed=15.0,
-        ramp_aggressive_share=0.6,
+        # A ramp full of slow cars (the queue seen from the window holds about
+        # ramp_flow / ramp_speed vehicles per metre, as many as fit): they congest the
+        # rightmost lane inside the merge zone.
+        ramp_flow=1.5,
+        ramp_speed=7.0,
+        ramp_aggressive_share=0.3,
     )
     return SimConfig(scenario="cut-in", road=road, traffic=traffic)
 
@@ -47,9 +51,9 @@ def _cut_in() -> SimConfig:
 def _hard_brake() -> SimConfig:
     traffic = TrafficConfig(
         lanes=(
-            LaneTraffic(density=12.0, speed_mean=27.0, speed_std=2.0),
-            LaneTraffic(density=10.0, speed_mean=25.0, speed_std=2.0),
-            LaneTraffic(density=16.0, speed_mean=23.0, speed_std=2.0),
+            LaneTraffic(density=10.0, speed_mean=27.0, speed_std=2.0),
+            LaneTraffic(density=8.0, speed_mean=25.0, speed_std=2.0),
+            LaneTraffic(density=12.0, speed_mean=23.0, speed_std=2.0),
         ),
     )
     return SimConfig(scenario="hard-brake", traffic=traffic,
@@ -57,7 +61,16 @@ def _hard_brake() -> SimConfig:
 
 
 def _free() -> SimConfig:
-    return SimConfig(scenario="free")
+    # Light, fluent traffic (10 veh/km/lane): at 20 veh/km/lane IDM's own equilibrium
+    # speed for a 25 m/s desired speed is 19.6 m/s (T = 1.5 s, s0 = 5 m), not free flow.
+    traffic = TrafficConfig(
+        lanes=(
+            LaneTraffic(density=10.0, speed_mean=27.0, speed_std=2.0),
+            LaneTraffic(density=10.0, speed_mean=25.0, speed_std=2.0),
+            LaneTraffic(density=10.0, speed_mean=23.0, speed_std=2.0),
+        ),
+    )
+    return SimConfig(scenario="free", traffic=traffic)
 
 
 _BUILDERS = {"cut-in": _cut_in, "hard-brake": _hard_brake, "free": _free}

@@ -2,74 +2,60 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.collision import find_collisions
 from grdf.sim.config import SimConfig
-from grdf.sim.drivers import (
-    abort_conflicting_changes,
-    driver_table,
-    idm_from_table,
-    mobil_from_table,
-    steering_cascade,
-)
-from grdf.sim.idm import clamp
+from grdf.sim.drivers import lane_members, vehicle_lanes
+from grdf.sim.events import Event, StepInfo, cut_in_detail
 from grdf.sim.interface import ControlInput
-from grdf.sim.neighbours import lane_occupancy
 from grdf.sim.road import Road
-from grdf.sim.state import CAV, HDV, VehicleArrays
+from grdf.sim.scene import Scene
+from grdf.sim.state import CAV, VehicleArrays
+from grdf.sim.step import Commands, step_episodes
 from grdf.sim.traffic import (
+    HDV_LENGTH,
+    INSERT_DECEL,
+    INSERT_JAM,
     draw_lane_speeds,
     initial_positions,
     insertion_speed,
-    lane_members,
     place_hdvs,
+    place_scene,
 )
 
-MAX_SPEED = 40.0  # [m/s] highway-env Vehicle.MAX_SPEED
+__all__ = ["Commands", "Event", "Simulator", "Slots", "StepInfo"]
+
 RAMP_SPAWN_GAP = 10.0  # [m] bumper gaps a ramp arrival needs (the ramp queue is slow)
 
 
-class Event(NamedTuple):
-    """Something that happened during an episode."""
+class Slots(NamedTuple):
+    """The vehicle slots an episode runs in: its own arrays, or views into a batch's."""
 
-    time: float  # [s]
-    kind: str  # "collision", "lane_change", "cut_in", "hard_brake"
-    vid: int  # vehicle id (first vehicle for collisions)
-    other: int  # second vehicle id, or -1
-    detail: str  # e.g. "between 0-1", "ahead", "from 2 to 1"
-
-
-class StepInfo(NamedTuple):
-    """What one ``step`` did."""
-
-    time: float  # [s] after the step
-    platoon_collision: bool  # a platoon vehicle collided in this step
-    events: list[Event]
+    vehicles: VehicleArrays
+    prev_lane: np.ndarray  # lane of every slot after the previous step
 
 
 class Simulator:
     """A multi-lane highway with background HDVs and one platoon of CAVs.
 
-    ``reset(seed)`` draws a new episode; ``step(accel, steering)`` advances it by one
-    step with the given commands for the platoon (leader first).  One seed fixes the
-    episode bit for bit.
+    ``reset(seed)`` draws a new episode (``reset(seed, scene=...)`` starts it from given
+    vehicles); ``step(accel, steering)`` advances it by one step with the given commands
+    for the platoon (leader first).  One seed fixes the episode bit for bit.
+
+    ``slots``: where the episode's vehicles live; by default its own arrays, for a
+    :class:`~grdf.sim.batch.SimulatorBatch` views into the batch's arrays, updated in place.
     """
 
-    def __init__(self, config: SimConfig, _block: tuple[VehicleArrays, np.ndarray] | None = None
-                 ) -> None:
+    def __init__(self, config: SimConfig, slots: Slots | None = None) -> None:
         self.config = config
         self.road = Road(config.road)
         self.dt = config.dt
-        # Slots of this episode: its own arrays, or (for a SimulatorBatch) views into the
-        # batch's arrays (``_block`` = (vehicles, previous lanes)), updated in place.
-        if _block is None:
-            _block = (VehicleArrays.empty(config.traffic.capacity),
-                      np.zeros(config.traffic.capacity, dtype=np.int64))
-        self.v, self._prev_lane = _block
+        if slots is None:
+            cap = config.traffic.capacity
+            slots = Slots(VehicleArrays.empty(cap), np.zeros(cap, dtype=np.int64))
+        self.v, self.prev_lane = slots
         self.platoon = np.arange(config.platoon.size, dtype=np.int64)
         self.rng = np.random.default_rng(0)
         self.time = 0.0
@@ -77,13 +63,15 @@ class Simulator:
         self.events: list[Event] = []
         self.platoon_crashed = False
         self._next_vid = 0
-        self._ramp_pending = 0
+        self._ramp_pending = [0, 0]  # arrivals waiting at the two ramp entrances
         self._brake: tuple[int, float, float, float] | None = None  # (slot, t, decel, v_end)
 
     # ------------------------------------------------------------------ reset
-    def reset(self, seed: int | np.random.Generator | None = None) -> ControlInput:
+    def reset(self, seed: int | np.random.Generator | None = None,
+              scene: Scene | None = None) -> ControlInput:
         """Start a new episode drawn from ``seed`` (or from a Generator, which the episode
-        then draws from); returns the first control input."""
+        then draws from); returns the first control input.  With ``scene`` its vehicles
+        replace the initial background traffic (:mod:`grdf.sim.scene`)."""
         cfg = self.config
         self.rng = np.random.default_rng(seed)
         self.v.clear()
@@ -91,14 +79,21 @@ class Simulator:
         self.step_count = 0
         self.events = []
         self.platoon_crashed = False
-        self._ramp_pending = 0
+        self._ramp_pending = [0, 0]
         self._brake = None
         self._place_platoon()
-        self._place_initial_traffic()
         if cfg.hard_brake.enabled:
             self._place_braking_vehicle()
-        self._update_lanes()
-        self._prev_lane[:] = self.v.lane
+        if scene is None:
+            self._place_initial_traffic()
+        else:
+            self._next_vid = place_scene(self.v, cfg, self.road, scene, self._next_vid)
+            if not scene.platoon:
+                self.v.active[self.platoon] = False  # the window stays at platoon.start_x
+        v = self.v
+        v.lane[:] = vehicle_lanes(v, self.road)
+        v.target_lane[v.active] = v.lane[v.active]
+        self.prev_lane[:] = v.lane
         return self.control_input()
 
     def _place_platoon(self) -> None:
@@ -135,10 +130,13 @@ class Simulator:
         lo, hi = x_ref - cfg.traffic.window_behind, x_ref + cfg.traffic.window_ahead
         xs_all, lanes_all, des_all = [], [], []
         x_last = p.start_x - p.spacing * (p.size - 1)
+        clear_to = p.clear_ahead
+        if cfg.hard_brake.enabled:  # the braking car's lane is clear up to beyond it
+            clear_to = max(clear_to, cfg.hard_brake.gap + p.length + 30.0)
         for k, lt in enumerate(cfg.traffic.lanes):
             xs = initial_positions(rng, lt.density, lo, hi, min_gap=12.0)
             if k == p.lane:
-                keep = (xs < x_last - p.length - 15.0) | (xs > x_ref + p.length + p.clear_ahead)
+                keep = (xs < x_last - p.length - 15.0) | (xs > x_ref + p.length + clear_to)
                 xs = xs[keep]
             else:  # nobody overlapping the platoon's bodies in neighbouring lanes at t = 0
                 keep = (xs < x_last - p.length - 2.0) | (xs > x_ref + p.length + 2.0)
@@ -166,20 +164,18 @@ class Simulator:
                                    min(rc.merge_end - 15.0, hi), min_gap=12.0)
             n = xr.size
             share = np.full(n, cfg.traffic.ramp_aggressive_share)
+            # slow enough to stop at the ramp's end (comfortably, as an insertion)
+            room = np.maximum(rc.merge_end - xr - HDV_LENGTH - INSERT_JAM, 0.0)
+            speed = np.minimum(cfg.traffic.ramp_speed, np.sqrt(2.0 * INSERT_DECEL * room))
             self._next_vid = place_hdvs(
                 self.v, rng, cfg, road, xr, np.full(n, road.lanes_count, dtype=np.int64),
-                np.full(n, cfg.platoon.speed), np.full(n, cfg.traffic.ramp_speed),
-                np.ones(n, dtype=bool), self._next_vid, share)
+                np.full(n, cfg.platoon.speed), speed, np.ones(n, dtype=bool), self._next_vid,
+                share)
 
     def _place_braking_vehicle(self) -> None:
         cfg, v, rng = self.config, self.v, self.rng
         hb, p = cfg.hard_brake, cfg.platoon
         x0 = p.start_x + p.length + hb.gap
-        lane_m = v.active & (v.kind == HDV) & (v.lane == p.lane)
-        # Clear the platoon's lane between the leader and a bit beyond the braking car.
-        clear = lane_m & (v.x > p.start_x) & (v.x < x0 + 30.0)
-        v.active[clear] = False
-        v.speed[clear] = 0.0
         self._next_vid = place_hdvs(
             v, rng, cfg, self.road, np.array([x0]), np.array([p.lane]), np.array([p.speed]),
             np.array([p.speed]), np.zeros(1, dtype=bool), self._next_vid)
@@ -208,10 +204,6 @@ class Simulator:
         )
 
     # ------------------------------------------------------------------- step
-    def _update_lanes(self) -> None:
-        v = self.v
-        v.lane[:] = self.road.closest_lane(v.x, v.y)
-
     def step(
         self,
         cav_accel: np.ndarray,
@@ -219,10 +211,16 @@ class Simulator:
         cav_target_lane: np.ndarray | None = None,
     ) -> StepInfo:
         """Advance one step; CAV commands are given leader first."""
-        return step_episodes(self.v, self._prev_lane, None, [self],
+        return step_episodes(self.v, self.prev_lane, None, [self],
                              [(cav_accel, cav_steering, cav_target_lane)])[0]
 
-    def _trigger_hard_brake(self, events: list[Event]) -> None:
+    @property
+    def scripted_slot(self) -> int | None:
+        """Slot of the car whose hard brake is still to come (it stays in the window)."""
+        return None if self._brake is None else self._brake[0]
+
+    def trigger_hard_brake(self, events: list[Event]) -> None:
+        """Start the scripted hard brake when its time has come (Case 2)."""
         if self._brake is None:
             return
         slot, t0, dec, v_end = self._brake
@@ -235,38 +233,21 @@ class Simulator:
                                 f"decel {dec:.2f} m/s^2 to {v_end:.2f} m/s"))
             self._brake = None
 
-    def _cut_in_events(self, starters: np.ndarray, events: list[Event]) -> None:
-        """A "cut_in" event for every HDV that starts a lane change into a lane of platoon
-        members either between two of them or with a bumper gap < 20 m ahead of the
-        frontmost one there (the moment it starts, so that a cut-in ending in a crash
-        before the lane line is crossed still counts)."""
-        v, pl = self.v, self.platoon
+    def cut_in_events(self, starters: np.ndarray, events: list[Event]) -> None:
+        """A "cut_in" event for every HDV of ``starters`` (slots starting a lane change)
+        that changes into a lane of platoon members between two of them or with a bumper
+        gap under 20 m ahead of the frontmost one there (counted when it starts, so that a
+        cut-in ending in a crash before the lane line still counts)."""
         for i in starters:  # rare events
-            lane_new = int(v.target_lane[i])
-            members = pl[(v.lane[pl] == lane_new) & v.active[pl]]
-            if members.size == 0:
-                continue
-            members = members[np.argsort(-v.x[members])]
-            xs = v.x[members]
-            head = members[0]
-            front_gap = (v.x[i] - v.rear_overhang[i]) - (
-                xs[0] - v.rear_overhang[head] + v.length[head])
-            detail = ""
-            if v.x[i] > xs[0] and front_gap < 20.0:
-                detail = f"ahead of {int(v.vid[head])}, gap {front_gap:.1f} m"
-            else:
-                between = np.flatnonzero((xs[1:] < v.x[i]) & (v.x[i] < xs[:-1]))
-                if between.size:
-                    a = int(between[0])
-                    detail = f"between {int(v.vid[members[a]])}-{int(v.vid[members[a + 1]])}"
+            detail = cut_in_detail(self.v, self.platoon, int(i))
             if detail:
-                events.append(Event(self.time, "cut_in", int(v.vid[i]), -1, detail))
+                events.append(Event(self.time, "cut_in", int(self.v.vid[i]), -1, detail))
 
     # ----------------------------------------------------------------- traffic
-    def _top_up_traffic(self, counts: np.ndarray) -> None:
+    def top_up_traffic(self, counts: np.ndarray) -> None:
         """Spawn HDVs at the window's edges and from the ramp, drawing from this episode's
         generator; ``counts`` are the HDVs now on each main lane (the window upkeep of all
-        episodes is :func:`maintain_traffic`)."""
+        episodes is :func:`grdf.sim.step.maintain_traffic`)."""
         cfg, v, rng, road = self.config, self.v, self.rng, self.road
         tr = cfg.traffic
         x_ref = float(v.x[self.platoon[0]])
@@ -284,207 +265,41 @@ class Simulator:
             # behind, judged against the window's own speed (its leader's).
             ahead = desired < v_ref
             xs = hi - 1.0 if ahead else lo + 1.0
-            sp = insertion_speed(v, lane_members(v, road, k), xs, desired, tr.spawn_gap)
+            sp = insertion_speed(v, lane_members(v, road, k, cfg.drivers), xs, desired,
+                                 tr.spawn_gap)
             if sp is None:
                 continue
             self._next_vid = place_hdvs(v, rng, cfg, road, np.array([xs]), np.array([k]),
                                         np.array([desired]), np.array([sp]),
                                         np.zeros(1, dtype=bool), self._next_vid)
         if road.has_ramp and tr.ramp_flow > 0:
-            self._ramp_pending += int(rng.poisson(tr.ramp_flow * self.dt))
-            rc = cfg.road
-            xs = max(rc.ramp_start, lo + 1.0)
-            if self._ramp_pending > 0 and xs < rc.merge_end - 30.0:
-                lane_r = road.lanes_count
-                sp = insertion_speed(v, lane_members(v, road, lane_r) & road.on_ramp(v.x),
-                                     xs, tr.ramp_speed, RAMP_SPAWN_GAP)
-                if sp is not None:
-                    self._next_vid = place_hdvs(
-                        v, rng, cfg, road, np.array([xs]), np.array([lane_r]),
-                        np.array([cfg.platoon.speed]), np.array([sp]), np.ones(1, dtype=bool),
-                        self._next_vid, np.array([tr.ramp_aggressive_share]))
-                    self._ramp_pending -= 1
-            self._ramp_pending = min(self._ramp_pending, 5)
+            self._ramp_arrivals(lo, hi, v_ref)
 
-
-# ---------------------------------------------------------------------- the step
-Commands = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]  # accel, steering, target lane
-
-
-def step_episodes(
-    v: VehicleArrays,
-    prev_lane: np.ndarray,
-    group: np.ndarray | None,
-    episodes: Sequence[Simulator],
-    commands: Sequence[Commands],
-) -> list[StepInfo]:
-    """Advance episodes that share the vehicle arrays ``v`` by one step.
-
-    Episode ``b`` holds the slots ``b * C : (b + 1) * C`` of ``v`` (C its capacity) and
-    ``group`` says which episode every slot belongs to (None for a single episode).
-    Everything per vehicle (neighbours, IDM, MOBIL, steering, integration, collisions)
-    runs once over all slots; what is per episode (scripted brakes, events, traffic
-    upkeep) runs per episode, so each episode evolves exactly as it would alone.
-    """
-    first = episodes[0]
-    road, dt, pcfg = first.road, first.dt, first.config.platoon
-    cap = first.v.capacity
-    events: list[list[Event]] = [[] for _ in episodes]
-    for ep, ev in zip(episodes, events):
-        ep._trigger_hard_brake(ev)
-    starters = hdv_commands(v, road, group)
-    for b, local in _by_episode(starters, cap, len(episodes)):
-        episodes[b]._cut_in_events(local, events[b])
-    # --- CAV commands, all episodes at once
-    pl = np.concatenate([b * cap + ep.platoon for b, ep in enumerate(episodes)])
-    acc = np.concatenate([np.asarray(c[0], dtype=float).reshape(-1) for c in commands])
-    steer = np.concatenate([np.asarray(c[1], dtype=float).reshape(-1) for c in commands])
-    v.accel[pl] = clamp(acc, -pcfg.max_decel, pcfg.max_accel)
-    v.steering[pl] = clamp(steer, -pcfg.max_steering, pcfg.max_steering)
-    for b, (ep, (_, _, target)) in enumerate(zip(episodes, commands)):
-        if target is not None:
-            v.target_lane[b * cap + ep.platoon] = np.asarray(target, dtype=np.int64)
-    # --- crashed vehicles stop (highway-env: a = -v, no steering); empty slots rest
-    v.accel[:] = np.where(v.crashed, -v.speed, np.where(v.active, v.accel, 0.0))
-    v.steering[:] = np.where(v.crashed | ~v.active, 0.0, v.steering)
-    integrate(v, dt)
-    for ep in episodes:
-        ep.time = (ep.step_count + 1) * dt
-        ep.step_count += 1
-    v.lane[:] = road.closest_lane(v.x, v.y)
-    # --- lane changes of HDVs (rare events: a loop over them is not the hot path)
-    moved = np.flatnonzero(v.active & (v.kind == HDV) & (v.lane != prev_lane)
-                           & (v.lane < road.lanes_count))
-    if moved.size:
-        v.ramp[moved] = False
-        for i in moved:
-            b = int(i) // cap
-            events[b].append(Event(episodes[b].time, "lane_change", int(v.vid[i]), -1,
-                                   f"from {int(prev_lane[i])} to {int(v.lane[i])}"))
-    hits = _collisions(v, group, cap, episodes, events)
-    maintain_traffic(v, cap, episodes)
-    prev_lane[:] = v.lane
-    infos = []
-    for b, ep in enumerate(episodes):
-        ep.events.extend(events[b])
-        infos.append(StepInfo(ep.time, hits[b], events[b]))
-    return infos
-
-
-def maintain_traffic(v: VehicleArrays, cap: int, episodes: Sequence[Simulator]) -> None:
-    """Remove the HDVs that left their episode's window (vectorised over all episodes),
-    then let each episode top its lanes up from its own generator."""
-    first = episodes[0]
-    tr, lanes = first.config.traffic, first.road.lanes_count
-    n = len(episodes)
-    slot_episode = np.arange(n * cap) // cap
-    x_ref = v.x[slot_episode * cap + np.repeat([ep.platoon[0] for ep in episodes], cap)]
-    out = v.active & (v.kind == HDV) & ((v.x < x_ref - tr.window_behind)
-                                        | (v.x > x_ref + tr.window_ahead))
-    for b, ep in enumerate(episodes):
-        if ep._brake is not None:  # the scripted braking car stays, wherever it is
-            out[b * cap + ep._brake[0]] = False
-    v.active[out] = False
-    v.speed[out] = 0.0
-    v.accel[out] = 0.0
-    hdv_main = v.active & (v.kind == HDV) & (v.lane < lanes)
-    counts = np.bincount(slot_episode[hdv_main] * lanes + v.lane[hdv_main],
-                         minlength=n * lanes).reshape(n, lanes)
-    for b, ep in enumerate(episodes):
-        ep._top_up_traffic(counts[b])
-
-
-def _by_episode(slots: np.ndarray, cap: int, n: int) -> list[tuple[int, np.ndarray]]:
-    """Split global slot indices into (episode, local slots) for the non-empty episodes."""
-    if slots.size == 0:
-        return []
-    if n == 1:
-        return [(0, slots)]
-    b = slots // cap
-    return [(int(k), slots[b == k] - int(k) * cap) for k in np.unique(b)]
-
-
-def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None) -> np.ndarray:
-    """Set every HDV's acceleration, steering and target lane for this step (IDM, MOBIL,
-    highway-env's abort rule, scripted hard brakes); returns the slots that start a
-    lane change.  CAV slots get values too; the caller overwrites them."""
-    occ = lane_occupancy(v.x, v.y, v.active, road.lane_y, road.lane_width,
-                         road.lane_x_min, road.lane_x_max, group=group)
-    is_hdv = v.active & (v.kind == HDV) & ~v.crashed
-    scripted = v.brake_decel != 0.0
-    # --- abort conflicting lane changes (highway-env's rule)
-    # Every vehicle changing lane, CAVs too, makes HDVs changing into the same lane
-    # abort; an HDV that aborts, like one still changing, skips MOBIL in this step.
-    all_changing = np.flatnonzero(v.active & (v.target_lane != v.lane))
-    changing = all_changing[is_hdv[all_changing] & ~scripted[all_changing]]
-    aborted = np.zeros(v.capacity, dtype=bool)
-    if changing.size and all_changing.size > 1:
-        abort = changing[abort_conflicting_changes(v, changing, group, all_changing)]
-        v.target_lane[abort] = v.lane[abort]
-        aborted[abort] = True
-    # --- one neighbour table and one IDM batch for every slot, then MOBIL
-    table = driver_table(v, occ)
-    due = (is_hdv & ~scripted & ~aborted & (v.timer > v.lane_change_delay)
-           & (v.target_lane == v.lane))
-    v.timer[due] = 0.0
-    due &= np.abs(v.speed) >= 1.0
-    starters = np.zeros(0, dtype=np.int64)
-    if due.any():
-        new_target = np.where(due, mobil_from_table(v, road, table), v.target_lane)
-        starters = np.flatnonzero(new_target != v.target_lane)
-        v.target_lane[:] = new_target
-    # --- longitudinal and lateral commands
-    acc = idm_from_table(v, road, table)
-    forced = scripted & (v.brake_decel > 0)
-    if forced.any():
-        braking = v.speed > v.brake_speed + 1e-9
-        acc = np.where(forced, np.where(braking, -v.brake_decel, np.minimum(acc, 0.0)), acc)
-    v.accel[:] = acc
-    v.steering[:] = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
-                                     v.wheelbase)
-    return starters
-
-
-def integrate(v: VehicleArrays, dt: float) -> None:
-    """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order."""
-    # Inactive slots have zero speed and acceleration, so updating every slot is harmless.
-    spd, hdg = v.speed.copy(), v.heading.copy()
-    acc = np.where(spd > MAX_SPEED, np.minimum(v.accel, MAX_SPEED - spd), v.accel)
-    # No reversing: a stopped car stays stopped (highway-env would back up slowly).
-    v.accel[:] = np.maximum(acc, -spd / dt)
-    v.x += spd * np.cos(hdg) * dt
-    v.y += spd * np.sin(hdg) * dt
-    v.heading += spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
-    v.speed[:] = np.maximum(spd + v.accel * dt, 0.0)
-    v.timer += dt
-
-
-def _collisions(
-    v: VehicleArrays,
-    group: np.ndarray | None,
-    cap: int,
-    episodes: Sequence[Simulator],
-    events: list[list[Event]],
-) -> list[bool]:
-    """Mark crashed vehicles, record collision events; per episode, whether a platoon
-    vehicle was hit in this step."""
-    hits = [False] * len(episodes)
-    act = np.flatnonzero(v.active)
-    i, j = find_collisions(v.x[act], v.y[act], v.heading[act], v.length[act], v.width[act],
-                           v.rear_overhang[act], None if group is None else group[act],
-                           settled=v.crashed[act])
-    if i.size == 0:
-        return hits
-    gi, gj = act[i], act[j]
-    new = ~(v.crashed[gi] & v.crashed[gj])
-    v.crashed[gi] = True
-    v.crashed[gj] = True
-    for a, b in zip(gi[new], gj[new]):
-        k = int(a) // cap
-        events[k].append(Event(episodes[k].time, "collision", int(v.vid[a]), int(v.vid[b]),
-                               f"kinds {int(v.kind[a])}-{int(v.kind[b])}"))
-        if v.kind[a] == CAV or v.kind[b] == CAV:
-            hits[k] = True
-    for k, ep in enumerate(episodes):
-        ep.platoon_crashed |= hits[k]
-    return hits
+    def _ramp_arrivals(self, lo: float, hi: float, v_ref: float) -> None:
+        """Ramp vehicles entering the window, at two entrances: the ramp's own start when
+        the window covers it (Poisson, ``ramp_flow``), and the window's front edge when
+        it lies on the ramp: the ramp holds ramp_flow / ramp_speed vehicles per metre, and
+        a window moving at v_ref overtakes them at rate ramp_flow (v_ref - ramp_speed) /
+        ramp_speed (a steady ramp flow seen from the moving window)."""
+        cfg, v, rng, road = self.config, self.v, self.rng, self.road
+        tr, rc = cfg.traffic, cfg.road
+        v_r = max(tr.ramp_speed, 1.0)
+        rates = (tr.ramp_flow, tr.ramp_flow * max(v_ref - v_r, 0.0) / v_r)
+        where = (rc.ramp_start + 1.0, hi - 1.0)
+        usable = (lo <= rc.ramp_start, rc.ramp_start < hi - 1.0 < rc.merge_end - 30.0)
+        arrivals = rng.poisson(np.array(rates) * self.dt)
+        lane_r = road.lanes_count
+        for k in range(2):
+            self._ramp_pending[k] = min(self._ramp_pending[k] + int(arrivals[k]), 5)
+            if self._ramp_pending[k] == 0 or not usable[k]:
+                continue
+            xs = where[k]
+            members = lane_members(v, road, lane_r, cfg.drivers) & road.on_ramp(v.x)
+            sp = insertion_speed(v, members, xs, tr.ramp_speed, RAMP_SPAWN_GAP, rc.merge_end)
+            if sp is None:
+                continue
+            self._next_vid = place_hdvs(
+                v, rng, cfg, road, np.array([xs]), np.array([lane_r]),
+                np.array([cfg.platoon.speed]), np.array([sp]), np.ones(1, dtype=bool),
+                self._next_vid, np.array([tr.ramp_aggressive_share]))
+            self._ramp_pending[k] -= 1

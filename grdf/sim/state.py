@@ -15,8 +15,8 @@ CAV = 1
 # Harmless values for unused slots, so whole-array updates never divide by zero.
 EMPTY_SLOT_DEFAULTS = {
     "length": 5.0, "width": 2.0, "wheelbase": 3.0, "rear_overhang": 1.0,
-    "comfort_acc_max": 3.0, "comfort_acc_min": -5.0, "jam_distance": 5.0,
-    "time_headway": 1.5, "delta": 4.0, "lane_change_delay": 1.0, "forced_time": 1.5,
+    "comfort_acc_max": 3.0, "comfort_acc_min": -5.0, "jam_distance": 5.0, "gap_offset": 5.0,
+    "time_headway": 1.5, "delta": 4.0, "lane_change_delay": 1.0, "crashed_at": np.inf,
 }
 
 
@@ -49,6 +49,7 @@ class VehicleArrays:
     lane: np.ndarray  # closest lane
     target_lane: np.ndarray  # lane steered to
     crashed: np.ndarray
+    crashed_at: np.ndarray  # [s] episode time of the first crash (inf: never crashed)
     ramp: np.ndarray  # vehicle entered from the ramp and has not merged yet
     timer: np.ndarray  # [s] MOBIL decision timer
     style: np.ndarray  # index into TrafficConfig.styles (-1 for CAVs)
@@ -56,6 +57,7 @@ class VehicleArrays:
     comfort_acc_max: np.ndarray  # [m/s^2]
     comfort_acc_min: np.ndarray  # [m/s^2]
     jam_distance: np.ndarray  # [m]
+    gap_offset: np.ndarray  # [m] IDM gap offset (grdf.sim.idm)
     time_headway: np.ndarray  # [s]
     delta: np.ndarray  # [-]
     politeness: np.ndarray  # [-]
@@ -63,9 +65,10 @@ class VehicleArrays:
     max_braking_imposed: np.ndarray  # [m/s^2]
     lane_change_delay: np.ndarray  # [s]
     forced_decel: np.ndarray  # [m/s^2] forced lane changes (0 = never)
-    forced_time: np.ndarray  # [s]
     forced_gap: np.ndarray  # [m]
     forced_below: np.ndarray  # [-]
+    forced_patience: np.ndarray  # [s]
+    held: np.ndarray  # [s] time spent below forced_below x the desired speed
     brake_decel: np.ndarray  # [m/s^2] > 0 while a scripted hard brake is active, < 0 armed
     brake_speed: np.ndarray  # [m/s] speed the hard brake ends at
 
@@ -96,7 +99,7 @@ class VehicleArrays:
         """IDM parameters of the given slots."""
         return IDMParams(
             self.comfort_acc_max[idx], self.comfort_acc_min[idx], self.jam_distance[idx],
-            self.time_headway[idx], self.delta[idx],
+            self.time_headway[idx], self.delta[idx], self.gap_offset[idx],
         )
 
     def free_slots(self, n: int) -> np.ndarray:
@@ -124,7 +127,7 @@ def draw_drivers(
     style = rng.choice(len(styles), size=n, p=w / w.sum())
     z = np.clip(rng.standard_normal((4, n)), -2.0, 2.0)
     u = rng.random(n)
-    table = _style_table(styles)
+    table = style_table(styles)
     out: dict[str, np.ndarray] = {}
     scale = np.clip(1.0 + table["spread"][style] * z, 0.5, 1.5)
     out["comfort_acc_max"] = table["comfort_acc_max"][style] * scale[0]
@@ -138,12 +141,12 @@ def draw_drivers(
     return style.astype(np.int64), out
 
 
-_COPIED = ("politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
-           "forced_decel", "forced_time", "forced_gap", "forced_below", "desired_speed_factor")
+_COPIED = ("gap_offset", "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+           "forced_decel", "forced_gap", "forced_below", "forced_patience", "desired_speed_factor")
 
 
 @functools.lru_cache(maxsize=32)
-def _style_table(styles: tuple[DriverStyle, ...]) -> dict[str, np.ndarray]:
+def style_table(styles: tuple[DriverStyle, ...]) -> dict[str, np.ndarray]:
     """Each style parameter as an array over the styles (styles are frozen, so cached)."""
     names = ("spread", "comfort_acc_max", "comfort_acc_min", "jam_distance", "time_headway",
              *_COPIED)

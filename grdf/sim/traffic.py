@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from grdf.errors import ConfigError
 from grdf.sim.config import LaneTraffic, SimConfig
 from grdf.sim.road import Road
-from grdf.sim.state import HDV, VehicleArrays, draw_drivers
+from grdf.sim.scene import Scene
+from grdf.sim.state import HDV, VehicleArrays, draw_drivers, style_table
 
 HDV_LENGTH = 5.0  # [m] highway-env Vehicle.LENGTH
 HDV_WIDTH = 2.0  # [m]
@@ -74,34 +76,95 @@ def place_hdvs(
         style[sel] = st
         for name, arr in pr.items():
             params.setdefault(name, np.empty(n))[sel] = arr
+    target = np.minimum(desired * params["desired_speed_factor"], cfg.road.speed_limit)
+    v.vid[slots] = np.arange(next_vid, next_vid + n)
+    write_hdvs(v, slots, road, x, road.lane_centre(lane), np.zeros(n), lane,
+               np.minimum(speed, target), target, from_ramp, style, params)
+    return next_vid + n
+
+
+_PER_VEHICLE = ("comfort_acc_max", "comfort_acc_min", "jam_distance", "gap_offset",
+                "time_headway", "delta",
+                "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+                "forced_decel", "forced_gap", "forced_below", "forced_patience")
+
+
+def write_hdvs(
+    v: VehicleArrays, slots: np.ndarray, road: Road, x: np.ndarray, y: np.ndarray,
+    heading: np.ndarray, lane: np.ndarray, speed: np.ndarray, target_speed: np.ndarray,
+    from_ramp: np.ndarray, style: np.ndarray, params: dict[str, np.ndarray],
+    length: np.ndarray | float = HDV_LENGTH, width: np.ndarray | float = HDV_WIDTH,
+) -> None:
+    """Write HDVs with the given state and driver parameters into ``slots`` (their ids
+    must be set by the caller)."""
     v.active[slots] = True
     v.kind[slots] = HDV
-    v.vid[slots] = np.arange(next_vid, next_vid + n)
     v.x[slots] = x
-    v.y[slots] = road.lane_centre(lane)
-    v.heading[slots] = 0.0
-    v.target_speed[slots] = np.minimum(desired * params["desired_speed_factor"], cfg.road.speed_limit)
-    v.speed[slots] = np.minimum(speed, v.target_speed[slots])
+    v.y[slots] = y
+    v.heading[slots] = heading
+    v.target_speed[slots] = target_speed
+    v.speed[slots] = speed
     v.accel[slots] = 0.0
     v.steering[slots] = 0.0
-    v.length[slots] = HDV_LENGTH
-    v.width[slots] = HDV_WIDTH
-    v.wheelbase[slots] = HDV_WHEELBASE
-    v.rear_overhang[slots] = HDV_REAR_OVERHANG
+    v.length[slots] = length
+    v.width[slots] = width
+    v.wheelbase[slots] = HDV_WHEELBASE * np.asarray(length) / HDV_LENGTH
+    v.rear_overhang[slots] = HDV_REAR_OVERHANG * np.asarray(length) / HDV_LENGTH
     v.lane[slots] = lane
     v.target_lane[slots] = lane
     v.crashed[slots] = False
+    v.crashed_at[slots] = np.inf
     v.ramp[slots] = from_ramp
     v.style[slots] = style
-    for name in ("comfort_acc_max", "comfort_acc_min", "jam_distance", "time_headway", "delta",
-                 "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
-                 "forced_decel", "forced_time", "forced_gap", "forced_below"):
+    for name in _PER_VEHICLE:
         getattr(v, name)[slots] = params[name]
     # highway-env starts the MOBIL timer at (sum(position) * pi) % delay.
     v.timer[slots] = ((x + road.lane_centre(lane)) * np.pi) % v.lane_change_delay[slots]
     v.brake_decel[slots] = 0.0
     v.brake_speed[slots] = 0.0
-    return next_vid + n
+    v.held[slots] = 0.0
+
+
+def place_scene(v: VehicleArrays, cfg: SimConfig, road: Road, scene: Scene, next_vid: int) -> int:
+    """Activate the scene's HDVs with their styles' mean parameters (no random spread);
+    returns the next id.  Raises ConfigError for a lane or style the road does not have
+    or more vehicles than free slots."""
+    cars = scene.vehicles
+    slots = v.free_slots(len(cars))
+    if slots.size < len(cars):
+        raise ConfigError("scene.vehicles", f"{len(cars)} vehicles",
+                          f"at most {slots.size} (traffic.capacity minus the platoon)")
+    if not cars:
+        return next_vid
+    names = [s.name for s in cfg.traffic.styles]
+    for k, car in enumerate(cars):
+        if car.style not in names:
+            raise ConfigError(f"scene.vehicles[{k}].style", car.style, f"one of {names}")
+        if car.lane is not None and not 0 <= car.lane < road.lanes_count:
+            raise ConfigError(f"scene.vehicles[{k}].lane", car.lane,
+                              f"an integer in [0, {road.lanes_count - 1}]")
+    col = {f: np.array([getattr(car, f) for car in cars], dtype=object)
+           for f in ("x", "y", "lane", "heading", "speed", "target_speed", "delta", "timer",
+                     "length", "width")}
+    style = np.array([names.index(car.style) for car in cars], dtype=np.int64)
+    table = style_table(cfg.traffic.styles)
+    params = {name: table[name][style].astype(float) for name in _PER_VEHICLE if name != "delta"}
+    params["delta"] = np.array([cfg.traffic.styles[s].delta if car.delta is None else car.delta
+                                for s, car in zip(style, cars)], dtype=float)
+    x = col["x"].astype(float)
+    y = np.array([car.y if car.y is not None else road.lane_width * (car.lane or 0)
+                  for car in cars], dtype=float)
+    speed = col["speed"].astype(float)
+    target = np.array([car.speed if car.target_speed is None else car.target_speed
+                       for car in cars], dtype=float)
+    length = col["length"].astype(float)
+    v.vid[slots] = np.arange(next_vid, next_vid + len(cars))
+    write_hdvs(v, slots, road, x, y, col["heading"].astype(float), road.closest_lane(x, y),
+               speed, np.minimum(target, cfg.road.speed_limit), np.zeros(len(cars), dtype=bool),
+               style, params, length, col["width"].astype(float))
+    given = np.array([car.timer is not None for car in cars])
+    v.timer[slots[given]] = [car.timer for car in cars if car.timer is not None]
+    return next_vid + len(cars)
 
 
 def draw_lane_speeds(rng: np.random.Generator, lt: LaneTraffic, n: int) -> np.ndarray:
@@ -135,17 +198,8 @@ INSERT_DECEL = 2.0  # [m/s^2] a comfortable braking, well below every style's b
 INSERT_JAM = 5.0  # [m] highway-env's jam distance s0
 
 
-def lane_members(v: VehicleArrays, road: Road, lane: int) -> np.ndarray:
-    """Active vehicles that occupy ``lane``: their body centre is on it (within half a
-    lane width + 1 m of its centre line) or they are changing into it."""
-    off = 0.5 * v.length - v.rear_overhang
-    yc = v.y + off * np.sin(v.heading)
-    near = np.abs(yc - road.lane_width * lane) <= 0.5 * road.lane_width + 1.0
-    return v.active & (near | (v.target_lane == lane))
-
-
 def insertion_speed(v: VehicleArrays, members: np.ndarray, x: float, desired: float,
-                    min_gap: float) -> float | None:
+                    min_gap: float, stop_at: float = np.inf) -> float | None:
     """Speed at which an HDV of the default size can enter at rear axle ``x`` among
     ``members`` of one lane, or None where it cannot.
 
@@ -154,12 +208,16 @@ def insertion_speed(v: VehicleArrays, members: np.ndarray, x: float, desired: fl
     the leader (dv^2 / (2 INSERT_DECEL) <= gap - INSERT_JAM); None when the follower
     could not shed its own closing speed on the newcomer at that speed in the same way
     (a newcomer is never put in faster than it wants to go: IDM would brake it hard).
+    ``stop_at``: the x of a standing obstacle ahead (the end of the ramp), a leader too.
     """
     m = np.flatnonzero(members)
     xm = v.x[m]
     front_rear = x - HDV_REAR_OVERHANG
     ahead, behind = m[xm > x], m[xm <= x]
     v_hi, v_lo = desired, 0.0
+    room = stop_at - (front_rear + HDV_LENGTH)
+    if np.isfinite(room):
+        v_hi = min(v_hi, float(np.sqrt(2.0 * INSERT_DECEL * max(room - INSERT_JAM, 0.0))))
     if ahead.size:
         j = ahead[np.argmin(v.x[ahead])]
         gap = v.x[j] - v.rear_overhang[j] - (front_rear + HDV_LENGTH)

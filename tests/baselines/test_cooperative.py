@@ -10,9 +10,13 @@ import pytest
 from grdf.baselines.cooperative import CooperativeParams, SiPLC, SuPLC
 from grdf.baselines.registry import make_controller, method_names
 from grdf.baselines.trigger import TriggerParams, evaluate_trigger
+from grdf.bench.traffic import run_methods
+from grdf.errors import ConfigError
 from grdf.sim.config import HardBrakeConfig, LaneTraffic
 from grdf.sim.episode import run_episode
+from grdf.sim.interface import ControlInput
 from grdf.sim.scenarios import scenario_config
+from grdf.sim.scene import Scene, SceneVehicle
 from grdf.sim.simulator import Simulator
 
 DECIDE = 3  # decision period [steps]
@@ -84,3 +88,57 @@ def test_baselines_run_the_paper_scenario(method: str) -> None:
     log = run_episode(Simulator(cfg), make_controller(method, cfg), seed=1)
     assert np.isfinite(log.arrays["x"]).all()
     assert log.time[-1] > 0
+
+
+def test_baselines_follow_the_scenario_platoon() -> None:
+    cfg = scenario_config("free")
+    cfg = dataclasses.replace(cfg, platoon=dataclasses.replace(cfg.platoon, spacing=12.0,
+                                                               speed=22.0))
+    for method in ("siplc", "suplc"):
+        ctrl = make_controller(method, cfg)
+        assert ctrl.exec.params.d_target == 12.0 and ctrl.exec.params.default_speed == 22.0
+        assert ctrl.params.trigger.reference_speed == 22.0
+
+
+def test_bad_cooperative_params_name_the_field() -> None:
+    with pytest.raises(ConfigError) as exc:
+        CooperativeParams(decide_every=0)
+    assert exc.value.field == "decide_every"
+
+
+def announced_cut_in() -> tuple[ControlInput, int]:
+    """The platoon cruising in lane 1 of an empty road but for an HDV beside its leader in
+    lane 2 signalling a change into lane 1 (nothing closing, leader at its speed)."""
+    cfg = dataclasses.replace(scenario_config("free"), traffic=dataclasses.replace(
+        scenario_config("free").traffic, lanes=(LaneTraffic(density=0.0),) * 3))
+    sim = Simulator(cfg)
+    sim.reset(0, scene=Scene((SceneVehicle(x=cfg.platoon.start_x - 3.0, lane=2, speed=25.0,
+                                           target_speed=25.0),)))
+    inp = sim.control_input()
+    others = inp.active.copy()
+    others[inp.platoon] = False
+    hdv = int(np.flatnonzero(others)[0])
+    target = inp.target_lane.copy()
+    target[hdv] = 1
+    return inp._replace(target_lane=target), hdv
+
+
+def test_trigger_ignores_signalled_cut_ins_by_default() -> None:
+    """SPEC: no special response to a cut-in; the cut-in trigger is an option."""
+    inp, _ = announced_cut_in()
+    assert not evaluate_trigger(inp, 1, TriggerParams()).fire
+    trig = evaluate_trigger(inp, 1, TriggerParams(react_to_cut_ins=True))
+    assert trig.fire and trig.reason == "cut-in" and trig.target_lane == 0
+
+
+@pytest.mark.slow
+def test_keep_lane_in_cut_in_over_100_seeds() -> None:
+    """Issue 9: the emergency is real (keep-lane collides in a clear share of episodes,
+    measured 0.15 [0.09, 0.23]), mostly where the far lane had room (12 of 15), and the
+    braking platoon still averages >= 18 m/s (measured 19.5)."""
+    recs = run_methods("cut-in", ["keep-lane"], list(range(100)), workers=2)
+    rate = np.mean([r["collision"] for r in recs])
+    room = [x for r in recs for x in r["room"]]
+    assert 0.08 <= rate <= 0.4
+    assert sum(room) > len(room) / 2
+    assert np.mean([r["speed"] for r in recs]) >= 18.0

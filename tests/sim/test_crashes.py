@@ -26,6 +26,7 @@ def two_car_log(rear: dict, front: dict, crash_frame: int = FRAMES - 1,
     for k in ("kind", "vid", "lane", "target_lane", "style"):
         a[k] = np.zeros((FRAMES, n), dtype=np.int64)
     a["active"][:] = True
+    a["length"][:] = 5.0
     a["kind"][:, 0], a["vid"][:, 0], a["x"][:, 0], a["style"][:, 0] = CAV, 0, -500.0, -1
     for slot, (car, vid) in enumerate(((rear, 10), (front, 11)), start=1):
         a["kind"][:, slot], a["vid"][:, slot], a["style"][:, slot] = HDV, vid, car.get("style", 1)

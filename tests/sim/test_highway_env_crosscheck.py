@@ -17,9 +17,12 @@ the same states in both simulators and compare:
 
 Reference points: highway-env's position is the body centre, grdf's the rear axle, which
 for grdf's 5 m cars with a 1 m rear overhang lies ``length/2 - rear_overhang = 1.5 m``
-behind the centre.  Where only *decisions* are compared, every car is shifted by the same
--1.5 m in x (distances unchanged, decision inputs identical); trajectories are compared
-on the body centre.
+behind the centre along the heading.  grdf judges lanes, neighbours and gaps at the body
+centre, as highway-env does, so the same cars give the same decision inputs.
+
+grdf's drivers go beyond highway-env's (braking limit, ACC model, blinker, gap acceptance,
+wreck handling: :class:`grdf.sim.config.DriverModel`); these tests switch the extensions
+off with ``DriverModel.highway_env()`` and compare the formulas that remain highway-env's.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ from highway_env.vehicle.behavior import IDMVehicle  # noqa: E402
 from highway_env.vehicle.controller import ControlledVehicle  # noqa: E402
 
 from grdf.sim.config import (  # noqa: E402
+    NORMAL,
+    DriverModel,
     LaneTraffic,
     PlatoonConfig,
     RoadConfig,
@@ -43,18 +48,21 @@ from grdf.sim.config import (  # noqa: E402
 )
 from grdf.sim.drivers import (  # noqa: E402
     abort_conflicting_changes,
+    centres_of,
     mobil_decisions,
     pair_acceleration,
+    vehicle_lanes,
 )
 from grdf.sim.idm import NOT_ZERO_EPS, IDMParams, idm_acceleration  # noqa: E402
-from grdf.sim.neighbours import lane_occupancy  # noqa: E402
 from grdf.sim.road import Road  # noqa: E402
+from grdf.sim.scene import Scene, SceneVehicle  # noqa: E402
 from grdf.sim.simulator import Simulator  # noqa: E402
 from grdf.sim.state import CAV, HDV, VehicleArrays  # noqa: E402
 
 LANE_WIDTH = 4.0  # [m] highway-env StraightLane.DEFAULT_WIDTH, grdf RoadConfig default
 CENTRE_TO_REAR_AXLE = 1.5  # [m] length/2 - rear_overhang of grdf's 5 m HDVs
 FREQ = 15.0  # [Hz]
+HIGHWAY_ENV = DriverModel.highway_env()
 
 # highway-env IDMVehicle "normal" constants.
 A_MAX, A_MIN, S0, T_HEADWAY = 3.0, -5.0, 5.0, 1.5
@@ -75,20 +83,14 @@ def he_vehicle(road: HERoad, x: float, y: float, heading: float, speed: float,
     return v
 
 
-def fill_hdv_slots(v: VehicleArrays, slots: np.ndarray, hvs: list[IDMVehicle],
-                   physical_rear_axle: bool = False) -> None:
-    """Write highway-env vehicles into grdf slots as HDVs with highway-env's constants.
-
-    The rear axle is the centre shifted by -1.5 m in x (the same shift for all cars, so
-    distances are unchanged), or with ``physical_rear_axle`` by -1.5 m along the heading.
-    """
+def fill_hdv_slots(v: VehicleArrays, slots: np.ndarray, hvs: list[IDMVehicle]) -> None:
+    """Write highway-env vehicles into grdf slots as HDVs with highway-env's constants,
+    the rear axle 1.5 m behind highway-env's centre along the heading (a unit test's
+    direct state, for the functions below the simulator)."""
     cx = np.array([h.position[0] for h in hvs])
     cy = np.array([h.position[1] for h in hvs])
     hdg = np.array([h.heading for h in hvs])
-    if physical_rear_axle:
-        x, y = cx - CENTRE_TO_REAR_AXLE * np.cos(hdg), cy - CENTRE_TO_REAR_AXLE * np.sin(hdg)
-    else:
-        x, y = cx - CENTRE_TO_REAR_AXLE, cy
+    x, y = cx - CENTRE_TO_REAR_AXLE * np.cos(hdg), cy - CENTRE_TO_REAR_AXLE * np.sin(hdg)
     v.active[slots] = True
     v.kind[slots] = HDV
     v.vid[slots] = 1000 + np.arange(slots.size)
@@ -148,9 +150,9 @@ def test_idm_acceleration_matches_highway_env() -> None:
     has_front = has_front.astype(bool)
     assert has_front.sum() >= 0.85 * n and (np.abs(dist[has_front]) <= NOT_ZERO_EPS).sum() >= 30
     p = IDMParams(np.full(n, A_MAX), np.full(n, A_MIN), np.full(n, S0), np.full(n, T_HEADWAY),
-                  delta)
-    five = np.full(n, 5.0)
-    a_grdf = idm_acceleration(ve, v0, dist, dv, has_front, five, five, p)
+                  delta)  # gap_offset: highway-env's 5 m
+    # grdf takes the bumper gap: centre distance minus half of each 5 m length
+    a_grdf = idm_acceleration(ve, v0, dist - 5.0, dv, has_front, p)
     np.testing.assert_allclose(a_grdf, a_he, rtol=1e-12, atol=1e-9)
 
     # The same through pair_acceleration on VehicleArrays (ego slot 2k, front slot 2k+1).
@@ -160,13 +162,13 @@ def test_idm_acceleration_matches_highway_env() -> None:
     fill_hdv_slots(va, slots, hvs)
     ego_idx = slots[0::2]
     front_idx = np.where(has_front, slots[1::2], -1)
-    a_pair = pair_acceleration(va, ego_idx, front_idx, va.idm(ego_idx))
+    a_pair = pair_acceleration(va, centres_of(va), ego_idx, front_idx, va.idm(ego_idx))
     np.testing.assert_allclose(a_pair, a_he, rtol=1e-12, atol=1e-9)
 
 
 # -------------------------------------------------------------------------- MOBIL
-def _mobil_states(seed: int, n_states: int, lateral: float, heading: float,
-                  physical_rear_axle: bool) -> tuple[int, list[tuple]]:
+def _mobil_states(seed: int, n_states: int, lateral: float, heading: float
+                  ) -> tuple[int, list[tuple]]:
     """Compare MOBIL decisions on random states; returns (#decisions, disagreements)."""
     rng = np.random.default_rng(seed)
     groad = Road(RoadConfig(lanes_count=3))
@@ -190,12 +192,10 @@ def _mobil_states(seed: int, n_states: int, lateral: float, heading: float,
             dec_he.append(h.target_lane_index[2])
         he_lane = np.array([h.lane_index[2] for h in hvs])
         va = VehicleArrays.empty(n)
-        fill_hdv_slots(va, np.arange(n), hvs, physical_rear_axle)
-        va.lane[:] = groad.closest_lane(va.x, va.y)
+        fill_hdv_slots(va, np.arange(n), hvs)
+        va.lane[:] = vehicle_lanes(va, groad)
         va.target_lane[:] = va.lane
-        occ = lane_occupancy(va.x, va.y, va.active, groad.lane_y, groad.lane_width,
-                             groad.lane_x_min, groad.lane_x_max)
-        dec_grdf = mobil_decisions(va, groad, occ, np.arange(n))
+        dec_grdf = mobil_decisions(va, groad, np.arange(n), HIGHWAY_ENV)
         dec_he = np.array(dec_he)
         total += n
         for i in range(n):
@@ -210,35 +210,21 @@ def _mobil_states(seed: int, n_states: int, lateral: float, heading: float,
 def test_mobil_decisions_match_highway_env() -> None:
     # Near lane centres (|y - centre| < 0.5 m), |heading| < 0.05 rad; 300 states, 2601
     # decisions (267 left, 386 right, 1948 stay).  Measured: all agree.
-    total, bad = _mobil_states(7, 300, lateral=0.5, heading=0.05, physical_rear_axle=False)
+    total, bad = _mobil_states(7, 300, lateral=0.5, heading=0.05)
     assert total > 2000
     assert not bad, f"{len(bad)}/{total} disagreements (state, vehicle, he lane, he target, " \
                     f"grdf lane, grdf target, x, y, heading): {bad[:10]}"
 
 
-def test_mobil_decisions_match_mid_lane_change() -> None:
+@pytest.mark.parametrize("seed", [8, 10])
+def test_mobil_decisions_match_mid_lane_change(seed: int) -> None:
     # Up to 2 m off the centre, |heading| < 0.1 rad: vehicles between lanes count in both
-    # (on_lane margin=1).  Measured: all 1227 decisions agree.
-    total, bad = _mobil_states(8, 150, lateral=2.0, heading=0.1, physical_rear_axle=False)
+    # (on_lane margin=1), judged at the body centre in both simulators.  Measured: all
+    # 1227 (seed 8) and 1656 (seed 10) decisions agree.  (Judged at grdf's rear axle, 1.5
+    # m behind the centre along the heading, 16 of the 1656 differed.)
+    total, bad = _mobil_states(seed, 150 if seed == 8 else 200, lateral=2.0, heading=0.1)
+    assert total > 1000
     assert not bad, f"{len(bad)}/{total} disagreements: {bad[:10]}"
-
-
-def test_mobil_decisions_with_physical_rear_axle() -> None:
-    # As above, but grdf's reference point is the physical rear axle, 1.5 m behind the
-    # centre *along the heading*: its y differs from highway-env's by 1.5 sin(heading)
-    # (up to 0.15 m) and its x by 1.5 (1 - cos heading) (< 1 cm).  A car whose reference
-    # point is near a lane-set boundary (1 m off centre: on_lane(margin=1) of the
-    # neighbouring lane; 2 m: closest lane) can then be in a different lane or lane set,
-    # which changes its own decision or a neighbour's.  These are the by-design
-    # reference-point differences (the exact-input tests above agree on every decision).
-    # Measured: near lane centres 0 of 1705 decisions differ; mid lane change
-    # (|y - centre| < 2 m, |heading| < 0.1 rad) 16 of 1656 target lanes differ (1.0%;
-    # 1.0-2.1% over seeds 10-12), every one with a car near such a boundary.
-    total, bad = _mobil_states(9, 200, lateral=0.5, heading=0.05, physical_rear_axle=True)
-    assert not bad, f"{len(bad)}/{total} disagreements: {bad[:10]}"
-    total, bad = _mobil_states(10, 200, lateral=2.0, heading=0.1, physical_rear_axle=True)
-    target_differs = [b for b in bad if b[3] != b[5]]
-    assert len(target_differs) <= 0.02 * total, f"{len(target_differs)}/{total}: {bad[:10]}"
 
 
 # -------------------------------------------------------------------- trajectories
@@ -267,35 +253,33 @@ def test_abort_rule_matches_highway_env_with_a_cav_changing_lane() -> None:
         va = VehicleArrays.empty(2)
         fill_hdv_slots(va, np.arange(2), [h, c])
         va.kind[1] = CAV
-        va.lane[:] = groad.closest_lane(va.x, va.y)
+        va.lane[:] = vehicle_lanes(va, groad)
         va.target_lane[:] = 1
-        grdf_abort = abort_conflicting_changes(va, np.array([0]), None, np.array([0, 1]))[0]
+        grdf_abort = abort_conflicting_changes(va, centres_of(va), np.array([0]), None,
+                                               np.array([0, 1]))[0]
         assert grdf_abort == he_abort, (dx, h.speed, c.speed)
         n_abort += he_abort
     assert 0.2 * n < n_abort < 0.8 * n  # both outcomes are exercised
 
 
 def _grdf_sim_with(road: HERoad, duration: float) -> tuple[Simulator, np.ndarray]:
-    """grdf Simulator holding exactly highway-env's vehicles as HDVs (no platoon)."""
+    """grdf Simulator started from a scene of exactly highway-env's vehicles (no platoon
+    on the road, no traffic of its own, highway-env's driver model)."""
     cfg = SimConfig(
         traffic=TrafficConfig(lanes=(LaneTraffic(density=0.0),) * 3, window_behind=100.0,
-                              window_ahead=2000.0, capacity=8),
+                              window_ahead=2000.0, capacity=8, styles=(NORMAL,) * 3),
+        # the (absent) platoon anchors the traffic window [-100, 2000] m at x = 0
         platoon=PlatoonConfig(size=1, lane=0, start_x=0.0, speed=0.0),
-        frequency=FREQ, duration=duration,
+        drivers=HIGHWAY_ENV, frequency=FREQ, duration=duration,
     )
+    scene = Scene(tuple(
+        SceneVehicle(x=float(h.position[0] - CENTRE_TO_REAR_AXLE), y=float(h.position[1]),
+                     speed=float(h.speed), target_speed=float(h.target_speed),
+                     delta=float(h.DELTA), timer=float(h.timer))
+        for h in road.vehicles), platoon=False)
     sim = Simulator(cfg)
-    sim.reset(0)
-    v = sim.v
-    # The simulator always places a platoon: park its single CAV at x = 0 and deactivate
-    # it, so grdf steps exactly highway-env's vehicles.  x = 0 keeps the traffic window
-    # [-100, 2000] m around the (inactive) leader; density 0 means no spawning.
-    v.active[sim.platoon] = False
-    slots = np.arange(1, 1 + len(road.vehicles))
-    fill_hdv_slots(v, slots, road.vehicles, physical_rear_axle=True)
-    v.lane[slots] = sim.road.closest_lane(v.x[slots], v.y[slots])
-    v.target_lane[slots] = v.lane[slots]
-    sim._prev_lane[:] = v.lane  # no spurious "lane_change" events on the first step
-    return sim, slots
+    sim.reset(0, scene=scene)
+    return sim, np.flatnonzero(sim.v.active)
 
 
 def _run_both(specs: list[Spec], duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -346,17 +330,16 @@ def test_trajectories_without_lane_change_agree() -> None:
 
 # A slower leader ahead makes the follower overtake.  Measured deviations (centre, 25 s):
 #   overtake_slow_leader: follower 28 -> 30 m/s behind a 15 m/s leader; changes right,
-#       passes and returns:            max |dx| 1.18 m, |dy| 0.26 m, |dv| 0.30 m/s
-#   overtake_gentle: 24 -> 27 m/s behind a 22 m/s leader:  |dx| 0.19 m, |dy| 0.26 m
+#       passes and returns:            max |dx| 0.15 m, |dy| 0.27 m, |dv| 0.04 m/s
+#   overtake_gentle: 24 -> 27 m/s behind a 22 m/s leader:  |dx| 0.05 m, |dy| 0.26 m
 #   overtake_left: from lane 2 into lane 1 ahead of a car there:
-#                                      |dx| 0.61 m, |dy| 0.25 m, |dv| 0.20 m/s
-# Lateral paths differ from the first steering step (reference point and slip angle:
-# |dy| <= 0.26 m, |d heading| <= 0.03 rad).  grdf's rear axle crosses the lane boundary
-# (closest lane, and the on_lane margin of the old lane) one step after highway-env's
-# centre, so for one step the car still brakes for its old leader (-6 m/s^2, the IDM
-# clip, in the harsh case) or is seen one step later by its new follower; that one
-# step's speed difference (up to 0.3 m/s) is what accumulates into the x offset.
-# Until the first step where the two disagree on a car's lane, |dx| < 0.022 m.
+#                                      |dx| 0.07 m, |dy| 0.25 m, |dv| 0.01 m/s
+# Lateral paths differ from the first steering step (the two bicycle models: rear-axle
+# reference without slip angle against highway-env's centre with slip angle: |dy| <= 0.27
+# m, |d heading| <= 0.03 rad).  Lanes are judged at the body centre in both, so the cars
+# cross the lane line in the same step, except the return of overtake_slow_leader one
+# step later (the 0.27 m lateral difference); until then |dx| < 0.08 m.  (Judged at
+# grdf's rear axle, every crossing came one step late and |dx| reached 1.18 m.)
 LANE_CHANGE_CASES = {
     "overtake_slow_leader": [(250.0, 1, 15.0, 15.0, 4.0), (180.0, 1, 28.0, 30.0, 3.8),
                              (100.0, 0, 25.0, 25.0, 4.2), (400.0, 2, 26.0, 26.0, 3.6)],
@@ -365,8 +348,8 @@ LANE_CHANGE_CASES = {
     "overtake_left": [(250.0, 2, 18.0, 18.0, 4.0), (170.0, 2, 27.0, 29.0, 4.4),
                       (100.0, 1, 26.0, 26.0, 3.9)],
 }
-X_TOL, Y_TOL, V_TOL, HEADING_TOL = 1.5, 0.3, 0.35, 0.035  # [m], [m], [m/s], [rad]
-X_TOL_BEFORE_SWITCH = 0.03  # [m]
+X_TOL, Y_TOL, V_TOL, HEADING_TOL = 0.25, 0.3, 0.06, 0.035  # [m], [m], [m/s], [rad]
+X_TOL_BEFORE_SWITCH = 0.1  # [m]
 
 
 @pytest.mark.parametrize("case", sorted(LANE_CHANGE_CASES))
@@ -374,15 +357,16 @@ def test_trajectories_with_lane_change_agree(case: str) -> None:
     he, g = _run_both(LANE_CHANGE_CASES[case], duration=25.0)
     he_sw, g_sw = _lane_switch_steps(he[..., 4]), _lane_switch_steps(g[..., 4])
     assert he_sw[1], "the follower should change lane"
-    # Same lane changes, grdf's at most one step later (rear axle behind the centre).
+    # Same lane changes, in the same step (the first of each car) or one step apart.
     assert [len(s) for s in he_sw] == [len(s) for s in g_sw], (he_sw, g_sw)
     for a, b in zip(he_sw, g_sw):
-        assert all(0 <= sb - sa <= 1 for sa, sb in zip(a, b)), (he_sw, g_sw)
+        assert a[:1] == b[:1] and all(abs(sb - sa) <= 1 for sa, sb in zip(a, b)), (he_sw, g_sw)
     assert (he[-1, :, 4] == g[-1, :, 4]).all()
     d = np.abs(g - he)
     assert d[..., 0].max() < X_TOL
     assert d[..., 1].max() < Y_TOL
     assert d[..., 2].max() < HEADING_TOL
     assert d[..., 3].max() < V_TOL
-    first = int(np.flatnonzero((he[..., 4] != g[..., 4]).any(axis=1))[0])
+    differ = np.flatnonzero((he[..., 4] != g[..., 4]).any(axis=1))
+    first = int(differ[0]) if differ.size else len(d) - 1
     assert d[: first + 1, :, 0].max() < X_TOL_BEFORE_SWITCH

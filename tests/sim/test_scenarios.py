@@ -1,25 +1,73 @@
-"""The emergency scenarios do what they promise, measured over many seeds."""
+"""The scenarios are what they promise (issue 9's calibration), measured over seeds.
+
+The default suite checks a small budget of seeds against bounds derived from the 100-seed
+measurement (``grdf bench traffic``): each bound is the 0.5 % or 99.5 % quantile of that
+figure over 2000 random subsets of the same size drawn from seeds 0-99, so a model whose
+traffic is unchanged fails with a chance of about 1 % per figure, while a model that
+crashes or jams again fails for certain.  The 100-seed figures themselves (the issue's
+numbers) are checked by the tests marked slow.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from grdf.sim.episode import run_episode, summarise
+from grdf.sim.measure import Record, measure_traffic, pooled
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
 
 
-def test_cut_in_pressure_is_the_rule() -> None:
-    """Over 100 seeds, >= 80 % of episodes see an HDV cut into the platoon's lane between
-    two members or with a bumper gap under 20 m ahead of the leader."""
-    sim = Simulator(scenario_config("cut-in"))
-    hits = 0
-    for seed in range(100):
-        log = run_episode(sim, ReferenceController(), seed=seed, record=False)
-        hits += any(e.kind == "cut_in" for e in log.events)
-    print(f"cut-in share over 100 seeds: {hits / 100:.2f}")
-    assert hits >= 80
+def hdv_crashes(recs: list[Record]) -> float:
+    """HDV-HDV collisions per episode."""
+    return float(np.mean([len(r["hdv_crashes"]) for r in recs]))
+
+
+def pressure(recs: list[Record]) -> float:
+    """Share of episodes with a cut-in into the platoon."""
+    return float(np.mean([r["cut_ins"] > 0 for r in recs]))
+
+
+def free_flow_ratio(recs: list[Record]) -> float:
+    """HDV speed near the platoon over those drivers' desired speed."""
+    return pooled(recs, "near_all") / pooled(recs, "desired_near")
+
+
+def test_cut_in_small_budget() -> None:
+    # 100 seeds: 0.06 HDV-HDV crashes / episode, merge zone 11.4 m/s, left / middle lanes
+    # 23.7 / 22.2 m/s, pressure 0.85.  Bounds: 0.5 % / 99.5 % quantiles of 20-seed subsets.
+    recs = measure_traffic(scenario_config("cut-in"), range(20), batch=20)
+    assert hdv_crashes(recs) <= 0.2
+    assert pooled(recs, "zone_right") <= 12.4
+    assert pooled(recs, "window_0") >= 22.8 and pooled(recs, "window_1") >= 21.1
+    assert pressure(recs) >= 0.65
+
+
+@pytest.mark.parametrize("scenario", ["free", "hard-brake"])
+def test_fluent_scenarios_small_budget(scenario: str) -> None:
+    # 100 seeds: no HDV-HDV crash in either; free flows at 0.88 of the desired speed
+    # (10-seed subsets: 0.85-0.91).  At most one crash in 10 episodes is the issue's 0.1.
+    recs = measure_traffic(scenario_config(scenario), range(10), batch=10)
+    assert hdv_crashes(recs) <= 0.1
+    if scenario == "free":
+        assert free_flow_ratio(recs) >= 0.85
+
+
+@pytest.mark.slow
+def test_calibration_over_100_seeds() -> None:
+    """Issue 9's numbers, seeds 0-99."""
+    cut = measure_traffic(scenario_config("cut-in"), range(100), batch=20)
+    assert hdv_crashes(cut) <= 0.5
+    assert pooled(cut, "zone_right") <= 12.0
+    assert pooled(cut, "window_0") >= 20.0 and pooled(cut, "window_1") >= 20.0
+    assert pressure(cut) >= 0.80
+    for scenario in ("free", "hard-brake"):
+        recs = measure_traffic(scenario_config(scenario), range(100), batch=20)
+        assert hdv_crashes(recs) <= 0.1
+        if scenario == "free":
+            assert free_flow_ratio(recs) >= 0.85
 
 
 def test_hard_brake_platoon_brakes() -> None:

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from grdf.sim.config import RoadConfig
+from grdf.sim.config import DriverModel, RoadConfig
+from grdf.sim.drivers import lane_members as members_of
 from grdf.sim.road import Road
 from grdf.sim.state import HDV, VehicleArrays
 from grdf.sim.traffic import (
@@ -15,10 +16,14 @@ from grdf.sim.traffic import (
     INSERT_JAM,
     initial_positions,
     insertion_speed,
-    lane_members,
 )
 
 ROAD = Road(RoadConfig(lanes_count=3))
+
+
+def lane_members(v: VehicleArrays, road: Road, lane: int) -> np.ndarray:
+    """Who counts on the lane, by the default driver model's rules."""
+    return members_of(v, road, lane, DriverModel())
 
 
 def cars(*specs: tuple[float, float, float]) -> VehicleArrays:
