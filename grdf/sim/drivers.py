@@ -34,7 +34,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.collision import body_centres
 from grdf.sim.config import DriverModel
 from grdf.sim.idm import (
     IDMParams,
@@ -46,10 +45,10 @@ from grdf.sim.idm import (
 )
 from grdf.sim.neighbours import (
     NONE,
-    ON_LANE_MARGIN,
     LaneOccupancy,
     lane_occupancy,
     neighbours_in_lane,
+    on_lane,
 )
 from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
@@ -70,8 +69,9 @@ class Centres(NamedTuple):
 
 
 def centres_of(v: VehicleArrays) -> Centres:
-    """Body centres of every slot."""
-    return Centres(*body_centres(v.x, v.y, v.heading, v.length, v.rear_overhang))
+    """Body centres of every slot (as :func:`grdf.sim.collision.body_centres`)."""
+    off = 0.5 * v.length - v.rear_overhang
+    return Centres(v.x + off * np.cos(v.heading), v.y + off * np.sin(v.heading))
 
 
 def vehicle_lanes(v: VehicleArrays, road: Road, c: Centres | None = None) -> np.ndarray:
@@ -80,40 +80,33 @@ def vehicle_lanes(v: VehicleArrays, road: Road, c: Centres | None = None) -> np.
     return road.closest_lane(c.x, c.y)
 
 
-def lane_margin(v: VehicleArrays, model: DriverModel) -> np.ndarray | float:
-    """How far beyond a lane's half width a body centre may lie and still count on the
-    lane [m]: the half lateral extent of the rotated body, 0.5 (L |sin h| + W |cos h|),
-    with ``model.body_lanes``, else highway-env's fixed 1 m."""
-    if not model.body_lanes:
-        return ON_LANE_MARGIN
-    return 0.5 * (v.length * np.abs(np.sin(v.heading)) + v.width * np.abs(np.cos(v.heading)))
-
-
 def occupancy(v: VehicleArrays, road: Road, c: Centres, group: np.ndarray | None = None,
-              model: DriverModel | None = None) -> LaneOccupancy:
+              model: DriverModel | None = None, changing: np.ndarray | None = None
+              ) -> LaneOccupancy:
     """Lane memberships of every slot, sorted for neighbour queries.
 
-    A car is on a lane when its body centre is within half a lane width plus
-    :func:`lane_margin` of the lane's centre line (highway-env: ``on_lane(margin=1)``);
-    with ``model.blinker`` a car whose target lane is another also counts on its target
-    lane from the moment it commits to the change.  ``model`` None: highway-env's rules.
+    A car is on a lane when its body centre is within half a lane width + 1 m of the
+    lane's centre line (highway-env's ``on_lane(margin=1)``); with ``model.blinker`` a car
+    whose target lane is another also counts on its target lane from the moment it
+    commits to the change (``changing``: those slots, if already known).  ``model`` None:
+    highway-env's rules.
     """
     model = model or HIGHWAY_ENV
     extra = None
     if model.blinker:
-        sig = np.flatnonzero(v.active & (v.target_lane != v.lane) & (v.target_lane >= 0)
-                             & (v.target_lane < road.n_lanes))
-        extra = (v.target_lane[sig], sig)
+        if changing is None:
+            changing = np.flatnonzero(v.active & (v.target_lane != v.lane))
+        tgt = v.target_lane[changing]
+        keep = (tgt >= 0) & (tgt < road.n_lanes)
+        extra = (tgt[keep], changing[keep])
     return lane_occupancy(c.x, c.y, v.active, road.lane_y, road.lane_width, road.lane_x_min,
-                          road.lane_x_max, margin=lane_margin(v, model), group=group,
-                          extra=extra)
+                          road.lane_x_max, group=group, extra=extra)
 
 
 def lane_members(v: VehicleArrays, road: Road, lane: int, model: DriverModel) -> np.ndarray:
     """Active vehicles that count on ``lane`` by the rules of :func:`occupancy`."""
     c = centres_of(v)
-    m = v.active & (np.abs(c.y - road.lane_width * lane)
-                    <= 0.5 * road.lane_width + lane_margin(v, model))
+    m = v.active & on_lane(c.y, road.lane_width * lane, road.lane_width)
     if model.blinker:
         m |= v.active & (v.target_lane == lane)
     return m
@@ -134,14 +127,19 @@ def pair_acceleration(
     vehicle's constants are ``params``: 0 where ego is NONE, free road where front is NONE.
     ``ego`` and ``front`` may be (k, n) stacks of queries with ``params`` of shape (n,).
     """
-    has_ego = ego != NONE
-    has_front = front != NONE
+    return pair_terms(v, c, ego, front, params)[0]
+
+
+def pair_terms(
+    v: VehicleArrays, c: Centres, ego: np.ndarray, front: np.ndarray, params: IDMParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """(:func:`pair_acceleration`, the pairs' bumper gaps; garbage where either is NONE)."""
     e = np.maximum(ego, 0)
     f = np.maximum(front, 0)
     dv = v.speed[e] - v.speed[f] * np.cos(v.heading[f] - v.heading[e])
-    acc = idm_acceleration(v.speed[e], v.target_speed[e], bumper_gap(v, c, e, f), dv,
-                           has_front, params)
-    return np.where(has_ego, acc, 0.0)
+    gap = bumper_gap(v, c, e, f)
+    acc = idm_acceleration(v.speed[e], v.target_speed[e], gap, dv, front != NONE, params)
+    return np.where(ego != NONE, acc, 0.0), gap
 
 
 def ramp_obstacle_acceleration(
@@ -162,19 +160,22 @@ class DriverTable(NamedTuple):
     deciding vehicle's constants): rows self_a, old_following_a, old_following_pred_a,
     then for left and right new_following_a, new_following_pred_a, self_pred_a.
     ``self_a`` is also the slot's IDM on its own lane, ``self_pred_a`` its IDM on the
-    side lane, which is what a vehicle changing lane brakes for.
+    side lane, which is what a vehicle changing lane brakes for.  ``gap`` (9, C) holds
+    the bumper gap of each of those pairs (meaningless where a party is missing).
     """
 
     front: np.ndarray
     rear: np.ndarray
     acc: np.ndarray
+    gap: np.ndarray
 
 
 def driver_table(v: VehicleArrays, occ: LaneOccupancy, c: Centres,
                  idx: np.ndarray | None = None) -> DriverTable:
     """One neighbour query (3 lanes per vehicle) and one batched IDM evaluation."""
     me = np.arange(v.capacity) if idx is None else idx
-    lane = v.lane[me]
+    sel: np.ndarray | slice = slice(None) if idx is None else idx
+    lane = v.lane[sel]
     n = me.size
     q_lane = np.concatenate([lane, lane - 1, lane + 1])
     front, rear = neighbours_in_lane(occ, q_lane, np.concatenate([me, me, me]), c.x)
@@ -182,39 +183,54 @@ def driver_table(v: VehicleArrays, occ: LaneOccupancy, c: Centres,
     cf, cr = front[0], rear[0]
     egos = np.concatenate([me, cr, cr, rear[1], rear[1], me, rear[2], rear[2], me]).reshape(9, n)
     fronts = np.concatenate([cf, me, cf, front[1], me, front[1], front[2], me, front[2]]).reshape(9, n)
-    acc = pair_acceleration(v, c, egos, fronts, v.idm(me))
-    return DriverTable(front, rear, acc)
+    acc, gap = pair_terms(v, c, egos, fronts, v.idm(sel))
+    return DriverTable(front, rear, acc, gap)
 
 
-def gaps_acceptable(
-    v: VehicleArrays, c: Centres, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray,
-    gap_min: np.ndarray | float, b_rear: np.ndarray | float, b_own: np.ndarray | float,
-) -> np.ndarray:
-    """Gap acceptance on predicted positions for moving ``me`` between ``new_front`` and
-    ``new_rear`` (NONE: no such neighbour).
+class SideGaps(NamedTuple):
+    """Bumper gaps to the new leader and from the new follower in the two side lanes,
+    (2, n) rows left and right (a huge gap where there is no such neighbour), and the
+    squared closing speeds of the follower on the changer and of the changer on the
+    leader."""
+
+    front: np.ndarray
+    rear: np.ndarray
+    dv2_rear: np.ndarray
+    dv2_front: np.ndarray
+
+
+NO_GAP = 1.0e6  # [m] the gap to a neighbour that is not there
+
+
+def side_gaps(v: VehicleArrays, table: DriverTable, me: np.ndarray) -> SideGaps:
+    """The :class:`SideGaps` of the vehicles ``me`` from their driver table."""
+    f, r = table.front[1:], table.rear[1:]
+    g_front = np.where(f != NONE, table.gap[[5, 8]], NO_GAP)  # rows me -> new leader
+    g_rear = np.where(r != NONE, table.gap[[4, 7]], NO_GAP)  # rows new follower -> me
+    dv_r = np.maximum(v.speed[np.maximum(r, 0)] - v.speed[me], 0.0)
+    dv_f = np.maximum(v.speed[me] - v.speed[np.maximum(f, 0)], 0.0)
+    return SideGaps(g_front, g_rear, dv_r * dv_r, dv_f * dv_f)
+
+
+def gaps_acceptable(gaps: SideGaps, gap_min: np.ndarray | float, b_rear: np.ndarray | float,
+                    b_own: np.ndarray | float) -> np.ndarray:
+    """Gap acceptance on predicted positions, (2, n) for the two side lanes.
 
     Both bumper gaps must be at least ``gap_min`` now, and stay so on the predicted
     paths: the new follower, braking at b from the moment the change is signalled while
     the changer keeps its speed, closes in by dv^2 / (2 b), so it needs
     b = dv^2 / (2 (g_rear - gap_min)) <= ``b_rear``; the changer behind its new leader
-    likewise needs its own b <= ``b_own``.
+    likewise needs its own b <= ``b_own``.  (Without a neighbour the gap is NO_GAP, which
+    any closing speed below 40 m/s fits.)
     """
-    f, r = np.maximum(new_front, 0), np.maximum(new_rear, 0)
-    has_f, has_r = new_front != NONE, new_rear != NONE
-    g_front = np.where(has_f, bumper_gap(v, c, me, f), np.inf)
-    g_rear = np.where(has_r, bumper_gap(v, c, r, me), np.inf)
-    dv_r = np.where(has_r, np.maximum(v.speed[r] - v.speed[me], 0.0), 0.0)
-    dv_f = np.where(has_f, np.maximum(v.speed[me] - v.speed[f], 0.0), 0.0)
-    need_r = dv_r * dv_r / (2.0 * np.maximum(g_rear - gap_min, 1e-9))  # 0 without a follower
-    need_f = dv_f * dv_f / (2.0 * np.maximum(g_front - gap_min, 1e-9))
-    return ((g_front >= gap_min) & (g_rear >= gap_min) & (need_r <= b_rear) & (need_f <= b_own))
+    room_r, room_f = gaps.rear - gap_min, gaps.front - gap_min
+    return ((room_f >= 0.0) & (room_r >= 0.0) & (gaps.dv2_rear <= 2.0 * b_rear * room_r)
+            & (gaps.dv2_front <= 2.0 * b_own * room_f))
 
 
-def forced_change_ok(
-    v: VehicleArrays, c: Centres, me: np.ndarray, new_front: np.ndarray, new_rear: np.ndarray
-) -> np.ndarray:
-    """Forced lane change (Hidas 2005) of the vehicles ``me`` into the lane whose
-    neighbours are ``new_front`` / ``new_rear``.
+def forced_change_ok(v: VehicleArrays, me: np.ndarray, gaps: SideGaps) -> np.ndarray:
+    """Forced lane change (Hidas 2005) of the vehicles ``me`` into either side lane, (2, n),
+    given their :class:`SideGaps`.
 
     Only drivers held below ``forced_below`` x their desired speed for ``forced_patience``
     seconds force, and never those with ``forced_decel = 0``.  They go when :func:`gaps_acceptable` holds with
@@ -223,12 +239,11 @@ def forced_change_ok(
     """
     stuck = v.held[me] >= v.forced_patience[me]
     return ((v.forced_decel[me] > 0) & stuck
-            & gaps_acceptable(v, c, me, new_front, new_rear, v.forced_gap[me],
-                              v.forced_decel[me], -v.comfort_acc_min[me]))
+            & gaps_acceptable(gaps, v.forced_gap[me], v.forced_decel[me], -v.comfort_acc_min[me]))
 
 
 def mobil_from_table(
-    v: VehicleArrays, road: Road, table: DriverTable, c: Centres, model: DriverModel,
+    v: VehicleArrays, road: Road, table: DriverTable, model: DriverModel,
     me: np.ndarray | None = None,
 ) -> np.ndarray:
     """MOBIL's new target lane for the vehicles ``me`` (all slots when None) whose
@@ -260,13 +275,15 @@ def mobil_from_table(
     b_safe = v.max_braking_imposed[sel]
     # Safety: the new follower must not brake harder than b_safe ...
     safe = new_following_pred_a >= -b_safe
-    if (v.forced_decel[sel] > 0).any():  # ... or, for forcing drivers, be able to make room.
-        safe |= forced_change_ok(v, c, idx, table.front[1:], table.rear[1:])
+    # only drivers held up for their patience may force
+    forcing = ((v.forced_decel[sel] > 0) & (v.held[sel] >= v.forced_patience[sel])).any()
+    gaps = side_gaps(v, table, idx) if forcing or model.gap_acceptance else None
+    if gaps is not None and forcing:  # ... or, for forcing drivers, be able to make room.
+        safe |= forced_change_ok(v, idx, gaps)
     ok = allowed & safe
-    if model.gap_acceptance:
+    if gaps is not None and model.gap_acceptance:
         b_max = model.emergency_decel
-        ok &= gaps_acceptable(v, c, idx, table.front[1:], table.rear[1:], model.min_change_gap,
-                              b_max, b_max)
+        ok &= gaps_acceptable(gaps, model.min_change_gap, b_max, b_max)
     # MOBIL incentive with politeness p.
     gain = self_pred_a - self_a + v.politeness[sel] * (
         new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
@@ -287,7 +304,7 @@ def mobil_decisions(
         return v.lane[deciders].copy()
     c = centres_of(v)
     occ = occupancy(v, road, c, group, model)
-    return mobil_from_table(v, road, driver_table(v, occ, c, deciders), c, model, deciders)
+    return mobil_from_table(v, road, driver_table(v, occ, c, deciders), model, deciders)
 
 
 def abort_conflicting_changes(
@@ -325,15 +342,14 @@ def abort_conflicting_changes(
             ).any(axis=1)
 
 
-def _acc_on(v: VehicleArrays, c: Centres, me: np.ndarray, front: np.ndarray,
+def _acc_on(v: VehicleArrays, me: np.ndarray, front: np.ndarray, gap: np.ndarray,
             a_idm: np.ndarray, coolness: float) -> np.ndarray:
-    """The ACC model's acceleration of ``me`` behind ``front`` given its IDM part."""
-    has = front != NONE
+    """The ACC model's acceleration of ``me`` behind ``front`` (bumper ``gap``) given its
+    IDM part; any (k, n) stack of fronts for the n vehicles ``me`` in one batch."""
     f = np.maximum(front, 0)
-    gap = bumper_gap(v, c, me, f)
     a_cah = cah_acceleration(v.speed[me], v.speed[f], v.accel[f], gap, v.comfort_acc_max[me])
     a = acc_blend(a_idm, a_cah, -v.comfort_acc_min[me], coolness)
-    return np.where(has & (gap > 0.0), a, a_idm)
+    return np.where((front != NONE) & (gap > 0.0), a, a_idm)
 
 
 def idm_from_table(
@@ -349,10 +365,10 @@ def idm_from_table(
     lane, target = v.lane[sel], v.target_lane[sel]
     acc = table.acc
     own, left, right = acc[0], acc[5], acc[8]
-    if model.coolness > 0.0:
-        own = _acc_on(v, c, idx, table.front[0], own, model.coolness)
-        left = _acc_on(v, c, idx, table.front[1], left, model.coolness)
-        right = _acc_on(v, c, idx, table.front[2], right, model.coolness)
+    if model.coolness > 0.0:  # the three lanes' car following in one (3, n) batch
+        rows = [0, 5, 8]  # self on its own lane, on the left one, on the right one
+        own, left, right = _acc_on(v, idx, table.front, table.gap[rows], acc[rows],
+                                   model.coolness)
     acc_cmd = np.where(target == lane - 1, np.minimum(own, left), own)
     acc_cmd = np.where(target == lane + 1, np.minimum(acc_cmd, right), acc_cmd)
     if road.has_ramp:

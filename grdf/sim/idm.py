@@ -90,14 +90,16 @@ def cah_acceleration(
     """Constant-acceleration heuristic [m/s^2]: the acceleration that just avoids a crash
     if the leader keeps its (bounded) acceleration, Kesting et al. 2010, Eq. 2.4."""
     a_l = np.minimum(lead_accel, acc_max)
-    s = np.maximum(gap, CAH_MIN_GAP)
-    denom = lead_speed * lead_speed - 2.0 * s * a_l  # >= 0 whenever the first case applies
+    two_s = 2.0 * np.maximum(gap, CAH_MIN_GAP)
+    dv = speed - lead_speed
+    two_s_a = two_s * a_l
+    denom = lead_speed * lead_speed - two_s_a  # >= 0 whenever the first case applies
     # (a leader standing still with a_l = 0 is 0/0 in the first case; its limit is the
     # second case, -v^2 / (2 s))
-    stops = (lead_speed * (speed - lead_speed) <= -2.0 * s * a_l) & (denom > 1e-9)
+    stops = (lead_speed * dv <= -two_s_a) & (denom > 1e-9)
+    closing = np.maximum(dv, 0.0)
     a_stop = speed * speed * a_l / np.where(stops, denom, 1.0)
-    closing = np.maximum(speed - lead_speed, 0.0)
-    return np.where(stops, a_stop, a_l - closing * closing / (2.0 * s))
+    return np.where(stops, a_stop, a_l - closing * closing / two_s)
 
 
 def acc_blend(a_idm: np.ndarray, a_cah: np.ndarray, comfort_decel: np.ndarray,

@@ -33,10 +33,10 @@ def _cut_in() -> SimConfig:
             LaneTraffic(density=8.0, speed_mean=27.0, speed_std=2.0),
             # The platoon's lane: light and fast outside disturbances.
             LaneTraffic(density=6.0, speed_mean=27.0, speed_std=2.0),
-            # Dense lane next to the ramp, half its drivers aggressive (they want ~29 m/s):
+            # Dense lane next to the ramp, 55 % aggressive drivers (they want ~29 m/s):
             # held up by the merging ramp queue, they cut into the middle lane.
             LaneTraffic(density=50.0, speed_mean=25.0, speed_std=2.0,
-                        style_weights=(0.1, 0.4, 0.5)),
+                        style_weights=(0.1, 0.35, 0.55)),
         ),
         # A ramp full of slow cars (the queue seen from the window holds about
         # ramp_flow / ramp_speed vehicles per metre, as many as fit): they congest the

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.sim.config import SimConfig
-from grdf.sim.drivers import lane_members, vehicle_lanes
+from grdf.sim.drivers import Centres, lane_members, vehicle_lanes
 from grdf.sim.events import Event, StepInfo, cut_in_detail
 from grdf.sim.interface import ControlInput
 from grdf.sim.road import Road
@@ -91,7 +91,8 @@ class Simulator:
             if not scene.platoon:
                 self.v.active[self.platoon] = False  # the window stays at platoon.start_x
         v = self.v
-        v.lane[:] = vehicle_lanes(v, self.road)
+        v.refresh_centres()
+        v.lane[:] = vehicle_lanes(v, self.road, Centres(v.xc, v.yc))
         v.target_lane[v.active] = v.lane[v.active]
         self.prev_lane[:] = v.lane
         return self.control_input()

@@ -39,6 +39,10 @@ class VehicleArrays:
     x: np.ndarray  # [m] rear-axle centre
     y: np.ndarray  # [m]
     heading: np.ndarray  # [rad]
+    # [m] body centre, derived from x, y, heading: the simulator refreshes it after every
+    # move and placement (call refresh_centres after writing positions by hand)
+    xc: np.ndarray
+    yc: np.ndarray
     speed: np.ndarray  # [m/s]
     accel: np.ndarray  # [m/s^2] applied this step
     steering: np.ndarray  # [rad] applied this step
@@ -85,6 +89,12 @@ class VehicleArrays:
         """Make every slot empty again, in place (views into a batch stay views)."""
         for f in fields(self):
             getattr(self, f.name)[:] = EMPTY_SLOT_DEFAULTS.get(f.name, 0)
+
+    def refresh_centres(self, idx: np.ndarray | slice = slice(None)) -> None:
+        """Recompute the body centres ``xc``, ``yc`` of the given slots."""
+        off = 0.5 * self.length[idx] - self.rear_overhang[idx]
+        self.xc[idx] = self.x[idx] + off * np.cos(self.heading[idx])
+        self.yc[idx] = self.y[idx] + off * np.sin(self.heading[idx])
 
     def block(self, start: int, stop: int) -> VehicleArrays:
         """Slots ``start:stop`` as views: writing to the block writes to these arrays."""

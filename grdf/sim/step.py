@@ -11,8 +11,8 @@ from grdf.sim.collision import find_collisions
 from grdf.sim.config import DriverModel
 from grdf.sim.drivers import (
     Centres,
+    DriverTable,
     abort_conflicting_changes,
-    centres_of,
     driver_table,
     idm_from_table,
     mobil_from_table,
@@ -66,7 +66,7 @@ def step_episodes(
     for ep in episodes:
         ep.time = (ep.step_count + 1) * dt
         ep.step_count += 1
-    v.lane[:] = vehicle_lanes(v, road)
+    v.lane[:] = vehicle_lanes(v, road, Centres(v.xc, v.yc))
     _lane_change_events(v, prev_lane, road, cap, episodes, events)
     hits = _collisions(v, group, cap, episodes, events)
     maintain_traffic(v, cap, episodes, events)
@@ -122,7 +122,7 @@ def maintain_traffic(v: VehicleArrays, cap: int, episodes: Sequence[Simulator],
         if s is not None:  # the scripted braking car stays, wherever it is
             out[b * cap + s] = False
     clear_time = first.config.drivers.wreck_clear_time
-    if np.isfinite(clear_time):
+    if np.isfinite(clear_time) and v.crashed.any():
         now = np.repeat([ep.time for ep in episodes], cap)
         cleared = np.flatnonzero(hdv & v.crashed & (now - v.crashed_at >= clear_time - 1e-9))
         for i in cleared:  # rare: one event each
@@ -151,10 +151,11 @@ def _by_episode(slots: np.ndarray, cap: int, n: int) -> list[tuple[int, np.ndarr
 
 
 def _abort_conflicts(v: VehicleArrays, c: Centres, group: np.ndarray | None,
-                     movable: np.ndarray) -> np.ndarray:
+                     movable: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """highway-env's abort rule: every vehicle changing lane, CAVs too, makes the HDVs
     (``movable``) changing into the same lane just behind it abort; returns the mask of
-    those that aborted (they, like cars still changing, skip MOBIL in this step)."""
+    those that aborted (they, like cars still changing, skip MOBIL in this step) and
+    the slots still changing lane."""
     all_changing = np.flatnonzero(v.active & (v.target_lane != v.lane))
     changing = all_changing[movable[all_changing]]
     aborted = np.zeros(v.capacity, dtype=bool)
@@ -162,7 +163,8 @@ def _abort_conflicts(v: VehicleArrays, c: Centres, group: np.ndarray | None,
         abort = changing[abort_conflicting_changes(v, c, changing, group, all_changing)]
         v.target_lane[abort] = v.lane[abort]
         aborted[abort] = True
-    return aborted
+        all_changing = all_changing[~aborted[all_changing]]
+    return aborted, all_changing
 
 
 def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None, model: DriverModel,
@@ -171,23 +173,25 @@ def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None, model: 
     following, MOBIL and forced changes, highway-env's abort rule, scripted hard brakes);
     returns the slots that start a lane change.  CAV slots get values too; the caller
     overwrites them."""
-    c = centres_of(v)
+    c = Centres(v.xc, v.yc)  # refreshed by the last move or placement
     is_hdv = v.active & (v.kind == HDV) & ~v.crashed
     scripted = v.brake_decel != 0.0
-    aborted = _abort_conflicts(v, c, group, is_hdv & ~scripted)
+    aborted, changing = _abort_conflicts(v, c, group, is_hdv & ~scripted)
     # --- one neighbour table and one IDM batch for every slot, then MOBIL
-    table = driver_table(v, occupancy(v, road, c, group, model), c)
+    table = driver_table(v, occupancy(v, road, c, group, model, changing), c)
     due = (is_hdv & ~scripted & ~aborted & (v.timer > v.lane_change_delay)
            & (v.target_lane == v.lane))
     v.timer[due] = 0.0
     due &= np.abs(v.speed) >= 1.0
-    if np.isfinite(model.settle_offset):
+    if np.isfinite(model.settle_offset) and due.any():  # settled in its lane first
         due &= np.abs(c.y - road.lane_centre(v.lane)) <= model.settle_offset
     starters = np.zeros(0, dtype=np.int64)
-    if due.any():
-        new_target = np.where(due, mobil_from_table(v, road, table, c, model), v.target_lane)
-        starters = np.flatnonzero(new_target != v.target_lane)
-        v.target_lane[:] = new_target
+    if due.any():  # MOBIL on the table columns of the deciders only
+        d = np.flatnonzero(due)
+        cols = DriverTable(table.front[:, d], table.rear[:, d], table.acc[:, d], table.gap[:, d])
+        new_target = mobil_from_table(v, road, cols, model, d)
+        starters = d[new_target != v.target_lane[d]]
+        v.target_lane[d] = new_target
     # --- longitudinal and lateral commands
     acc = idm_from_table(v, road, table, c, model)
     braking = scripted & (v.brake_decel > 0)
@@ -210,6 +214,7 @@ def integrate(v: VehicleArrays, dt: float) -> None:
     v.x += spd * np.cos(hdg) * dt
     v.y += spd * np.sin(hdg) * dt
     v.heading += spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
+    v.refresh_centres()
     v.speed[:] = np.maximum(spd + v.accel * dt, 0.0)
     v.timer += dt
     v.held[:] = np.where(v.speed < v.forced_below * v.target_speed, v.held + dt, 0.0)

@@ -102,14 +102,15 @@ def write_hdvs(
     v.x[slots] = x
     v.y[slots] = y
     v.heading[slots] = heading
+    v.length[slots] = length
+    v.rear_overhang[slots] = HDV_REAR_OVERHANG * np.asarray(length) / HDV_LENGTH
+    v.refresh_centres(slots)
     v.target_speed[slots] = target_speed
     v.speed[slots] = speed
     v.accel[slots] = 0.0
     v.steering[slots] = 0.0
-    v.length[slots] = length
     v.width[slots] = width
     v.wheelbase[slots] = HDV_WHEELBASE * np.asarray(length) / HDV_LENGTH
-    v.rear_overhang[slots] = HDV_REAR_OVERHANG * np.asarray(length) / HDV_LENGTH
     v.lane[slots] = lane
     v.target_lane[slots] = lane
     v.crashed[slots] = False

@@ -23,9 +23,9 @@ DURATION = 15.0  # [s] short episodes (the whole file runs in a few seconds)
 SEEDS = (0, 1, 2, 3)
 MIN_SPEED_RATIO = 0.8  # [-] of the reference controller's mean platoon speed, per seed
 # [-] of all planning calls.  In cut-in an emergency plan is often the right answer: a
-# forced cut-in into a 5 m gap leaves no candidate free of collision.  Measured over seeds
-# 0-19 (15 s): cut-in 3.7 % (0-34 per episode), so the bound is not tight for 4 seeds.
-MAX_EMERGENCY_SHARE = {"cut-in": 0.05, "free": 0.02}
+# forced cut-in just ahead leaves no candidate free of collision.  Measured over seeds
+# 0-19 (15 s, issue 9's traffic): cut-in 4.7 % (0-30 per episode), 6.7 % on seeds 0-3.
+MAX_EMERGENCY_SHARE = {"cut-in": 0.08, "free": 0.02}
 
 
 class CountingController(ExecutionController):

@@ -35,13 +35,13 @@ def test_batch_with_lane_changing_controllers_and_early_ends() -> None:
     # SiPLC sets target lanes; with stop_on_platoon_collision some episodes end early
     # while the others go on: each log still equals its lone run.
     cfg = scenario_config("cut-in", duration=10.0)
-    seeds = [0, 3, 7]  # with SiPLC, 3 crashes at 4.4 s and 7 at 4.1 s; 0 runs to the end
+    seeds = [1, 3, 14]  # with SiPLC, 3 crashes at 4.4 s and 14 at 4.7 s; 1 runs to the end
     logs = run_batch(SimulatorBatch(cfg, len(seeds)),
                      [make_controller("siplc", cfg) for _ in seeds], seeds)
     for seed, log in zip(seeds, logs):
         alone = run_episode(Simulator(cfg), make_controller("siplc", cfg), seed=seed)
         assert log.digest() == alone.digest()
-    assert [round(float(log.time[-1]), 1) for log in logs] == [10.0, 4.4, 4.1]
+    assert [round(float(log.time[-1]), 1) for log in logs] == [10.0, 4.4, 4.7]
 
 
 def test_reset_one_episode_mid_batch() -> None:

@@ -20,9 +20,17 @@ from grdf.sim.config import (
     SimConfig,
     TrafficConfig,
 )
-from grdf.sim.drivers import centres_of, forced_change_ok, steering_cascade
+from grdf.sim.drivers import (
+    centres_of,
+    driver_table,
+    forced_change_ok,
+    occupancy,
+    side_gaps,
+    steering_cascade,
+)
 from grdf.sim.idm import IDMParams, acc_blend, cah_acceleration, equilibrium_gap
 from grdf.sim.neighbours import NONE
+from grdf.sim.road import Road
 from grdf.sim.scene import Scene, SceneVehicle
 from grdf.sim.simulator import Simulator
 from grdf.sim.state import HDV, VehicleArrays
@@ -95,10 +103,10 @@ def test_cut_in_at_equal_speed_is_met_with_comfortable_braking() -> None:
     # m/s^2), the ACC model for about b = 5 m/s^2 (its CAH sees no danger).
     scene = Scene((SceneVehicle(x=100.0, lane=0, speed=25.0, target_speed=25.0),
                    SceneVehicle(x=113.0, lane=0, speed=25.0, target_speed=25.0)), platoon=False)
-    _, acc = run(empty_road(), scene, 1)
+    _, acc = run(empty_road(DriverModel(coolness=0.99)), scene, 1)
     assert -5.5 < acc[0][1] < -4.0
-    _, acc = run(empty_road(DriverModel(coolness=0.0)), scene, 1)
-    assert acc[0][1] == pytest.approx(-9.0)  # IDM alone: at the braking limit
+    _, acc = run(empty_road(DriverModel()), scene, 1)
+    assert acc[0][1] == pytest.approx(-9.0)  # IDM alone (the default): at the braking limit
 
 
 # -------------------------------------------------------------------- blinker
@@ -114,7 +122,7 @@ def blinker_scene() -> Scene:
 
 @pytest.mark.parametrize("model, react", [
     (DriverModel(), 1),  # blinker: from the step after B commits
-    (DriverModel(blinker=False), 3),  # once B's rotated body reaches into lane 1
+    (DriverModel(blinker=False), 5),  # once B's centre is within 1 m (at <= 0.25 rad)
     (DriverModel.highway_env(), 4),  # once B's centre is within 1 m of lane 1
 ])
 def test_follower_yields_from_the_signal(model: DriverModel, react: int) -> None:
@@ -142,15 +150,26 @@ def two_cars(gap: float, dv: float) -> tuple[VehicleArrays, np.ndarray]:
     return v, np.array([0])
 
 
+def forced_left(v: VehicleArrays) -> bool:
+    """Whether the driver in slot 0 may force its way into the lane on its left."""
+    road = Road(RoadConfig(lanes_count=3))
+    c = centres_of(v)
+    table = driver_table(v, occupancy(v, road, c, None, DriverModel()), c)
+    me = np.arange(v.capacity)
+    assert table.rear[1, 0] == 1 and table.front[1, 0] == NONE  # its new follower: slot 1
+    return bool(forced_change_ok(v, me, side_gaps(v, table, me))[0, 0])
+
+
 def test_forced_change_needs_the_follower_to_manage_within_forced_decel() -> None:
     # The follower braking at b from the signal closes in by dv^2 / (2 b): at dv = 10 m/s
     # and forced_decel 5 it needs 10 m beyond the 1 m forced gap, so 11 m.
     for gap, ok in ((10.9, False), (11.1, True), (0.5, False)):
-        v, me = two_cars(gap, 10.0)
-        got = forced_change_ok(v, centres_of(v), me, np.array([NONE]), np.array([1]))
-        assert bool(got[0]) == ok, gap
-    v, me = two_cars(0.9, -3.0)  # even a slower follower: never into an overlap or < 1 m
-    assert not forced_change_ok(v, centres_of(v), me, np.array([NONE]), np.array([1]))[0]
+        assert forced_left(two_cars(gap, 10.0)[0]) == ok, gap
+    # even a slower follower: never into an overlap or a gap under 1 m
+    assert not forced_left(two_cars(0.9, -3.0)[0])
+    v, _ = two_cars(20.0, 0.0)
+    v.held[0] = 2.9  # not yet held up for forced_patience (3 s)
+    assert not forced_left(v)
 
 
 def test_nobody_counts_on_braking_beyond_the_limit() -> None:

@@ -36,12 +36,12 @@ def free_flow_ratio(recs: list[Record]) -> float:
 
 
 def test_cut_in_small_budget() -> None:
-    # 100 seeds: 0.06 HDV-HDV crashes / episode, merge zone 11.4 m/s, left / middle lanes
-    # 23.7 / 22.2 m/s, pressure 0.85.  Bounds: 0.5 % / 99.5 % quantiles of 20-seed subsets.
+    # 100 seeds: 0.05 HDV-HDV crashes / episode, merge zone 11.2 m/s, left / middle lanes
+    # 23.8 / 21.9 m/s, pressure 0.86.  Bounds: 0.5 % / 99.5 % quantiles of 20-seed subsets.
     recs = measure_traffic(scenario_config("cut-in"), range(20), batch=20)
-    assert hdv_crashes(recs) <= 0.2
-    assert pooled(recs, "zone_right") <= 12.4
-    assert pooled(recs, "window_0") >= 22.8 and pooled(recs, "window_1") >= 21.1
+    assert hdv_crashes(recs) <= 0.15
+    assert pooled(recs, "zone_right") <= 12.2
+    assert pooled(recs, "window_0") >= 22.8 and pooled(recs, "window_1") >= 20.8
     assert pressure(recs) >= 0.65
 
 
