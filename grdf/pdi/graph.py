@@ -44,6 +44,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import ConfigError, check_range
+from grdf.sim.road import lane_index
 
 __all__ = ["NODE_FREE", "NODE_OTHER", "NODE_PLATOON", "PDIGraph", "PDIParams", "build_pdi_graph"]
 
@@ -229,8 +230,8 @@ def _occupied(
     """Platoon vehicles (lanes clipped to the road) and the others inside the window and
     on the road (nearest lane centre)."""  # fmt: skip
     top = lanes_count - 1
-    p_lane = np.minimum(np.maximum(np.floor(py / lane_width + 0.5), 0), top)
-    o_lane_f = np.floor(oy / lane_width + 0.5)
+    p_lane = np.minimum(np.maximum(lane_index(py, lane_width), 0), top)
+    o_lane_f = lane_index(oy, lane_width)
     o_idx = ((ox >= win.lo) & (ox <= win.hi) & (o_lane_f >= 0) & (o_lane_f <= top)).nonzero()[0]
     return _Occupied(np.concatenate([px, ox[o_idx]]), np.concatenate([py, oy[o_idx]]),
                      np.concatenate([p_lane, o_lane_f[o_idx]]), o_idx, px.size)  # fmt: skip

@@ -104,6 +104,7 @@ from grdf.planning.types import (
     PlanResult,
     Surroundings,
 )
+from grdf.sim.road import lane_index
 
 
 def time_grid(params: LatticeParams) -> np.ndarray:
@@ -418,7 +419,7 @@ def emergency_trajectory(
     vel = np.maximum(vel, 0.0)
     acc = np.where(stopped, 0.0, acc)
     pos = state.s + np.cumsum(0.5 * (vel + np.roll(vel, 1)) * dt)
-    centre = np.round(state.d / p.lane_width) * p.lane_width
+    centre = float(lane_index(state.d, p.lane_width)) * p.lane_width
     c = quintic_coeffs(state.d, state.d_d, state.d_dd, centre, 0.0, 0.0, p.t_max)
     lat = evaluate(c, t, p.t_max)
     return pos, vel, acc, lat.p[0], lat.v[0], lat.a[0]
@@ -603,7 +604,7 @@ def _setting(
     state: FrenetState, decision: Decision, others: Surroundings, g: _Grid, p: LatticeParams
 ) -> _Setting:
     """Lateral targets, predictions of the others and the longitudinal end states."""
-    centre = round(state.d / p.lane_width) * p.lane_width
+    centre = float(lane_index(state.d, p.lane_width)) * p.lane_width
     centres = np.array(sorted({float(decision.target_d), centre}))
     lat_d = np.array(sorted({c + o for c in centres.tolist() for o in p.lateral_offsets}))
     others = drop_followers(state, others, p)

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from grdf.errors import ConfigError
 from grdf.sim.config import LaneTraffic, SimConfig
 from grdf.sim.road import Road
-from grdf.sim.state import HDV, VehicleArrays, draw_drivers
+from grdf.sim.scene import Scene
+from grdf.sim.state import HDV, VehicleArrays, draw_drivers, style_table
 
 HDV_LENGTH = 5.0  # [m] highway-env Vehicle.LENGTH
 HDV_WIDTH = 2.0  # [m]
@@ -74,34 +76,96 @@ def place_hdvs(
         style[sel] = st
         for name, arr in pr.items():
             params.setdefault(name, np.empty(n))[sel] = arr
+    target = np.minimum(desired * params["desired_speed_factor"], cfg.road.speed_limit)
+    v.vid[slots] = np.arange(next_vid, next_vid + n)
+    write_hdvs(v, slots, road, x, road.lane_centre(lane), np.zeros(n), lane,
+               np.minimum(speed, target), target, from_ramp, style, params)
+    return next_vid + n
+
+
+_PER_VEHICLE = ("comfort_acc_max", "comfort_acc_min", "jam_distance", "gap_offset",
+                "time_headway", "delta",
+                "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
+                "forced_decel", "forced_gap", "forced_below", "forced_patience")
+
+
+def write_hdvs(
+    v: VehicleArrays, slots: np.ndarray, road: Road, x: np.ndarray, y: np.ndarray,
+    heading: np.ndarray, lane: np.ndarray, speed: np.ndarray, target_speed: np.ndarray,
+    from_ramp: np.ndarray, style: np.ndarray, params: dict[str, np.ndarray],
+    length: np.ndarray | float = HDV_LENGTH, width: np.ndarray | float = HDV_WIDTH,
+) -> None:
+    """Write HDVs with the given state and driver parameters into ``slots`` (their ids
+    must be set by the caller)."""
     v.active[slots] = True
     v.kind[slots] = HDV
-    v.vid[slots] = np.arange(next_vid, next_vid + n)
     v.x[slots] = x
-    v.y[slots] = road.lane_centre(lane)
-    v.heading[slots] = 0.0
-    v.target_speed[slots] = np.minimum(desired * params["desired_speed_factor"], cfg.road.speed_limit)
-    v.speed[slots] = np.minimum(speed, v.target_speed[slots])
+    v.y[slots] = y
+    v.heading[slots] = heading
+    v.length[slots] = length
+    v.rear_overhang[slots] = HDV_REAR_OVERHANG * np.asarray(length) / HDV_LENGTH
+    v.refresh_centres(slots)
+    v.target_speed[slots] = target_speed
+    v.speed[slots] = speed
     v.accel[slots] = 0.0
     v.steering[slots] = 0.0
-    v.length[slots] = HDV_LENGTH
-    v.width[slots] = HDV_WIDTH
-    v.wheelbase[slots] = HDV_WHEELBASE
-    v.rear_overhang[slots] = HDV_REAR_OVERHANG
+    v.width[slots] = width
+    v.wheelbase[slots] = HDV_WHEELBASE * np.asarray(length) / HDV_LENGTH
     v.lane[slots] = lane
     v.target_lane[slots] = lane
     v.crashed[slots] = False
+    v.crashed_at[slots] = np.inf
     v.ramp[slots] = from_ramp
     v.style[slots] = style
-    for name in ("comfort_acc_max", "comfort_acc_min", "jam_distance", "time_headway", "delta",
-                 "politeness", "min_acc_gain", "max_braking_imposed", "lane_change_delay",
-                 "forced_decel", "forced_time", "forced_gap", "forced_below"):
+    for name in _PER_VEHICLE:
         getattr(v, name)[slots] = params[name]
     # highway-env starts the MOBIL timer at (sum(position) * pi) % delay.
     v.timer[slots] = ((x + road.lane_centre(lane)) * np.pi) % v.lane_change_delay[slots]
     v.brake_decel[slots] = 0.0
     v.brake_speed[slots] = 0.0
-    return next_vid + n
+    v.held[slots] = 0.0
+
+
+def place_scene(v: VehicleArrays, cfg: SimConfig, road: Road, scene: Scene, next_vid: int) -> int:
+    """Activate the scene's HDVs with their styles' mean parameters (no random spread);
+    returns the next id.  Raises ConfigError for a lane or style the road does not have
+    or more vehicles than free slots."""
+    cars = scene.vehicles
+    slots = v.free_slots(len(cars))
+    if slots.size < len(cars):
+        raise ConfigError("scene.vehicles", f"{len(cars)} vehicles",
+                          f"at most {slots.size} (traffic.capacity minus the platoon)")
+    if not cars:
+        return next_vid
+    names = [s.name for s in cfg.traffic.styles]
+    for k, car in enumerate(cars):
+        if car.style not in names:
+            raise ConfigError(f"scene.vehicles[{k}].style", car.style, f"one of {names}")
+        if car.lane is not None and not 0 <= car.lane < road.lanes_count:
+            raise ConfigError(f"scene.vehicles[{k}].lane", car.lane,
+                              f"an integer in [0, {road.lanes_count - 1}]")
+    col = {f: np.array([getattr(car, f) for car in cars], dtype=object)
+           for f in ("x", "y", "lane", "heading", "speed", "target_speed", "delta", "timer",
+                     "length", "width")}
+    style = np.array([names.index(car.style) for car in cars], dtype=np.int64)
+    table = style_table(cfg.traffic.styles)
+    params = {name: table[name][style].astype(float) for name in _PER_VEHICLE if name != "delta"}
+    params["delta"] = np.array([cfg.traffic.styles[s].delta if car.delta is None else car.delta
+                                for s, car in zip(style, cars)], dtype=float)
+    x = col["x"].astype(float)
+    y = np.array([car.y if car.y is not None else road.lane_width * (car.lane or 0)
+                  for car in cars], dtype=float)
+    speed = col["speed"].astype(float)
+    target = np.array([car.speed if car.target_speed is None else car.target_speed
+                       for car in cars], dtype=float)
+    length = col["length"].astype(float)
+    v.vid[slots] = np.arange(next_vid, next_vid + len(cars))
+    write_hdvs(v, slots, road, x, y, col["heading"].astype(float), road.closest_lane(x, y),
+               speed, np.minimum(target, cfg.road.speed_limit), np.zeros(len(cars), dtype=bool),
+               style, params, length, col["width"].astype(float))
+    given = np.array([car.timer is not None for car in cars])
+    v.timer[slots[given]] = [car.timer for car in cars if car.timer is not None]
+    return next_vid + len(cars)
 
 
 def draw_lane_speeds(rng: np.random.Generator, lt: LaneTraffic, n: int) -> np.ndarray:
@@ -115,27 +179,58 @@ def initial_positions(
     """Positions of a Poisson-like stream of the given density [veh/km] on [x_lo, x_hi].
 
     Gaps are ``min_gap + Exp(mean = 1000/density - min_gap)``, started at a random phase.
+    An empty interval (``x_hi <= x_lo``, e.g. a merge zone behind the traffic window)
+    holds no vehicle.
     """
-    if density <= 0:
+    if density <= 0 or x_hi <= x_lo:
         return np.zeros(0)
-    mean = max(1000.0 / density - min_gap, 0.5)
+    # (the mean gap is capped at 1000 km, so that vanishing densities stay finite)
+    mean = min(max(1000.0 / density - min_gap, 0.5), 1.0e6)
     n_max = int((x_hi - x_lo) / min_gap) + 2
     gaps = min_gap + rng.exponential(mean, size=n_max)
     xs = x_lo + rng.random() * gaps[0] + np.cumsum(gaps) - gaps[0]
     return xs[xs <= x_hi]
 
 
-def free_at(v: VehicleArrays, lane_of: np.ndarray, lane: int, x: float, gap: float) -> bool:
-    """No active vehicle on ``lane`` within ``gap`` of x."""
-    m = v.active & (lane_of == lane)
-    return not np.any(np.abs(v.x[m] - x) < gap)
+# Safe insertion (SUMO inserts a vehicle only where it is safe for it and its follower):
+# each of the two must be able to shed its closing speed on the other by braking no
+# harder than INSERT_DECEL within the bumper gap beyond INSERT_JAM.
+INSERT_DECEL = 2.0  # [m/s^2] a comfortable braking, well below every style's b
+INSERT_JAM = 5.0  # [m] highway-env's jam distance s0
 
 
-def safe_speed(v: VehicleArrays, lane_of: np.ndarray, lane: int, x: float, speed: float) -> float:
-    """Cap a spawn speed so the new vehicle is not already too close to the one ahead."""
-    m = v.active & (lane_of == lane) & (v.x > x)
-    if not m.any():
-        return speed
-    j = np.flatnonzero(m)[np.argmin(v.x[m])]
-    gap = v.x[j] - x - HDV_LENGTH
-    return float(min(speed, max(v.speed[j] + 0.3 * max(gap - 10.0, 0.0), 0.0)))
+def insertion_speed(v: VehicleArrays, members: np.ndarray, x: float, desired: float,
+                    min_gap: float, stop_at: float = np.inf) -> float | None:
+    """Speed at which an HDV of the default size can enter at rear axle ``x`` among
+    ``members`` of one lane, or None where it cannot.
+
+    Both bumper gaps, to the leader and to the follower, must be at least ``min_gap``.
+    The speed is ``desired``, lowered so that the newcomer can shed its closing speed on
+    the leader (dv^2 / (2 INSERT_DECEL) <= gap - INSERT_JAM); None when the follower
+    could not shed its own closing speed on the newcomer at that speed in the same way
+    (a newcomer is never put in faster than it wants to go: IDM would brake it hard).
+    ``stop_at``: the x of a standing obstacle ahead (the end of the ramp), a leader too.
+    """
+    m = np.flatnonzero(members)
+    xm = v.x[m]
+    front_rear = x - HDV_REAR_OVERHANG
+    ahead, behind = m[xm > x], m[xm <= x]
+    v_hi, v_lo = desired, 0.0
+    room = stop_at - (front_rear + HDV_LENGTH)
+    if np.isfinite(room):
+        v_hi = min(v_hi, float(np.sqrt(2.0 * INSERT_DECEL * max(room - INSERT_JAM, 0.0))))
+    if ahead.size:
+        j = ahead[np.argmin(v.x[ahead])]
+        gap = v.x[j] - v.rear_overhang[j] - (front_rear + HDV_LENGTH)
+        if gap < min_gap:
+            return None
+        v_hi = min(v_hi, float(v.speed[j]) + np.sqrt(2.0 * INSERT_DECEL * max(gap - INSERT_JAM, 0.0)))
+    if behind.size:
+        j = behind[np.argmax(v.x[behind])]
+        gap = front_rear - (v.x[j] - v.rear_overhang[j] + v.length[j])
+        if gap < min_gap:
+            return None
+        v_lo = float(v.speed[j]) - np.sqrt(2.0 * INSERT_DECEL * max(gap - INSERT_JAM, 0.0))
+    if v_lo > v_hi:
+        return None
+    return float(max(v_hi, 0.0))

@@ -24,15 +24,14 @@ DURATION = 15.0  # [s] short episodes (the whole file runs in a few seconds)
 SEEDS = (0, 1, 2, 3)
 # REGRESSION PIN (measured, not derived): mean platoon speed of the execution layer over
 # that of the reference CACC controller, seeds 0-3.  Measured 0.89 (cut-in) and 1.06
-# (free); a planner that treats neighbours, followers or slow traffic ahead as unavoidable
-# obstacles stops the platoon (ratio near 0).  Cut-in is below 1 because one seed ends
-# early in a crash a forced cut-in made unavoidable for one controller and not the other.
+# (free) before issue 9's traffic; a planner that treats neighbours, followers or slow
+# traffic ahead as unavoidable obstacles stops the platoon (ratio near 0).
 MIN_SPEED_RATIO = 0.8  # [-]
 # REGRESSION PIN (measured, not derived): emergency plans per planning call.  In cut-in an
-# emergency plan is often the right answer (a forced cut-in into a 5 m gap leaves no
-# candidate free of collision): measured 2.2 % on seeds 0-3, 3.7 % on seeds 0-19 (0-34 per
-# episode); free: 0.1 % on seeds 0-3.
-MAX_EMERGENCY_SHARE = {"cut-in": 0.05, "free": 0.02}  # [-]
+# emergency plan is often the right answer (a forced cut-in just ahead leaves no candidate
+# free of collision): measured over seeds 0-19 (15 s, issue 9's traffic) 4.7 % (0-30 per
+# episode), 6.7 % on seeds 0-3; free: 0.1 % on seeds 0-3.
+MAX_EMERGENCY_SHARE = {"cut-in": 0.08, "free": 0.02}  # [-]
 # Physics bound: the planner checks collisions with boxes inflated by margin_lat across the
 # road, so a CAV's lateral tracking error must stay within it once its plan has reached the
 # lane centre (every lateral candidate does so by the longest horizon).

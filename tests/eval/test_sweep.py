@@ -26,8 +26,11 @@ def test_point_configurations() -> None:
     assert two.platoon.lane == 0 and two.traffic.lanes == cut.traffic.lanes[1:]
     assert with_platoon_size(cut, 5).platoon.size == 5
     hi = with_cut_in_pressure(cut, 1.5)
-    assert hi.traffic.ramp_flow == pytest.approx(1.2)  # 0.8 veh/s x 1.5
-    assert hi.traffic.lanes[-1].density == pytest.approx(75.0)  # 50 veh/km x 1.5
+    # both scaled by 1.5 (the flow capped at TrafficConfig's 3 veh/s, the density at 150)
+    assert hi.traffic.ramp_flow == pytest.approx(min(3.0, 1.5 * cut.traffic.ramp_flow))
+    assert hi.traffic.lanes[-1].density == pytest.approx(
+        min(150.0, 1.5 * cut.traffic.lanes[-1].density))
+    assert hi.traffic.lanes[:-1] == cut.traffic.lanes[:-1]
     hb = with_braking_severity(scenario_config("hard-brake"), 1.5)
     assert hb.hard_brake.decel_range == (7.5, 12.0)  # 5-8 m/s^2 x 1.5, capped at 12
 

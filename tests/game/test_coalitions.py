@@ -70,11 +70,12 @@ def _eq20_by_hand(
     px: list[float], py: list[float], ox: list[float], oy: list[float]
 ) -> tuple[list[bool], tuple[tuple[int, ...], ...]]:
     """Eq. 20 and Section V's "no other vehicle between them", one pair at a time in plain
-    Python: members k, k+1 stay together iff same lane (nearest centre, ties up),
+    Python: members k, k+1 stay together iff same lane (nearest centre; exactly on a lane
+    line the lower index, grdf's one lane-of-y rule),
     |dx| < 30 m, |dy| < 1.5 m and no other vehicle or member of that lane strictly between."""
 
     def lane(y: float) -> int:
-        return math.floor(y / 4.0 + 0.5)
+        return math.ceil(y / 4.0 - 0.5)
 
     links, groups = [], [[0]]
     for a in range(len(px) - 1):
@@ -92,7 +93,7 @@ def _eq20_by_hand(
 
 
 # positions on a 0.5 m grid, gaps around the 30 m limit, offsets around the 1.5 m limit and
-# the lane boundary (y = 2 m is lane 1): the boundaries of Eq. 20 are hit, not just sampled
+# the lane boundary (y = 2 m is lane 0): the boundaries of Eq. 20 are hit, not just sampled
 _gap = st.sampled_from([-10.0, 5.0, 10.0, 29.5, 30.0, 30.5, 45.0])
 _y = st.sampled_from([0.0, 0.5, 1.5, 2.0, 3.5, 4.0, 4.5, 5.5, 6.0, 8.0])
 

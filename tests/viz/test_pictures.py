@@ -16,6 +16,7 @@ from PIL import Image
 
 from grdf.cli import main
 from grdf.sim.episode import EpisodeLog, run_episode
+from grdf.sim.events import Event
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
@@ -65,10 +66,15 @@ def cut_in_log() -> tuple[EpisodeLog, np.ndarray]:
 def test_snapshot_draws_every_vehicle_in_the_window_in_its_colour(cut_in_log) -> None:
     log, aggressive = cut_in_log
     k = log.time.size - 1
-    frame = {name: arr[k] for name, arr in log.arrays.items()}
+    frame = {name: arr[k].copy() for name, arr in log.arrays.items()}
     road = scenario_config("cut-in").road
     x_lead = float(frame["x"][log.platoon[0]])
     lo, hi = x_lead - 120.0, x_lead + 180.0  # the default window
+    # wrecks are cleared after a few seconds, so the frame may hold none: mark the first
+    # human-driven car in the window crashed (the picture, not the simulation, is tested)
+    hdv = [i for i in np.flatnonzero(frame["active"]) if i not in log.platoon
+           and lo + 5.0 < frame["x"][i] < hi - 5.0]  # fmt: skip
+    frame["crashed"][hdv[0]] = True
     fig = snapshot_figure(road, frame, log.platoon, aggressive, float(log.time[k]))
     polys = _polygons(fig)
     # every active vehicle whose body reaches into the window, at its pose, in its colour
@@ -100,9 +106,10 @@ def test_snapshot_draws_every_vehicle_in_the_window_in_its_colour(cut_in_log) ->
 def test_slices_show_each_time_around_the_leader(tmp_path: Path) -> None:
     cfg = scenario_config("hard-brake", duration=6.0)
     log = run_episode(Simulator(cfg), ReferenceController(), seed=2)
+    # a collision at 4.2 s (added to the log: the rule, not the traffic, is tested) gets a slice
+    log.events.append(Event(4.2, "collision", int(log.platoon[0]), -1, "test"))
     t = slice_times(log, 3)
     collisions = [e.time for e in log.events if e.kind == "collision"]
-    assert collisions  # this episode has one: its first moment gets a slice
     np.testing.assert_allclose(t, sorted({0.0, 3.0, round(collisions[0], 2), 6.0}))
     fig = scenario_slices_figure(cfg.road, log, t)
     assert len(fig.axes) == t.size
