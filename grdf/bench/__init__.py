@@ -22,7 +22,7 @@ from types import ModuleType
 from grdf.cliargs import Parser
 from grdf.errors import ConfigError, InputError
 
-BENCHMARKS: tuple[str, ...] = ("sim", "planner", "pdi", "game", "train")
+BENCHMARKS: tuple[str, ...] = ("sim", "planner", "pdi", "game", "train", "traffic")
 
 
 def load(name: str) -> ModuleType:

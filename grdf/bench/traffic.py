@@ -32,6 +32,8 @@ import numpy as np
 
 from grdf.baselines.registry import make_controller
 from grdf.baselines.trigger import GapParams, gap_is_safe
+from grdf.bench import standalone
+from grdf.cliargs import Distinct, integer
 from grdf.sim.config import SCENARIOS, SimConfig
 from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
@@ -208,16 +210,29 @@ def method_rows(recs: Sequence[Record], methods: Sequence[str]) -> list[list[str
     return rows
 
 
+DESCRIPTION = __doc__
+
+
+def add_arguments(ap: argparse.ArgumentParser) -> None:
+    """The benchmark's options."""
+    ap.add_argument("--seeds", type=integer(1, 100_000), default=100,
+                    help="[-] episodes per scenario and method: seeds 0..N-1, 1..100000")
+    ap.add_argument("--workers", type=integer(1, 64), default=2, help="[-] processes, 1..64")
+    ap.add_argument("--batch", type=integer(1, 256), default=10,
+                    help="[-] traffic episodes per SimulatorBatch, 1..256")
+    ap.add_argument("--scenarios", nargs="+", action=Distinct, default=list(SCENARIOS),
+                    choices=SCENARIOS, help="scenarios to measure")
+    ap.add_argument("--methods", nargs="*", action=Distinct, default=list(METHODS),
+                    choices=METHODS, help="platoon methods (none: traffic only)")
+
+
 def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark from its own command line."""
+    standalone(__name__, argv)
+
+
+def run(args: argparse.Namespace) -> None:
     """Run and print the traffic and method tables."""
-    ap = argparse.ArgumentParser(prog="grdf bench traffic", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=_positive, default=100, help="episodes: seeds 0..N-1")
-    ap.add_argument("--workers", type=_positive, default=2, help="processes")
-    ap.add_argument("--batch", type=_positive, default=10, help="episodes per SimulatorBatch")
-    ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
-    ap.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS,
-                    help="platoon methods (none: traffic only)")
-    args = ap.parse_args(argv)
     seeds = list(range(args.seeds))
     for sc in args.scenarios:
         cfg = scenario_config(sc)
@@ -233,13 +248,6 @@ def main(argv: list[str] | None = None) -> None:
             for row in method_rows(run_methods(sc, args.methods, seeds, args.workers),
                                    args.methods):
                 print("| " + " | ".join(row) + " |")
-
-
-def _positive(text: str) -> int:
-    v = int(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v} is not allowed: an integer >= 1")
-    return v
 
 
 if __name__ == "__main__":
