@@ -32,6 +32,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "heading up to pi/4": {"max_heading": HE.max_heading},
     "wrecks stay (a = -v)": {"wreck_clear_time": HE.wreck_clear_time, "wreck_skid": False},
 }
+# highway-env's model except its 6 m/s^2 braking clip (the styles' forced decelerations of
+# 8 m/s^2 may not exceed the braking limit: SimConfig refuses them).
+VARIANTS["all five off"] = {k: v for changes in list(VARIANTS.values()) for k, v in changes.items()}
 
 
 def variant(cfg: SimConfig, changes: dict[str, Any]) -> SimConfig:
