@@ -100,7 +100,7 @@ class _CrossCheck:
 
     def __init__(self) -> None:
         self.batch = getattr(lattice, "plan_batch", None)
-        self.plan = lattice.plan
+        self.plan: Any = lattice.plan
         self.calls = 0
 
     def __call__(self, requests: Any, params: Any = None) -> Any:
@@ -109,7 +109,7 @@ class _CrossCheck:
         for req, got in zip(requests, out):
             want = self.plan(*req, params)
             for name, a, b in zip(got._fields, got, want):
-                same = (np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype
+                same = (np.array_equal(a, np.asarray(b)) and a.dtype == np.asarray(b).dtype
                         if isinstance(a, np.ndarray) else a == b)
                 if not same:
                     raise AssertionError(f"plan_batch differs from plan in {name}: {req}")

@@ -29,6 +29,7 @@ Q = diag(2, 0.1), R = 1.  Actuator limits: acceleration in
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,20 +87,40 @@ def track_model(dt: float) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+# The gains depend only on dt and the weights, so they are solved once per distinct
+# (dt, q1, q2, r), keyed by the exact floats (no rounding of the key: a cached gain is the
+# very array a fresh solve gives).  ExecutionController.reset asks for both every episode,
+# and solve_discrete_are costs 0.6 ms to (BLAS threads on busy cores) 100 ms.
+@functools.lru_cache(maxsize=64)
+def _follow_gain(dt: float, q_gap: float, q_rel_speed: float, r_follow: float) -> np.ndarray:
+    """Read-only gain of :func:`follow_gain`."""
+    A, B = follow_model(dt)
+    K = lqr_gain(A, B, np.diag([q_gap, q_rel_speed]) * dt, np.array([[r_follow]]) * dt)[0]
+    K.setflags(write=False)
+    return K
+
+
+@functools.lru_cache(maxsize=64)
+def _track_gain(dt: float, q_speed: float, q_speed_int: float, r_track: float) -> np.ndarray:
+    """Read-only gain of :func:`track_gain`."""
+    A, B = track_model(dt)
+    K = lqr_gain(A, B, np.diag([q_speed, q_speed_int]) * dt, np.array([[r_track]]) * dt)[0]
+    K.setflags(write=False)
+    return K
+
+
 def follow_gain(params: LQRParams) -> np.ndarray:
-    """LQR gain (2,) on (spacing error, relative speed) for following."""
-    A, B = follow_model(params.dt)
-    Q = np.diag([params.q_gap, params.q_rel_speed]) * params.dt
-    R = np.array([[params.r_follow]]) * params.dt
-    return lqr_gain(A, B, Q, R)[0]
+    """LQR gain (2,) on (spacing error, relative speed) for following (a fresh copy)."""
+    p = params
+    return _follow_gain(float(p.dt), float(p.q_gap), float(p.q_rel_speed),
+                        float(p.r_follow)).copy()  # fmt: skip
 
 
 def track_gain(params: LQRParams) -> np.ndarray:
-    """LQR gain (2,) on (speed error, integral of speed error) for speed tracking."""
-    A, B = track_model(params.dt)
-    Q = np.diag([params.q_speed, params.q_speed_int]) * params.dt
-    R = np.array([[params.r_track]]) * params.dt
-    return lqr_gain(A, B, Q, R)[0]
+    """LQR gain (2,) on (speed error, integral of speed error) for speed tracking (a copy)."""
+    p = params
+    return _track_gain(float(p.dt), float(p.q_speed), float(p.q_speed_int),
+                       float(p.r_track)).copy()  # fmt: skip
 
 
 def apply_actuator_limits(

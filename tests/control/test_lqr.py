@@ -89,3 +89,24 @@ def test_closed_loop_spacing_converges_within_limits() -> None:
 def test_bad_params_raise(kw: dict) -> None:
     with pytest.raises(ConfigError):
         LQRParams(**kw)
+
+
+@pytest.mark.parametrize("dt", [1.0 / 15.0, 0.1])
+def test_cached_gains_equal_a_fresh_solve(dt: float) -> None:
+    """follow_gain / track_gain are cached: bit for bit the gain of solving the Riccati
+    equation anew with the same dt and weights, different for other weights, and each
+    call returns its own array."""
+    for q1, q2, r in ((1.0, 2.0, 1.0), (3.0, 0.5, 2.0)):
+        p = LQRParams(dt=dt, q_gap=q1, q_rel_speed=q2, r_follow=r, q_speed=q1,
+                      q_speed_int=q2, r_track=r)
+        A, B = follow_model(dt)
+        fresh = lqr_gain(A, B, np.diag([q1, q2]) * dt, np.array([[r]]) * dt)[0]
+        assert np.array_equal(follow_gain(p), fresh)
+        A, B = track_model(dt)
+        fresh = lqr_gain(A, B, np.diag([q1, q2]) * dt, np.array([[r]]) * dt)[0]
+        assert np.array_equal(track_gain(p), fresh)
+    assert not np.array_equal(follow_gain(LQRParams(dt=dt)), follow_gain(LQRParams(dt=dt,
+                                                                                 q_gap=3.0)))
+    k = follow_gain(LQRParams(dt=dt))
+    k[0] = 123.0  # callers may scribble on their copy
+    assert follow_gain(LQRParams(dt=dt))[0] != 123.0
