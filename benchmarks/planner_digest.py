@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+import grdf.planning
 from grdf.baselines.registry import make_controller
 from grdf.eval.runner import EvalJob, episode_record
 from grdf.planning import lattice
@@ -96,10 +97,10 @@ def eval_digest(scenario: str, method: str, episodes: int) -> str:
 
 
 class _CrossCheck:
-    """Wraps lattice.plan_batch: every result must equal plan() on its request."""
+    """Wraps plan_batch: every result must equal plan() on its request."""
 
     def __init__(self) -> None:
-        self.batch = getattr(lattice, "plan_batch", None)
+        self.batch = getattr(grdf.planning, "plan_batch", None)
         self.plan: Any = lattice.plan
         self.calls = 0
 
@@ -128,11 +129,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     check = _CrossCheck() if args.cross_check else None
     if check is not None and check.batch is not None:
-        lattice.plan_batch = check  # type: ignore[attr-defined]
         import grdf.control.platoon as platoon
 
-        if hasattr(platoon, "plan_batch"):
-            platoon.plan_batch = check  # type: ignore[attr-defined]
+        if hasattr(platoon, "plan_batch"):  # where the execution layer calls it
+            platoon.plan_batch = check
     total = hashlib.sha256()
     for scenario in SCENARIOS:
         d = env_digest(scenario, args.seeds, args.steps)

@@ -43,7 +43,7 @@ from grdf.control.lqr import (
 )
 from grdf.control.pid import PIDParams, pid_steering
 from grdf.errors import ConfigError, check_range
-from grdf.planning.lattice import plan
+from grdf.planning.batch import plan_batch
 from grdf.planning.types import (
     Decision,
     FollowTarget,
@@ -254,7 +254,7 @@ class ExecutionController:
         return Decision(target_d, ref_speed, follow)
 
     def _replan(self, inp: ControlInput) -> None:
-        """Run the lattice planner for every CAV (loop over at most ~8 vehicles)."""
+        """Run the lattice planner for every CAV (one :func:`plan_batch` call)."""
         plat = np.asarray(inp.platoon, dtype=int)
         states = frenet_states(inp, plat)
         if self._plans and len(self._plans) == plat.size:
@@ -265,11 +265,13 @@ class ExecutionController:
                 np.abs(lat_prev[:, 1] - states[:, 4]) <= self.params.lateral_speed_reset
             )
             states[close, 3:] = lat_prev[close]
-        self._plans = []
-        for i, vid in enumerate(plat.tolist()):
-            others = surroundings(inp, vid, self.params.perception_range)
-            state = FrenetState(*(float(v) for v in states[i]))
-            self._plans.append(plan(state, self._decision(inp, i, vid), others, self.lattice))
+        requests = [
+            (FrenetState(*(float(v) for v in states[i])), self._decision(inp, i, vid),
+             surroundings(inp, vid, self.params.perception_range))
+            for i, vid in enumerate(plat.tolist())
+        ]  # fmt: skip
+        # all CAVs at once: bit for bit one plan() per CAV, in fewer NumPy calls
+        self._plans = plan_batch(requests, self.lattice)
         self._plan_t = self._plans[0].t
         names = ("s_d", "s_dd", "d", "d_d", "d_dd")
         self._plan_arr = {k: np.stack([getattr(p, k) for p in self._plans]) for k in names}

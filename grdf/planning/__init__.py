@@ -1,5 +1,6 @@
 """grdf.planning: the lattice motion planner of the execution layer (Section III.B)."""
 
+from grdf.planning.batch import plan_batch
 from grdf.planning.checks import check_collisions, starts_behind
 from grdf.planning.lattice import brake_profiles, emergency_trajectory, plan, time_grid
 from grdf.planning.polynomials import (
@@ -34,6 +35,7 @@ __all__ = [
     "evaluate",
     "jerk_integral",
     "plan",
+    "plan_batch",
     "predict_boxes",
     "predict_constant_accel",
     "predict_lateral",

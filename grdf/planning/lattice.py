@@ -148,19 +148,30 @@ def _grid(horizons: tuple[float, ...], dt: float) -> _Grid:
 
 
 def _evaluate_rows(
-    coeffs: np.ndarray, h_of_row: np.ndarray, g: _Grid
+    coeffs: np.ndarray, h_of_row: np.ndarray, g: _Grid, blocks: list[int] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(p, v, a, j) (R, K) of polynomials with horizons T[h_of_row] on the grid.
 
     Same as :func:`grdf.planning.polynomials.evaluate` with ``stop_at_zero``: past its
     T a row continues at its end acceleration until its speed reaches 0 (one block
-    matrix product with the cached bases, then the continuation).
+    matrix product with the cached bases, then the continuation).  ``blocks`` (row
+    offsets, first 0, last R) splits the product into one per block of rows (one per plan
+    request of :func:`grdf.planning.batch.plan_batch`: the very BLAS call a lone plan
+    makes, and below the size at which BLAS starts threads -- on busy cores those cost
+    tens of ms).
     """
     n_r, n_h, n_k = coeffs.shape[0], g.T.size, g.t.size
     z = np.zeros((n_r, n_h, 6))
     rows = np.arange(n_r)
     z[rows, h_of_row] = coeffs
-    val = (z.reshape(n_r, n_h * 6) @ g.basis).reshape(n_r, 4, n_k)
+    z2 = z.reshape(n_r, n_h * 6)
+    if blocks is None:
+        val = (z2 @ g.basis).reshape(n_r, 4, n_k)
+    else:
+        val = np.empty((n_r, 4, n_k))
+        flat = val.reshape(n_r, 4 * n_k)
+        for lo, hi in zip(blocks[:-1], blocks[1:]):
+            flat[lo:hi] = z2[lo:hi] @ g.basis
     pos, vel, acc, jerk = val[:, 0], val[:, 1], val[:, 2], val[:, 3]
     k_t = g.h_idx[h_of_row]
     v_t, a_t = vel[rows, k_t][:, None], acc[rows, k_t][:, None]
@@ -196,7 +207,12 @@ def _quintic_into(
 
 
 def _quartic_into(
-    out: np.ndarray, s0: float, v0: float, a0: float, v1: np.ndarray, T: np.ndarray
+    out: np.ndarray,
+    s0: float | np.ndarray,
+    v0: float | np.ndarray,
+    a0: float | np.ndarray,
+    v1: np.ndarray,
+    T: np.ndarray,
 ) -> None:
     """Quartic coefficients to (v1, a = 0) at T (as :func:`quartic_coeffs`) into out (R, 6)."""
     dv = v1 - v0 - a0 * T
@@ -476,8 +492,26 @@ def _base_cost(
     p: LatticeParams,
 ) -> np.ndarray:
     """Cost (C,) of candidates (li, mi) without the collision terms (reference gap aside)."""
-    ev = evel[mi] - decision.ref_speed
-    el = ep[li] - decision.target_d
+    return _base_cost_to(ep, evel, jerk2, rows_T, li, mi, decision.ref_speed,
+                         decision.target_d, p)  # fmt: skip
+
+
+def _base_cost_to(
+    ep: np.ndarray,
+    evel: np.ndarray,
+    jerk2: np.ndarray,
+    rows_T: np.ndarray,
+    li: np.ndarray,
+    mi: np.ndarray,
+    ref_speed: float | np.ndarray,
+    target_d: float | np.ndarray,
+    p: LatticeParams,
+) -> np.ndarray:
+    """:func:`_base_cost` for a reference speed and target line given as numbers or as
+    columns (C, 1), one per candidate (Werling 2010's cost: efficiency, comfort = squared
+    jerk, lateral offset, time; the paper's Section III.B weights)."""
+    ev = evel[mi] - ref_speed
+    el = ep[li] - target_d
     n_k = ep.shape[1]
     return (
         (p.w_efficiency / n_k) * np.einsum("ck,ck->c", ev, ev)
@@ -537,7 +571,7 @@ def _check_candidates(
     return total, checked
 
 
-def overshoot(d: np.ndarray, d0: float, centre: np.ndarray) -> np.ndarray:
+def overshoot(d: np.ndarray, d0: float | np.ndarray, centre: np.ndarray) -> np.ndarray:
     """Largest distance [m] each lateral row ``d`` (rows x grid) goes past its end
     ``centre`` on the far side from the start ``d0`` (0 for a row starting on it)."""
     side = np.sign(centre - d0)
@@ -672,8 +706,13 @@ def _combinations(rows: _Rows, lon_ok: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def _calm_rows(rows: _Rows, p: LatticeParams) -> np.ndarray:
     """Lateral rows (n_lat,) (nearly) without lateral motion: they pass the combined check
     whatever the longitudinal profile, |a_lat| <= (|s'| |d''| + |d'| |s''|) / v, v >= floor."""
-    vd = np.abs(rows.vel[: rows.n_lat]).max(axis=1)
-    ad = np.abs(rows.acc[: rows.n_lat]).max(axis=1)
+    return _calm(rows.vel[: rows.n_lat], rows.acc[: rows.n_lat], p)
+
+
+def _calm(vel: np.ndarray, acc: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """:func:`_calm_rows` of lateral profiles (rows of vel, acc)."""
+    vd = np.abs(vel).max(axis=1)
+    ad = np.abs(acc).max(axis=1)
     fl = p.speed_floor
     cross = p.max_speed * ad + vd * max(p.max_accel, p.max_decel)
     return (cross <= min(p.max_lat_accel * fl, p.max_curvature * fl**3)) & (

@@ -1,0 +1,112 @@
+"""plan_batch: every result bit for bit that of plan() on the same request."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from grdf.errors import ConfigError
+from grdf.planning import (
+    Decision,
+    FollowTarget,
+    FrenetState,
+    LatticeParams,
+    PlanResult,
+    Surroundings,
+    plan,
+    plan_batch,
+)
+
+PARAMS = (
+    LatticeParams(),
+    LatticeParams(w_overshoot=0.0, include_stop=False, reach_fraction=0.0),
+    LatticeParams(lateral_offsets=(-0.5, 0.0, 0.5), horizons=(3.0, 6.0), w_headway=0.0),
+)
+
+
+def _assert_identical(got: PlanResult, want: PlanResult) -> None:
+    """Every field equal, arrays with the same dtype, shape and bits."""
+    for name, a, b in zip(want._fields, got, want):
+        if isinstance(b, np.ndarray):
+            assert a.dtype == b.dtype and a.shape == b.shape, name
+            assert a.tobytes() == b.tobytes(), name
+        else:
+            assert type(a) is type(b) and a == b, name
+
+
+def _request(rng: np.random.Generator, n: int, follow: bool, stop: bool,
+             heading: bool) -> tuple[FrenetState, Decision, Surroundings]:  # fmt: skip
+    """A random ego state, decision and surroundings on a 3-lane road."""
+    s0 = float(rng.uniform(-20.0, 20.0))
+    state = FrenetState(s0, float(rng.uniform(0.0, 35.0)), float(rng.uniform(-7.0, 3.0)),
+                        float(rng.uniform(-1.0, 9.0)), float(rng.normal(0.0, 0.8)),
+                        float(rng.normal(0.0, 0.5)))  # fmt: skip
+    x = s0 + rng.uniform(-80.0, 150.0, n)
+    vx = rng.uniform(0.0, 35.0, n)
+    lead = None
+    if follow:
+        lead = FollowTarget(s0 + float(rng.uniform(5.0, 60.0)), float(rng.uniform(0.0, 35.0)),
+                            float(rng.uniform(-8.0, 2.0)), 10.0)  # fmt: skip
+        if n:  # the reference vehicle among the others (the exempt vehicle of the checks)
+            x[0], vx[0] = lead.s, lead.speed
+    others = Surroundings(
+        x, rng.choice([0.0, 4.0, 8.0], n) + rng.normal(0.0, 0.6, n), vx,
+        rng.normal(0.0, 0.8, n) * (rng.random(n) < 0.4), rng.uniform(-8.0, 3.0, n),
+        rng.uniform(3.0, 12.0, n), rng.uniform(1.5, 2.6, n),
+        rng.normal(0.0, 0.2, n) if heading else None,
+    )  # fmt: skip
+    decision = Decision(float(rng.choice([0.0, 4.0, 8.0])), float(rng.uniform(0.0, 35.0)), lead,
+                        s0 + float(rng.uniform(0.0, 120.0)) if stop else None)  # fmt: skip
+    return state, decision, others
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    kinds=st.lists(st.tuples(st.integers(0, 25), st.booleans(), st.booleans(), st.booleans()),
+                   min_size=1, max_size=5),
+    which=st.integers(0, len(PARAMS) - 1),
+)
+def test_plan_batch_equals_plan_bit_for_bit(
+    seed: int, kinds: list[tuple[int, bool, bool, bool]], which: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    reqs = [_request(rng, n, f, s, h) for n, f, s, h in kinds]
+    p = PARAMS[which]
+    got = plan_batch(reqs, p)
+    assert len(got) == len(reqs)
+    for req, res in zip(reqs, got):
+        _assert_identical(res, plan(*req, p))
+
+
+def test_plan_batch_mixes_all_outcomes() -> None:
+    """One batch holding an empty road, a car braking hard for a stopped one 48 m ahead
+    (20 m/s: only the braking profiles are feasible), one too close to stop (emergency) and
+    one asked to stop short of where it can: each result is plan()'s."""
+
+    def stopped_car(x: float) -> Surroundings:
+        return Surroundings(*(np.array([v]) for v in (x, 4.0, 0.0, 0.0, 0.0, 5.0, 2.0)))
+
+    reqs = [
+        (FrenetState(0.0, 25.0, 0.0, 4.0, 0.0, 0.0), Decision(8.0, 25.0), Surroundings.empty()),
+        (FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), stopped_car(48.0)),
+        (FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), stopped_car(20.0)),
+        (FrenetState(0.0, 15.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0, stop_s=18.0),
+         stopped_car(30.0)),
+    ]
+    got = plan_batch(reqs)
+    assert [r.reason.split(":")[0] for r in got] == [
+        "ok", "ok (braking)", "no feasible candidate", "no feasible candidate"]
+    assert got[2].emergency and not got[1].emergency
+    for req, res in zip(reqs, got):
+        _assert_identical(res, plan(*req))
+    assert plan_batch([]) == []
+
+
+def test_plan_batch_checks_inputs() -> None:
+    bad = (FrenetState(0.0, float("nan"), 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0),
+           Surroundings.empty())  # fmt: skip
+    with pytest.raises(ConfigError):
+        plan_batch([bad])
