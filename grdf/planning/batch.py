@@ -40,13 +40,20 @@ from grdf.planning.lattice import (
     _Grid,
     _grid,
     _jerk2,
+    _longitudinal_targets,
     _quartic_into,
     _quintic_into,
     _Rows,
     _Setting,
-    _setting,
     _start_states,
     overshoot,
+)
+from grdf.planning.prediction import (
+    Boxes,
+    drop_followers,
+    predict_boxes,
+    predict_boxes_batch,
+    predict_constant_accel,
 )
 from grdf.planning.types import (
     DEFAULT_PARAMS,
@@ -56,6 +63,7 @@ from grdf.planning.types import (
     PlanResult,
     Surroundings,
 )
+from grdf.sim.road import lane_index
 
 Request = tuple[FrenetState, Decision, Surroundings]
 
@@ -92,12 +100,59 @@ class _Stack(NamedTuple):
                      self.T[lo:hi], n_h, self.n_l[b], self.n_m[b])  # fmt: skip
 
 
-def _prepare(req: Request, g: _Grid, p: LatticeParams) -> _Prepared:
-    """Checks, start states and setting of one request (as :func:`plan`)."""
-    state, decision, others = req
-    _check_inputs(state, decision, others)
-    state, actual = _start_states(state, p)
-    return _Prepared(state, actual, decision, _setting(state, decision, others, g, p))
+def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prepared]:
+    """Checks, start states and settings of every request (as :func:`plan` and
+    :func:`grdf.planning.lattice._setting`), the predictions of all requests' vehicles
+    (and follow targets) in one call each: they are elementwise per vehicle."""
+    starts, kept = [], []
+    for state, decision, others in reqs:
+        _check_inputs(state, decision, others)
+        start, actual = _start_states(state, p)
+        starts.append((start, actual))
+        kept.append(drop_followers(start, others, p))
+    cols: list[list[np.ndarray]] = [[], [], []]  # x, vx, ax: each request's vehicles, target
+    bounds: list[int] = [0]  # prediction columns of each request
+    inner: list[int] = []  # the columns of the vehicles (not the targets)
+    for (_, decision, _), o in zip(reqs, kept):
+        for col, a in zip(cols, (o.x, o.vx, o.ax)):
+            col.append(np.asarray(a))
+        f = decision.follow
+        if f is not None:  # (as np.append in _predict_all)
+            for col, fa in zip(cols, (f.s, f.speed, f.accel)):
+                col.append(np.array([fa], dtype=float))
+        inner.extend(range(bounds[-1], bounds[-1] + o.x.size))
+        bounds.append(bounds[-1] + o.x.size + (f is not None))
+    x, vx, ax = (np.concatenate(c) for c in cols)
+    pos, vel, acc = predict_constant_accel(x, vx, ax, g.t)
+    boxes = _boxes(kept, g, p, pos[:, np.array(inner, dtype=int)])
+    out = []
+    for b, ((_, decision, _), o) in enumerate(zip(reqs, kept)):
+        start = starts[b][0]
+        lo, hi = bounds[b], bounds[b + 1]
+        pred = (pos[:, lo:hi], vel[:, lo:hi], acc[:, lo:hi])
+        centre = float(lane_index(start.d, p.lane_width)) * p.lane_width
+        centres = np.array(sorted({float(decision.target_d), centre}))
+        lat_d = np.array(sorted({c + w for c in centres.tolist() for w in p.lateral_offsets}))
+        ends = _longitudinal_targets(start, decision, o, pred, boxes[b], g.h_idx, centres, p)
+        st = _Setting(centre, centres, lat_d, o, pred, boxes[b], ends)
+        out.append(_Prepared(start, starts[b][1], decision, st))
+    return out
+
+
+def _boxes(kept: list[Surroundings], g: _Grid, p: LatticeParams, x_pred: np.ndarray
+           ) -> list[Boxes]:  # fmt: skip
+    """Predicted boxes of each request's vehicles (x_pred: their predicted positions side by
+    side), at once unless some requests give headings and others not."""
+    if len({o.heading is None for o in kept}) > 1:
+        n = np.cumsum([0] + [o.x.size for o in kept])
+        return [predict_boxes(o, g.t, p, x_pred[:, n[b] : n[b + 1]]) for b, o in enumerate(kept)]
+    x, y, vx, vy, ax, length, width = (np.concatenate(c) for c in zip(*(o[:7] for o in kept)))
+    heading = None
+    if kept[0].heading is not None:
+        heading = np.concatenate([np.asarray(o.heading) for o in kept])
+    cat = Surroundings(x, y, vx, vy, ax, length, width, heading)
+    bounds = np.cumsum([0] + [o.x.size for o in kept]).tolist()
+    return predict_boxes_batch(cat, g.t, p, x_pred, bounds)
 
 
 def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int], list[int]]:
@@ -110,47 +165,72 @@ def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int],
     return off, n_l, n_m
 
 
-def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
-                  n_m: list[int]) -> tuple[np.ndarray, ...]:  # fmt: skip
-    """Coefficients (R, 6), horizon index (R,), start and end values (R,) of every row: the lateral quintics and the
-    longitudinal quintics of all requests in one :func:`_quintic_into`, the quartics in one
-    :func:`_quartic_into` (as :func:`grdf.planning.lattice._sample_rows` per request)."""
-    n_h, T = g.T.size, g.T
-    hh = np.arange(n_h)
-    q_rows, q_len, q_start, q_end, q_T = [], [], [], [], []
-    v_rows, v_len, v_start, v_end, v_T = [], [], [], [], []
-    rows_h = []
+class _RowInputs(NamedTuple):
+    """Boundary values of one kind of rows of every request, in request order (lists of
+    Python floats / ints, or arrays to concatenate), and the stack rows they fill."""
+
+    rows: list[int]
+    s0: list[float]
+    v0: list[float]
+    a0: list[float]
+    end: list  # lateral: end positions (floats); longitudinal: arrays (s1, v1, a1) or (v1,)
+    T: list[float]
+
+
+def _row_inputs(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
+                n_m: list[int]) -> tuple[_RowInputs, _RowInputs, _RowInputs, list[int]]:  # fmt: skip
+    """Inputs of the lateral quintics, the longitudinal quintics and the quartics, and the
+    horizon index of every stack row (as :func:`grdf.planning.lattice._sample_rows`)."""
+    n_h, Tl = g.T.size, g.T.tolist()
+    lat, lon, qua = (_RowInputs([], [], [], [], [], []) for _ in range(3))
+    rows_h: list[int] = []
     for b, q in enumerate(preps):
         s, e = q.state, q.st.ends
         n_lat, n_q, n_v = n_h * n_l[b], e.s1.shape[1], e.vk_v.shape[1]
-        base = off[b] + n_lat + hh[:, None] * n_m[b]  # first longitudinal row per horizon
-        q_rows += [np.arange(off[b], off[b] + n_lat), (base + np.arange(n_q)).ravel()]
-        q_len += [n_lat, n_h * n_q]
-        q_start += [(s.d, s.d_d, s.d_dd), (s.s, s.s_d, s.s_dd)]
-        q_end += [(np.tile(q.st.lat_d, n_h), 0.0, 0.0), (e.s1.ravel(), e.v1.ravel(),
-                                                          e.a1.ravel())]  # fmt: skip
-        q_T += [np.repeat(T, n_l[b]), np.repeat(T, n_q)]
-        v_rows.append((base + n_q + np.arange(n_v)).ravel())
-        v_len.append(n_h * n_v)
-        v_start.append((s.s, s.s_d, s.s_dd))
-        v_end.append(e.vk_v.ravel())
-        v_T.append(np.repeat(T, n_v))
-        rows_h += [np.repeat(hh, n_l[b]), np.repeat(hh, n_m[b])]
+        lat.rows.extend(range(off[b], off[b] + n_lat))
+        lat.end.extend(q.st.lat_d.tolist() * n_h)
+        for r, n, x0, v0, a0 in ((lat, n_l[b], s.d, s.d_d, s.d_dd), (lon, n_q, s.s, s.s_d, s.s_dd),
+                                 (qua, n_v, s.s, s.s_d, s.s_dd)):  # fmt: skip
+            r.s0.extend([x0] * (n_h * n))
+            r.v0.extend([v0] * (n_h * n))
+            r.a0.extend([a0] * (n_h * n))
+            r.T.extend([t for t in Tl for _ in range(n)])
+        first = off[b] + n_lat  # first longitudinal row; per horizon n_q quintics, n_v quartics
+        lon.rows.extend(first + h * n_m[b] + m for h in range(n_h) for m in range(n_q))
+        qua.rows.extend(first + h * n_m[b] + n_q + m for h in range(n_h) for m in range(n_v))
+        lon.end.append((e.s1.ravel(), e.v1.ravel(), e.a1.ravel()))
+        qua.end.append(e.vk_v.ravel())
+        rows_h.extend([h for h in range(n_h) for _ in range(n_l[b])]
+                      + [h for h in range(n_h) for _ in range(n_m[b])])  # fmt: skip
+    return lat, lon, qua, rows_h
+
+
+def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
+                  n_m: list[int]) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Coefficients (R, 6), horizon index (R,) and, for the lateral rows, start and end
+    values (R,) of every row (others 0): one :func:`_quintic_into` for the lateral rows of
+    all requests (end speed and acceleration 0), one for the longitudinal quintics and one
+    :func:`_quartic_into` for the quartics."""
+    lat, lon, qua, rows_h = _row_inputs(preps, g, off, n_l, n_m)
     coeffs = np.empty((off[-1], 6))
-    quint = np.empty((sum(q_len), 6))
-    s0, v0, a0 = (np.repeat(np.array(c, dtype=float), q_len) for c in zip(*q_start))
-    s1, v1, a1 = (np.concatenate([np.broadcast_to(np.asarray(x, dtype=float), (n,))
-                                  for x, n in zip(c, q_len)]) for c in zip(*q_end))  # fmt: skip
-    _quintic_into(quint, s0, v0, a0, s1, v1, a1, np.concatenate(q_T))
-    q_idx = np.concatenate(q_rows)
-    coeffs[q_idx] = quint
     start, end = np.zeros(off[-1]), np.zeros(off[-1])
-    start[q_idx], end[q_idx] = s0, s1
-    quart = np.empty((sum(v_len), 6))
-    s0, v0, a0 = (np.repeat(np.array(c, dtype=float), v_len) for c in zip(*v_start))
-    _quartic_into(quart, s0, v0, a0, np.concatenate(v_end), np.concatenate(v_T))
-    coeffs[np.concatenate(v_rows)] = quart
-    return coeffs, np.concatenate(rows_h), start, end
+    if lat.rows:
+        c = np.empty((len(lat.rows), 6))
+        d0, d1 = np.array(lat.s0), np.array(lat.end)
+        _quintic_into(c, d0, np.array(lat.v0), np.array(lat.a0), d1, 0.0, 0.0, np.array(lat.T))
+        coeffs[lat.rows], start[lat.rows], end[lat.rows] = c, d0, d1
+    if lon.rows:
+        c = np.empty((len(lon.rows), 6))
+        s1, v1, a1 = (np.concatenate(x) for x in zip(*lon.end))
+        _quintic_into(c, np.array(lon.s0), np.array(lon.v0), np.array(lon.a0), s1, v1, a1,
+                      np.array(lon.T))  # fmt: skip
+        coeffs[lon.rows] = c
+    if qua.rows:
+        c = np.empty((len(qua.rows), 6))
+        _quartic_into(c, np.array(qua.s0), np.array(qua.v0), np.array(qua.a0),
+                      np.concatenate(qua.end), np.array(qua.T))  # fmt: skip
+        coeffs[qua.rows] = c
+    return coeffs, np.array(rows_h), start, end
 
 
 def _stack_rows(preps: Sequence[_Prepared], g: _Grid) -> _Stack:
@@ -255,7 +335,7 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
         return []
     g = _grid(tuple(p.horizons), float(p.dt))
     n_h = g.T.size
-    preps = [_prepare(r, g, p) for r in requests]
+    preps = _settings(requests, g, p)
     sk = _stack_rows(preps, g)
     calm = _calm(sk.vel, sk.acc, p)  # (R,) row-wise, used for the lateral rows
     c = _admissible(preps, sk, calm, n_h, p)

@@ -145,3 +145,44 @@ def half_extents(
     """Half extents (x, y) of the axis-aligned box around an oriented rectangle."""
     ac, as_ = np.abs(c), np.abs(s)
     return 0.5 * length * ac + 0.5 * width * as_, 0.5 * length * as_ + 0.5 * width * ac
+
+
+def predict_boxes_batch(
+    others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray, bounds: list[int]
+) -> list[Boxes]:
+    """:func:`predict_boxes` of each group of vehicles ``bounds[b]:bounds[b + 1]`` of
+    ``others`` (one group per plan request), computed at once.
+
+    Elementwise per vehicle, so each group's boxes are bit for bit those of
+    :func:`predict_boxes` on the group alone (which keeps a group in which nobody is
+    oriented aligned, (N,) half extents; tests compare the two).
+    """
+    v_end = np.maximum(others.vx + others.ax * t[-1], 0.0)
+    oy, drifting = predict_lateral(others.y, others.vy, t, p)
+    off = 0.5 * others.length - p.rear_overhang
+    if others.heading is not None:
+        still = others.vx * others.vx + others.vy * others.vy < p.still_speed**2
+        oriented = drifting | (still & (np.abs(others.heading) > 1e-3))[None, :]
+    else:
+        oriented = drifting
+    groups = list(zip(bounds[:-1], bounds[1:]))
+    turned = [bool(oriented[:, lo:hi].any()) for lo, hi in groups]
+    if not all(turned):
+        ax_x, ax_hx, ax_hy = x_pred + off, 0.5 * others.length, 0.5 * others.width
+    if any(turned):
+        if others.heading is not None:
+            co, so = np.cos(others.heading), np.sin(others.heading)
+        else:
+            sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
+            moving = sp > EPS
+            co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
+            so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+        co_k = np.where(oriented, co[None, :], 1.0)
+        so_k = np.where(oriented, so[None, :], 0.0)
+        hx, hy = half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
+        cx, cy = x_pred + off * co_k, oy + off * so_k
+    return [
+        Boxes(cx[:, lo:hi], cy[:, lo:hi], hx[:, lo:hi], hy[:, lo:hi], v_end[lo:hi]) if tr
+        else Boxes(ax_x[:, lo:hi], oy[:, lo:hi], ax_hx[lo:hi], ax_hy[lo:hi], v_end[lo:hi])
+        for (lo, hi), tr in zip(groups, turned)
+    ]  # fmt: skip

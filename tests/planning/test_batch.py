@@ -17,7 +17,10 @@ from grdf.planning import (
     Surroundings,
     plan,
     plan_batch,
+    predict_boxes,
+    predict_constant_accel,
 )
+from grdf.planning.prediction import predict_boxes_batch
 
 PARAMS = (
     LatticeParams(),
@@ -110,3 +113,29 @@ def test_plan_batch_checks_inputs() -> None:
            Surroundings.empty())  # fmt: skip
     with pytest.raises(ConfigError):
         plan_batch([bad])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(0, 6), min_size=1,
+                                                       max_size=4), heading=st.booleans())
+def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
+                                                  heading: bool) -> None:
+    """Each group's boxes, predicted together, are predict_boxes of the group alone (groups
+    with and without drifting or standing tilted cars, and empty ones)."""
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    cat = Surroundings(
+        rng.uniform(-50.0, 50.0, n), rng.choice([0.0, 4.0, 8.0], n) + rng.normal(0.0, 0.5, n),
+        rng.uniform(0.0, 30.0, n) * (rng.random(n) < 0.8),
+        rng.normal(0.0, 1.0, n) * (rng.random(n) < 0.3), rng.uniform(-6.0, 2.0, n),
+        rng.uniform(3.0, 12.0, n), rng.uniform(1.5, 2.6, n),
+        rng.normal(0.0, 0.3, n) * (rng.random(n) < 0.3) if heading else None,
+    )  # fmt: skip
+    t = np.arange(41) * 0.2
+    x_pred = predict_constant_accel(cat.x, cat.vx, cat.ax, t)[0]
+    bounds = np.cumsum([0, *sizes]).tolist()
+    got = predict_boxes_batch(cat, t, LatticeParams(), x_pred, bounds)
+    for (lo, hi), boxes in zip(zip(bounds[:-1], bounds[1:]), got):
+        alone = predict_boxes(cat.select(np.arange(lo, hi)), t, LatticeParams(), x_pred[:, lo:hi])
+        for name, a, b in zip(alone._fields, boxes, alone):
+            assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
