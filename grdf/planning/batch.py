@@ -19,6 +19,7 @@ operations.  ``tests/planning/test_batch.py`` and ``benchmarks/planner_digest.py
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -34,7 +35,6 @@ from grdf.planning.lattice import (
     _check_context,
     _check_inputs,
     _Checked,
-    _combinations,
     _emergency_result,
     _evaluate_rows,
     _Grid,
@@ -165,72 +165,64 @@ def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int],
     return off, n_l, n_m
 
 
-class _RowInputs(NamedTuple):
-    """Boundary values of one kind of rows of every request, in request order (lists of
-    Python floats / ints, or arrays to concatenate), and the stack rows they fill."""
+class _Pattern(NamedTuple):
+    """Where one request's rows of each kind lie (rows relative to its first) and their
+    horizon, for given rows per horizon: lateral (L), quintic (Q) and quartic (V)."""
 
-    rows: list[int]
-    s0: list[float]
-    v0: list[float]
-    a0: list[float]
-    end: list  # lateral: end positions (floats); longitudinal: arrays (s1, v1, a1) or (v1,)
-    T: list[float]
+    rows: tuple[np.ndarray, np.ndarray, np.ndarray]  # lateral, quintic, quartic rows
+    T: tuple[np.ndarray, np.ndarray, np.ndarray]  # [s] their horizons
+    rows_h: np.ndarray  # horizon index of every row, in row order
 
 
-def _row_inputs(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
-                n_m: list[int]) -> tuple[_RowInputs, _RowInputs, _RowInputs, list[int]]:  # fmt: skip
-    """Inputs of the lateral quintics, the longitudinal quintics and the quartics, and the
-    horizon index of every stack row (as :func:`grdf.planning.lattice._sample_rows`)."""
-    n_h, Tl = g.T.size, g.T.tolist()
-    lat, lon, qua = (_RowInputs([], [], [], [], [], []) for _ in range(3))
-    rows_h: list[int] = []
-    for b, q in enumerate(preps):
-        s, e = q.state, q.st.ends
-        n_lat, n_q, n_v = n_h * n_l[b], e.s1.shape[1], e.vk_v.shape[1]
-        lat.rows.extend(range(off[b], off[b] + n_lat))
-        lat.end.extend(q.st.lat_d.tolist() * n_h)
-        for r, n, x0, v0, a0 in ((lat, n_l[b], s.d, s.d_d, s.d_dd), (lon, n_q, s.s, s.s_d, s.s_dd),
-                                 (qua, n_v, s.s, s.s_d, s.s_dd)):  # fmt: skip
-            r.s0.extend([x0] * (n_h * n))
-            r.v0.extend([v0] * (n_h * n))
-            r.a0.extend([a0] * (n_h * n))
-            r.T.extend([t for t in Tl for _ in range(n)])
-        first = off[b] + n_lat  # first longitudinal row; per horizon n_q quintics, n_v quartics
-        lon.rows.extend(first + h * n_m[b] + m for h in range(n_h) for m in range(n_q))
-        qua.rows.extend(first + h * n_m[b] + n_q + m for h in range(n_h) for m in range(n_v))
-        lon.end.append((e.s1.ravel(), e.v1.ravel(), e.a1.ravel()))
-        qua.end.append(e.vk_v.ravel())
-        rows_h.extend([h for h in range(n_h) for _ in range(n_l[b])]
-                      + [h for h in range(n_h) for _ in range(n_m[b])])  # fmt: skip
-    return lat, lon, qua, rows_h
+@functools.lru_cache(maxsize=512)
+def _pattern(T: tuple[float, ...], n_l: int, n_q: int, n_v: int) -> _Pattern:
+    """The row layout of :func:`grdf.planning.lattice._sample_rows` (read-only arrays)."""
+    n_h, n_m = len(T), n_q + n_v
+    Ta = np.asarray(T, dtype=float)
+    hh = np.arange(n_h)
+    first = n_h * n_l + hh[:, None] * n_m  # first longitudinal row of each horizon
+    rows = (np.arange(n_h * n_l), (first + np.arange(n_q)).ravel(),
+            (first + n_q + np.arange(n_v)).ravel())
+    Ts = (np.repeat(Ta, n_l), np.repeat(Ta, n_q), np.repeat(Ta, n_v))
+    rows_h = np.concatenate([np.repeat(hh, n_l), np.repeat(hh, n_m)])
+    for a in (*rows, *Ts, rows_h):
+        a.setflags(write=False)
+    return _Pattern(rows, Ts, rows_h)
 
 
 def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
                   n_m: list[int]) -> tuple[np.ndarray, ...]:  # fmt: skip
     """Coefficients (R, 6), horizon index (R,) and, for the lateral rows, start and end
     values (R,) of every row (others 0): one :func:`_quintic_into` for the lateral rows of
-    all requests (end speed and acceleration 0), one for the longitudinal quintics and one
-    :func:`_quartic_into` for the quartics."""
-    lat, lon, qua, rows_h = _row_inputs(preps, g, off, n_l, n_m)
+    all requests (end speed and acceleration 0, as in _sample_rows), one for the
+    longitudinal quintics and one :func:`_quartic_into` for the quartics."""
+    T = tuple(g.T.tolist())
+    pats = [_pattern(T, n_l[b], q.st.ends.s1.shape[1], q.st.ends.vk_v.shape[1])
+            for b, q in enumerate(preps)]  # fmt: skip
+    rows = [np.concatenate([pt.rows[i] + o for pt, o in zip(pats, off)]) for i in range(3)]
+    Ts = [np.concatenate([pt.T[i] for pt in pats]) for i in range(3)]
+    counts = [[pt.rows[i].size for pt in pats] for i in range(3)]
+    lat0 = np.array([(q.state.d, q.state.d_d, q.state.d_dd) for q in preps])
+    lon0 = np.array([(q.state.s, q.state.s_d, q.state.s_dd) for q in preps])
     coeffs = np.empty((off[-1], 6))
     start, end = np.zeros(off[-1]), np.zeros(off[-1])
-    if lat.rows:
-        c = np.empty((len(lat.rows), 6))
-        d0, d1 = np.array(lat.s0), np.array(lat.end)
-        _quintic_into(c, d0, np.array(lat.v0), np.array(lat.a0), d1, 0.0, 0.0, np.array(lat.T))
-        coeffs[lat.rows], start[lat.rows], end[lat.rows] = c, d0, d1
-    if lon.rows:
-        c = np.empty((len(lon.rows), 6))
-        s1, v1, a1 = (np.concatenate(x) for x in zip(*lon.end))
-        _quintic_into(c, np.array(lon.s0), np.array(lon.v0), np.array(lon.a0), s1, v1, a1,
-                      np.array(lon.T))  # fmt: skip
-        coeffs[lon.rows] = c
-    if qua.rows:
-        c = np.empty((len(qua.rows), 6))
-        _quartic_into(c, np.array(qua.s0), np.array(qua.v0), np.array(qua.a0),
-                      np.concatenate(qua.end), np.array(qua.T))  # fmt: skip
-        coeffs[qua.rows] = c
-    return coeffs, np.array(rows_h), start, end
+    c = np.empty((rows[0].size, 6))
+    d0, v0, a0 = np.repeat(lat0, counts[0], axis=0).T
+    d1 = np.concatenate([np.tile(q.st.lat_d, g.T.size) for q in preps])
+    _quintic_into(c, d0, v0, a0, d1, 0.0, 0.0, Ts[0])
+    coeffs[rows[0]], start[rows[0]], end[rows[0]] = c, d0, d1
+    c = np.empty((rows[1].size, 6))
+    s0, v0, a0 = np.repeat(lon0, counts[1], axis=0).T
+    e = [q.st.ends for q in preps]
+    s1, v1, a1 = (np.concatenate([x.ravel() for x in col])
+                  for col in zip(*((x.s1, x.v1, x.a1) for x in e)))  # fmt: skip
+    _quintic_into(c, s0, v0, a0, s1, v1, a1, Ts[1])
+    coeffs[rows[1]] = c
+    c = np.empty((rows[2].size, 6))
+    s0, v0, a0 = np.repeat(lon0, counts[2], axis=0).T
+    _quartic_into(c, s0, v0, a0, np.concatenate([x.vk_v.ravel() for x in e]), Ts[2])
+    coeffs[rows[2]] = c
+    return coeffs, np.concatenate([pt.rows_h for pt in pats]), start, end
 
 
 def _stack_rows(preps: Sequence[_Prepared], g: _Grid) -> _Stack:
@@ -253,24 +245,34 @@ class _Cands(NamedTuple):
     n_cand: list[int]
 
 
+@functools.lru_cache(maxsize=512)
+def _combination_rows(n_h: int, n_l: int, n_m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (li, mi) of every candidate of :func:`grdf.planning.lattice._combinations`
+    (relative to the request's first row; read-only)."""
+    n_lat = n_h * n_l
+    k = np.arange(n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
+    li, mi = k // n_m, n_lat + (k // (n_l * n_m)) * n_m + k % n_m
+    li.setflags(write=False)
+    mi.setflags(write=False)
+    return li, mi
+
+
 def _admissible(preps: Sequence[_Prepared], sk: _Stack, calm: np.ndarray, n_h: int,
                 p: LatticeParams) -> _Cands:  # fmt: skip
     """The checks that need no other vehicle (as :func:`plan`: longitudinal limits and stop
     wall, combinations, combined lateral limits, road edges), for all requests at once."""
-    dyn = dynamics_ok(sk.vel, sk.acc, sk.jerk, p)  # (R,) row-wise, the lateral rows unused
-    lis, mis, n_cand = [], [], []
-    for b, q in enumerate(preps):
-        rows = sk.rows(b, n_h)
-        lon_ok = dyn[sk.off[b] + rows.n_lat : sk.off[b + 1]]
-        if q.decision.stop_s is not None:  # the stop position is a virtual wall
-            lon_ok = lon_ok & (rows.pos[rows.n_lat:, -1] <= float(q.decision.stop_s)
-                               + p.tolerance)  # fmt: skip
-        li, mi, n = _combinations(rows, lon_ok)
-        lis.append(li + sk.off[b])
-        mis.append(mi + sk.off[b])
-        n_cand.append(n)
-    li, mi = np.concatenate(lis), np.concatenate(mis)
-    req = np.repeat(np.arange(len(preps)), [x.size for x in lis])
+    ok = dynamics_ok(sk.vel, sk.acc, sk.jerk, p)  # (R,) row-wise, the lateral rows unused
+    walls = [(b, q.decision.stop_s) for b, q in enumerate(preps) if q.decision.stop_s is not None]
+    for b, stop_s in walls:  # the stop position is a virtual wall
+        r0, r1 = sk.off[b], sk.off[b + 1]
+        ok[r0:r1] &= sk.pos[r0:r1, -1] <= float(stop_s) + p.tolerance
+    combos = [_combination_rows(n_h, sk.n_l[b], sk.n_m[b]) for b in range(len(preps))]
+    n_cand = [c[0].size for c in combos]
+    li = np.concatenate([c[0] + o for c, o in zip(combos, sk.off)])
+    mi = np.concatenate([c[1] + o for c, o in zip(combos, sk.off)])
+    req = np.repeat(np.arange(len(preps)), n_cand)
+    pre = np.flatnonzero(ok[mi])  # (as _combinations: admissible longitudinal rows)
+    li, mi, req = li[pre], mi[pre], req[pre]
     chk = np.flatnonzero(~calm[li])
     keep = np.ones(li.size, dtype=bool)
     if chk.size:
