@@ -25,15 +25,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.planning.checks import dynamics_ok, lateral_dynamics_ok
+from grdf.planning.checks import dynamics_ok, ego_extents, lateral_dynamics_ok
 from grdf.planning.lattice import (
     _base_cost_to,
     _braking_stage,
     _calm,
     _cheapest,
-    _check_candidates,
     _check_context,
     _check_inputs,
+    _check_paths,
     _Checked,
     _emergency_result,
     _evaluate_rows,
@@ -41,6 +41,7 @@ from grdf.planning.lattice import (
     _grid,
     _jerk2,
     _longitudinal_targets,
+    _Paths,
     _quartic_into,
     _quintic_into,
     _Rows,
@@ -271,9 +272,9 @@ def _admissible(preps: Sequence[_Prepared], sk: _Stack, calm: np.ndarray, n_h: i
     li = np.concatenate([c[0] + o for c, o in zip(combos, sk.off)])
     mi = np.concatenate([c[1] + o for c, o in zip(combos, sk.off)])
     req = np.repeat(np.arange(len(preps)), n_cand)
-    pre = np.flatnonzero(ok[mi])  # (as _combinations: admissible longitudinal rows)
+    pre = ok[mi].nonzero()[0]  # (as _combinations: admissible longitudinal rows)
     li, mi, req = li[pre], mi[pre], req[pre]
-    chk = np.flatnonzero(~calm[li])
+    chk = (~calm[li]).nonzero()[0]
     keep = np.ones(li.size, dtype=bool)
     if chk.size:
         v, a = sk.vel, sk.acc
@@ -312,12 +313,26 @@ def _costs(preps: Sequence[_Prepared], sk: _Stack, c: _Cands, n_h: int,
     return base, is_follow
 
 
+def _paths(sk: _Stack, c: _Cands, n_req: int, p: LatticeParams) -> _Paths:
+    """Every candidate's paths and ego boxes (as _check_candidates gathers them per
+    request; the boxes aligned with the road for a request without lateral motion)."""
+    cs, cd, csd, cdd = sk.pos[c.mi], sk.pos[c.li], sk.vel[c.mi], sk.vel[c.li]
+    moving = np.bincount(c.req[cdd.any(axis=1)], minlength=n_req) > 0  # per request
+    if moving.all() or not moving.any():
+        return _Paths(cs, cd, csd, ego_extents(cs, cd, csd, cdd, p, not moving.any()))
+    al = ego_extents(cs, cd, csd, cdd, p, True)
+    mo = ego_extents(cs, cd, csd, cdd, p, False)
+    m = moving[c.req][:, None]
+    x_lo, x_hi, y_lo, y_hi = (np.where(m, b, a) for a, b in zip(al, mo))
+    return _Paths(cs, cd, csd, (x_lo, x_hi, y_lo, y_hi))
+
+
 def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, base: np.ndarray,
-            is_follow: np.ndarray, n_cand: int, calm: np.ndarray, g: _Grid,
-            p: LatticeParams) -> PlanResult:  # fmt: skip
+            is_follow: np.ndarray, paths: _Paths | None, n_cand: int, calm: np.ndarray,
+            g: _Grid, p: LatticeParams) -> PlanResult:  # fmt: skip
     """One request's collision checks, cheapest first, and its result (as :func:`plan`)."""
     ctx = _check_context(q.state, q.decision, q.st, p)
-    total, checked = _check_candidates(rows.pos, rows.vel, li, mi, base, is_follow, ctx)
+    total, checked = _check_paths(paths if li.size else None, base, is_follow, ctx)
     n_feasible = int(np.isfinite(total).sum())
     res = _Checked(rows, li, mi, total, is_follow, n_cand, n_feasible,
                    int(checked.sum()) - n_feasible, "ok")  # fmt: skip
@@ -342,11 +357,15 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
     calm = _calm(sk.vel, sk.acc, p)  # (R,) row-wise, used for the lateral rows
     c = _admissible(preps, sk, calm, n_h, p)
     base, is_follow = _costs(preps, sk, c, n_h, p)
+    paths = _paths(sk, c, len(preps), p)
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
     out = []
     for b, q in enumerate(preps):
         lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
         rows = sk.rows(b, n_h)
+        pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
+                    (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
+                     paths.ext[3][lo:hi]))  # fmt: skip
         out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, base[lo:hi],
-                           is_follow[lo:hi], c.n_cand[b], calm[o : o + rows.n_lat], g, p))
+                           is_follow[lo:hi], pb, c.n_cand[b], calm[o : o + rows.n_lat], g, p))
     return out

@@ -51,13 +51,23 @@ def starts_behind(state: FrenetState, others: Surroundings, p: LatticeParams) ->
 
 
 def ego_extents(
-    s: np.ndarray, d: np.ndarray, s_d: np.ndarray, d_d: np.ndarray, p: LatticeParams
+    s: np.ndarray,
+    d: np.ndarray,
+    s_d: np.ndarray,
+    d_d: np.ndarray,
+    p: LatticeParams,
+    aligned: bool | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x_lo, x_hi, y_lo, y_hi), each (C, K), of the ego's axis-aligned box on its paths.
 
     Heading from the path tangent, speed floored as in the checker (standstill: ~0).
+    ``aligned`` (default: no path has lateral motion) takes the boxes as aligned with
+    the road; either way is exact for a path without lateral motion, but they differ
+    in the last bit, so a batch of plans (grdf.planning.batch) picks per plan as here.
     """
-    if not d_d.any():  # all paths aligned with the road (no lateral motion)
+    if aligned is None:
+        aligned = not d_d.any()
+    if aligned:  # all paths aligned with the road (no lateral motion)
         x_lo = s - p.rear_overhang
         return x_lo, x_lo + p.ego_length, d - 0.5 * p.ego_width, d + 0.5 * p.ego_width
     s_f = np.maximum(s_d, p.speed_floor)
@@ -101,14 +111,14 @@ def make_pairs(
     cx, cy = boxes.cx.ravel().take(flat), boxes.cy.ravel().take(flat)
     hx = boxes.hx.ravel().take(flat) if boxes.hx.ndim == 2 else boxes.hx.take(n)
     hy = boxes.hy.ravel().take(flat) if boxes.hy.ndim == 2 else boxes.hy.take(n)
-    last = np.flatnonzero(k == boxes.cx.shape[0] - 1)
-    bh = np.zeros(0, dtype=int) if behind is None else np.flatnonzero(behind[n])
+    last = (k == boxes.cx.shape[0] - 1).nonzero()[0]
+    bh = np.zeros(0, dtype=int) if behind is None else behind[n].nonzero()[0]
     ex = None if exempt is None or not exempt[n].any() else exempt[n]
     new_k = np.ones(k.size, dtype=bool)  # k is sorted: first pair of each sample
     np.not_equal(k[1:], k[:-1], out=new_k[1:])
-    starts = np.flatnonzero(new_k)
+    starts = new_k.nonzero()[0]
     return _Pairs(
-        k, n, cx - hx, cx + hx, cy - hy, cy + hy, bh, k[bh], ex, np.flatnonzero(k == 0), last,
+        k, n, cx - hx, cx + hx, cy - hy, cy + hy, bh, k[bh], ex, (k == 0).nonzero()[0], last,
         None if boxes.v_end is None else boxes.v_end[n[last]], starts, k[starts],
         boxes.cx.shape[1],
     )  # fmt: skip

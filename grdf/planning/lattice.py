@@ -536,23 +536,43 @@ def _check_candidates(
     first), by batches, until no unchecked candidate can beat the best feasible total
     (the collision terms only add to the base cost); ``must`` ones are always checked.
     """
+    if li.size == 0 or ctx.empty:
+        return _check_paths(None, base, must, ctx)
+    cs, cd, csd = ep[mi], ep[li], evel[mi]
+    return _check_paths(_Paths(cs, cd, csd, ego_extents(cs, cd, csd, evel[li], ctx.p)), base,
+                        must, ctx)  # fmt: skip
+
+
+class _Paths(NamedTuple):
+    """The candidates' paths: longitudinal and lateral position and speed along the road
+    (C, K), and the ego's box extents on them (:func:`ego_extents`)."""
+
+    s: np.ndarray  # [m]
+    d: np.ndarray  # [m]
+    s_d: np.ndarray  # [m/s]
+    ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # [m] x_lo, x_hi, y_lo, y_hi
+
+
+def _check_paths(
+    paths: _Paths | None, base: np.ndarray, must: np.ndarray, ctx: _CheckContext
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_check_candidates` on the gathered paths (None: no candidate, or no vehicle)."""
     p = ctx.p
-    n_c = li.size
+    n_c = base.size
     total = np.full(n_c, np.inf)
     checked = np.zeros(n_c, dtype=bool)
     if n_c == 0:
         return total, checked
-    if ctx.empty:  # nothing to collide with
+    if ctx.empty or paths is None:  # nothing to collide with
         return base.copy(), np.ones(n_c, dtype=bool)
-    cs, cd, csd = ep[mi], ep[li], evel[mi]
-    ext = ego_extents(cs, cd, csd, evel[li], p)
+    cs, cd, csd, ext = paths
     kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p)
     pr = make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
     in_lane = ego_in_lane(cd, p) if pr.behind.size else None
     order = np.argsort(base, kind="stable")
     first = must.copy()
     first[order[: p.check_batch]] = True
-    batch = np.flatnonzero(first)
+    batch = first.nonzero()[0]
     size, best_total = p.check_batch, np.inf
     while batch.size:
         checked[batch] = True
@@ -699,7 +719,7 @@ def _combinations(rows: _Rows, lon_ok: np.ndarray) -> tuple[np.ndarray, np.ndarr
     k = np.arange(rows.n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
     li = k // n_m  # lateral row h * L + l
     mi = n_lat + (k // (n_l * n_m)) * n_m + k % n_m  # longitudinal row
-    pre = np.flatnonzero(lon_ok[mi - n_lat])
+    pre = lon_ok[mi - n_lat].nonzero()[0]
     return li[pre], mi[pre], int(k.size)
 
 
@@ -724,7 +744,7 @@ def _keep_lateral_ok(
     rows: _Rows, li: np.ndarray, mi: np.ndarray, calm: np.ndarray, p: LatticeParams
 ) -> tuple[np.ndarray, np.ndarray]:
     """The candidates within the combined limits (lateral acceleration, curvature, heading)."""
-    chk = np.flatnonzero(~calm[li])
+    chk = (~calm[li]).nonzero()[0]
     if chk.size:
         v, a = rows.vel, rows.acc
         bad = chk[~lateral_dynamics_ok(v[mi[chk]], a[mi[chk]], v[li[chk]], a[li[chk]], p)]
@@ -795,12 +815,12 @@ def _braking_profiles(
     lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
     decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
     v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
-    use = np.flatnonzero(np.isfinite(decel))
+    use = np.isfinite(decel).nonzero()[0]
     if not use.size:
         e = np.zeros((0, t.size))
         return e, e, e, np.zeros(0)
     bpos, bvel, bacc, bj2, bvalid = brake_profiles(state, v_tgt[use], decel[use], t, p)
-    keep = np.flatnonzero(bvalid)
+    keep = np.asarray(bvalid).nonzero()[0]
     return bpos[keep], bvel[keep], bacc[keep], bj2[keep]
 
 

@@ -34,7 +34,7 @@ def drop_followers(state: FrenetState, others: Surroundings, p: LatticeParams) -
     drop = behind & lat_overlap
     if not drop.any():
         return others
-    keep = np.flatnonzero(~drop)
+    keep = (~drop).nonzero()[0]
     return others.select(keep)
 
 
@@ -135,7 +135,7 @@ def near_pairs(
     lo_y, hi_y = d.min(axis=0) - pad_y, d.max(axis=0) + pad_y
     hit = (boxes.cx + boxes.hx > lo_x[:, None]) & (boxes.cx - boxes.hx < hi_x[:, None])
     hit &= (boxes.cy + boxes.hy > lo_y[:, None]) & (boxes.cy - boxes.hy < hi_y[:, None])
-    flat = np.flatnonzero(hit)  # row-major: sorted by k
+    flat = hit.ravel().nonzero()[0]  # row-major: sorted by k
     k, n = np.divmod(flat, hit.shape[1])
     return k, n
 
