@@ -1,13 +1,18 @@
-"""Time one lattice ``plan`` call for one car among 10, 40 and 100 vehicles.
+"""Time one lattice ``plan`` call for one car among 10, 40 and 100 vehicles, and
+``plan_batch`` of a platoon's worth of requests against ``plan`` on each.
 
-Usage: ``python benchmarks/planner.py [--calls 400] [--seed 0]``
+Usage: ``python benchmarks/planner.py [--calls 400] [--seed 0] [--batch 3]``
 
 Layouts are drawn from a seeded generator on a 3-lane road (lane width 4 m):
 vehicles are spread over each lane with random bumper gaps (no overlaps), at
 random speeds around 25 m/s with small random accelerations and lateral drift;
 the ego drives in the middle lane at 25 m/s with at least 15 m free ahead and
 behind, and is asked to change to the left lane while following nothing.  The
-figures printed are the median and 99th percentile wall time per call.
+figures printed are the median and 99th percentile wall time per call.  Then, on the same
+layouts taken ``--batch`` at a time (the execution layer plans its CAVs together), one
+``plan_batch`` call and one ``plan`` call per request, alternating which goes first:
+median CPU time (``time.process_time``: on a crowded machine the wall time is mostly
+waiting for a core) per request of each and the median of their ratio per group.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import numpy as np
 
 from grdf.bench import standalone
 from grdf.cliargs import integer, seed
-from grdf.planning import Decision, FrenetState, LatticeParams, Surroundings, plan
+from grdf.planning import Decision, FrenetState, LatticeParams, Surroundings, plan, plan_batch
 
 LANE_WIDTH = 4.0  # [m]
 LANES = 3  # [-]
@@ -65,6 +70,29 @@ def time_plans(n: int, calls: int, seed: int, params: LatticeParams) -> np.ndarr
     return times
 
 
+def time_batches(n: int, calls: int, seed: int, batch: int, params: LatticeParams
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """CPU time [s] per request of plan_batch and of plan on the same groups of ``batch``
+    requests (``calls`` layouts), one row per group."""
+    rng = np.random.default_rng(seed)
+    ego = FrenetState(0.0, 25.0, 0.0, LANE_WIDTH, 0.0, 0.0)
+    decision = Decision(target_d=0.0, ref_speed=25.0)
+    reqs = [(ego, decision, random_layout(n, rng)) for _ in range(calls)]
+    groups = [reqs[i : i + batch] for i in range(0, calls - batch + 1, batch)]
+    plan_batch(groups[0], params)  # warm-up (caches)
+    t_batch, t_plan = np.empty(len(groups)), np.empty(len(groups))
+    for i, grp in enumerate(groups):
+        for which in ((0, 1) if i % 2 else (1, 0)):
+            t0 = time.process_time()
+            if which == 0:
+                plan_batch(grp, params)
+            else:
+                for req in grp:
+                    plan(*req, params)
+            (t_batch if which == 0 else t_plan)[i] = (time.process_time() - t0) / len(grp)
+    return t_batch, t_plan
+
+
 DESCRIPTION = __doc__
 
 
@@ -74,6 +102,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="[-] timed plan calls per vehicle count, each on a fresh layout, "
                     "1..1000000")
     ap.add_argument("--seed", type=seed, default=0, help="[-] layout generator seed")
+    ap.add_argument("--batch", type=integer(1, 64), default=3,
+                    help="[-] requests per plan_batch call (the platoon's CAVs), 1..64")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -90,6 +120,12 @@ def run(args: argparse.Namespace) -> None:
         print(
             f"{n:4d} vehicles: median {np.median(t):.3f} ms, "
             f"p99 {np.percentile(t, 99):.3f} ms per plan call"
+        )
+    for n in (10, 40, 100):
+        tb, tp = time_batches(n, max(args.calls, 2 * args.batch), args.seed, args.batch, params)
+        print(
+            f"{n:4d} vehicles, plan_batch of {args.batch}: median {np.median(tb) * 1e3:.3f} ms "
+            f"CPU per request vs plan {np.median(tp) * 1e3:.3f} ms, ratio {np.median(tb / tp):.3f}"
         )
 
 
