@@ -5,7 +5,9 @@
 
 * every ``plan_every`` simulation steps (and at once when decisions change) it
   runs the lattice planner (:mod:`grdf.planning.lattice`) for each CAV, with
-  the active vehicles within ``perception_range`` as its surroundings;
+  the active vehicles within ``perception_range`` as its surroundings (all CAVs
+  in one :func:`grdf.planning.batch.plan_batch` call, bit for bit one ``plan``
+  per CAV);
 * every step, longitudinally: the LQR (:mod:`grdf.control.lqr`) follows the
   reference vehicle at d_target with the communicated acceleration fed
   forward, or, without a reference, tracks the planned speed profile; the
