@@ -15,6 +15,7 @@ from grdf.control.platoon import ExecutionController, ExecutionParams
 from grdf.control.reorganise import ConfigurationSource, ReorganisingController
 from grdf.errors import ConfigError
 from grdf.game.lower_layer import make_lower_layer
+from grdf.rl.reorg_policy import policy_controller
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import PlatoonController
 from grdf.sim.reference import ReferenceController, ReferenceParams
@@ -47,18 +48,30 @@ def _fixed_rule(kind: str, name: str, split: bool) -> Callable[[SimConfig], Plat
     return make
 
 
+def _trained(method: str) -> Callable[[SimConfig], PlatoonController]:
+    """The paper's method ``method``: its shipped PPO policy over its lower layer."""
+
+    def make(cfg: SimConfig) -> PlatoonController:
+        return policy_controller(method, cfg)
+
+    return make
+
+
 def _registry() -> dict[str, Callable[[SimConfig], PlatoonController]]:
     """keep-lane: the execution layer with its default decisions (keep lane, follow the
     predecessor); reference: the simulator's built-in CACC controller, the same
     behaviour without planner; siplc / suplc: the cooperative lane-change baselines;
     game-split / game-split-gt / rrl-split: the lower layers (coalition game with J_tr, with
     -PDI, RRL's rules) with every CAV its own sub-platoon while the trigger fires;
-    game-one: the game with the platoon held as one coalition."""
+    game-one: the game with the platoon held as one coalition; grdf / grdf-gt / rrl: the
+    paper's methods, the shipped PPO upper layer (grdf/rl/policies) over the game with J_tr,
+    with -PDI, and RRL's rules."""
     return {"keep-lane": _keep_lane, "reference": _reference, "siplc": make_siplc,
             "suplc": make_suplc, "game-split": _fixed_rule("grdf", "game-split", True),
             "game-split-gt": _fixed_rule("grdf-gt", "game-split-gt", True),
             "rrl-split": _fixed_rule("rrl", "rrl-split", True),
-            "game-one": _fixed_rule("grdf", "game-one", False)}
+            "game-one": _fixed_rule("grdf", "game-one", False),
+            "grdf": _trained("grdf"), "grdf-gt": _trained("grdf-gt"), "rrl": _trained("rrl")}
 
 
 def method_names() -> tuple[str, ...]:

@@ -5,7 +5,10 @@
 - Re = mean of v_i / v_max over the platoon.
 - Rd = -(|spacing error to d_target| / d_target + |lateral offset| / lane width +
   |speed difference| / v_max), each averaged over consecutive members and capped at 1
-  (the paper writes signed errors; SPEC reads them as a penalty on their size).
+  (the paper writes signed errors; SPEC reads them as a penalty on their size).  Given the
+  configuration's sub-platoons (``groups``), only consecutive members of one sub-platoon
+  count: the upper layer's env scores the formation it asked for, so a split is charged by
+  the reorganisation terms (:mod:`grdf.rl.reorg_reward`), not twice by Rd.
 
 The reorganisation terms Rr belong to the upper layer's configuration choice and are
 not part of this reward.
@@ -13,6 +16,7 @@ not part of this reward.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -54,13 +58,21 @@ class RewardTerms(NamedTuple):
     risk: float  # r_ris in [0, 1]
 
 
-def formation_errors(inp: ControlInput, d_target: float) -> tuple[float, float, float]:
+def formation_errors(inp: ControlInput, d_target: float,
+                     groups: Sequence[Sequence[int]] | None = None) -> tuple[float, float, float]:
     """Mean |spacing error| [m], |lateral offset| [m] and |speed difference| [m/s] between
-    consecutive platoon members (zeros for a single vehicle)."""
+    consecutive platoon members, of one sub-platoon of ``groups`` when given (contiguous
+    groups of platoon positions); zeros when no such pair exists."""
     pl = np.asarray(inp.platoon)
-    if pl.size < 2:
+    pair = np.ones(max(pl.size - 1, 0), dtype=bool)
+    if groups is not None:
+        group_of = np.empty(pl.size, dtype=np.int64)
+        for g, members in enumerate(groups):
+            group_of[list(members)] = g
+        pair = group_of[:-1] == group_of[1:]
+    if not pair.any():
         return 0.0, 0.0, 0.0
-    front, back = pl[:-1], pl[1:]
+    front, back = pl[:-1][pair], pl[1:][pair]
     spacing = np.abs(inp.x[front] - inp.x[back] - d_target)
     lateral = np.abs(inp.y[front] - inp.y[back])
     speed = np.abs(inp.speed[front] - inp.speed[back])
@@ -71,9 +83,10 @@ def _points(x: np.ndarray, y: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.stack([x[idx], y[idx]], 1)
 
 
-def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams) -> RewardTerms:
+def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams,
+                   groups: Sequence[Sequence[int]] | None = None) -> RewardTerms:
     """R = ws Rs + we Re + wd Rd for the platoon in ``inp``; ``collided``: a platoon
-    vehicle collided in this step."""
+    vehicle collided in this step; ``groups``: the sub-platoons Rd scores (module doc)."""
     p = params
     pl = np.asarray(inp.platoon)
     others = np.flatnonzero(inp.active)
@@ -82,7 +95,7 @@ def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams) -> R
                          _points(inp.x, inp.y, others), velocities(inp, others), p.risk)
     safety = p.w_collision * (-1.0 if collided else 0.0) - p.w_risk * r_ris
     efficiency = float(np.mean(inp.speed[pl])) / p.v_max
-    e_s, e_l, e_v = formation_errors(inp, p.d_target)
+    e_s, e_l, e_v = formation_errors(inp, p.d_target, groups)
     discipline = -(min(e_s / p.d_target, 1.0) + min(e_l / inp.lane_width, 1.0)
                    + min(e_v / p.v_max, 1.0))
     total = p.w_safety * safety + p.w_efficiency * efficiency + p.w_discipline * discipline

@@ -4,8 +4,9 @@ Each :class:`TrainTask` names a Gymnasium id with a vector entry point (the trai
 loop makes its envs with ``gymnasium.make_vec``, :class:`grdf.rl.shards.EnvBlock`) and
 builds that env's constructor arguments for a scenario.  Today: the platoon env
 ``grdf/Platoon-v0`` with lane actions (``platoon-lanes``) or continuous ones
-(``platoon-continuous``).  The reorganisation env (``grdf``, ``grdf-gt``, ``rrl``) plugs in
-here with :func:`register_task` once it exists.
+(``platoon-continuous``), and the paper's methods on the reorganisation env
+``grdf/PlatoonReorg-v0`` (action: the configuration): ``grdf`` (coalition game with J_tr),
+``grdf-gt`` (with -PDI) and ``rrl`` (RRL's rules).
 
 An env that trains here has a ``SAME_STEP`` vector version with the replay contract of
 :mod:`grdf.rl.vector` (``start_states``; ``reset`` with ``reset_mask`` and
@@ -20,8 +21,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from grdf.errors import ConfigError
-from grdf.rl import ENV_ID, FEATURES
+from grdf.rl import ENV_ID, FEATURES, REORG_ENV_ID
 from grdf.rl.env import PlatoonEnvConfig
+from grdf.rl.reorg_env import STATE_ROW, ReorgEnvConfig
 
 EnvKwargs = Callable[[str, float], dict[str, Any]]
 
@@ -79,3 +81,21 @@ def _platoon_task(action_type: str) -> TrainTask:
 
 register_task(_platoon_task("lanes"))
 register_task(_platoon_task("continuous"))
+
+
+def _reorg_task(lower: str, summary: str) -> TrainTask:
+    def kwargs(scenario: str, duration: float) -> dict[str, Any]:
+        return {"config": ReorgEnvConfig(scenario=scenario, duration=duration, lower=lower)}
+
+    def describe(kw: Mapping[str, Any]) -> dict[str, Any]:
+        cfg: ReorgEnvConfig = kw["config"]
+        layout = platoon_layout(cfg, cfg.sim_config().platoon.size)
+        layout["rows"].append(STATE_ROW)
+        return {"env_config": dataclasses.asdict(cfg), "observation_layout": layout}
+
+    return TrainTask(lower, REORG_ENV_ID, kwargs, describe, summary)
+
+
+register_task(_reorg_task("grdf", f"GRDF: {REORG_ENV_ID}, PPO over configurations + game (J_tr)"))
+register_task(_reorg_task("grdf-gt", f"GRDF-GT: {REORG_ENV_ID} with the game's -PDI term"))
+register_task(_reorg_task("rrl", f"RRL: {REORG_ENV_ID} with the rule-based lower layer"))

@@ -24,7 +24,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="PPO with the paper's hyper-parameters (Table DPL) as defaults. "
         "Rerunning a command with the same --out resumes from its last checkpoint.")
     t.add_argument("--method", default="platoon-lanes",
-                   help="what to train: platoon-lanes or platoon-continuous (grdf.rl.tasks)")
+                   help="what to train: grdf, grdf-gt, rrl (the paper's methods on "
+                   "grdf/PlatoonReorg-v0), platoon-lanes or platoon-continuous (grdf.rl.tasks)")
     t.add_argument("--scenario", default="cut-in",
                    help="comma-separated scenarios; the envs are split among them")
     t.add_argument("--steps", type=int, default=1_000_000, help="env steps (default 1e6)")

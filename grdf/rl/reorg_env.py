@@ -1,0 +1,236 @@
+"""The upper layer's environment: the action is the platoon configuration (Section IV).
+
+``grdf/PlatoonReorg-v0`` (:class:`PlatoonReorgEnv`): the action is the index of a
+configuration of :mod:`grdf.game.configurations` (Eq. 7), ``Discrete(2^(n-1))``, index 0 the
+whole platoon.  Each env step is one decision period of ``decision_period`` simulation steps
+(default 6 = 0.4 s at 15 Hz, see :class:`ReorgEnvConfig`):
+
+1. the configuration is handed to a :class:`~grdf.control.reorganise.ReorganisingController`
+   whose lower layer (``lower``: the coalition game with J_tr for GRDF, with -PDI for
+   GRDF-GT, RRL's rules) turns it into lane decisions every ``decide_every`` steps, and whose
+   execution layer (lattice planner + LQR/PID) drives the CAVs;
+2. after the period the leader observes (Eq. 8, :func:`reorg_observation`) and is rewarded:
+   the platoon reward of :mod:`grdf.rl.reward` (Eq. 9-14) plus ``w_r Rr``
+   (:mod:`grdf.rl.reorg_reward`, Eq. 15-17), every part in ``info["reward_terms"]``.
+
+Episodes end as ``grdf/Platoon-v0``'s do (terminated when a platoon vehicle collides,
+truncated at the duration); ``reset(seed=s)`` fixes an episode bit for bit, and
+:class:`PlatoonReorgVectorEnv` steps many of them over one ``SimulatorBatch`` with the same
+results as lone envs (tests/rl/test_reorg_env.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from grdf.control.platoon import ExecutionController, ExecutionParams
+from grdf.control.reorganise import ReorganisingController, ReorganisingParams
+from grdf.errors import ConfigError, check_range
+from grdf.game.configurations import configuration_from_index, n_configurations
+from grdf.game.lower_layer import KINDS, make_lower_layer
+from grdf.rl.env import PlatoonDriver, PlatoonEnv, PlatoonEnvConfig
+from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
+from grdf.rl.reorg_reward import (
+    ReorgRewardParams,
+    ReorgTracker,
+    leader_ttc,
+    reorg_terms,
+    road_is_one_subplatoon,
+)
+from grdf.rl.reward import platoon_reward
+from grdf.rl.vector import PlatoonVectorEnv
+from grdf.sim.config import SimConfig
+from grdf.sim.interface import ControlInput
+
+
+@dataclass(frozen=True)
+class ReorgEnvConfig(PlatoonEnvConfig):
+    """A ``PlatoonEnvConfig`` whose action is the configuration, and its lower layer."""
+
+    # [steps] 6 = 0.4 s per upper-layer decision: with the paper's gamma = 0.85 the horizon
+    # 1 / (1 - gamma) is ~6.7 decisions = 2.7 s, about one lane change, while a 0.2 s period
+    # (the planner's) would see only 1.3 s ahead; two lower-layer decisions per period
+    decision_period: int = 6
+    lower: str = "grdf"  # "grdf" (game, J_tr), "grdf-gt" (game, -PDI) or "rrl" (rules)
+    decide_every: int = 3  # [steps] lower-layer period: 0.2 s, the planning period
+    reorg: ReorgRewardParams = field(default_factory=ReorgRewardParams)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.lower not in KINDS:
+            raise ConfigError("lower", self.lower, f"one of {', '.join(KINDS)}")
+        check_range("decide_every", self.decide_every, 1, 150)
+
+
+# The extra observation row of the upper layer's own state (docs/reading.md): presence 1, then
+# in the columns of FEATURES: x = configuration index / (m - 1), y = 1 while a reorganisation
+# runs, vx = its elapsed time / time_scale (capped at 1), ttc = tau0 / ttc_cap.
+STATE_ROW = "upper layer: configuration, reorganising, elapsed, tau0"
+
+
+def state_row(tracker: ReorgTracker, n_config: int, time: float, tau0: float,
+              obs: ObservationParams, reorg: ReorgRewardParams) -> np.ndarray:
+    """The upper layer's state as one observation row (see ``STATE_ROW``)."""
+    row = np.zeros(len(FEATURES), dtype=np.float32)
+    row[0] = 1.0
+    row[1] = tracker.configuration / max(n_config - 1, 1)
+    row[2] = 1.0 if tracker.start is not None else 0.0
+    row[3] = min(tracker.elapsed(time) / reorg.time_scale, 1.0)
+    row[-1] = min(tau0, obs.ttc_cap) / obs.ttc_cap
+    return row
+
+
+def reorg_observation(inp: ControlInput, kin: Kinematics, tracker: ReorgTracker,
+                      config: ReorgEnvConfig, rng: np.random.Generator) -> np.ndarray:
+    """Eq. 8 (members and the K nearest others, :func:`grdf.rl.observation.observe`) with the
+    upper layer's state row below; shape (n + K + 1, len(FEATURES))."""
+    base = observe(inp, kin, config.observation, rng)
+    m = n_configurations(int(np.asarray(inp.platoon).size))
+    row = state_row(tracker, m, float(inp.time), leader_ttc(inp), config.observation,
+                    config.reorg)
+    return np.vstack([base, row[None, :]])
+
+
+class HeldConfiguration:
+    """The configuration source of the env: the last action, held for the period."""
+
+    def __init__(self) -> None:
+        self.index = 0
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """New episode: one sub-platoon."""
+        del inp, rng
+        self.index = 0
+
+    def configuration(self, inp: ControlInput) -> int:
+        """The held index."""
+        del inp
+        return self.index
+
+
+def reorganiser_for(config: ReorgEnvConfig, sim: SimConfig,
+                    source: Any) -> ReorganisingController:
+    """Lower layer ``config.lower`` + an execution layer fitted to the scenario's platoon."""
+    execution = ExecutionController(ExecutionParams(d_target=sim.platoon.spacing,
+                                                    default_speed=sim.platoon.speed))
+    params = ReorganisingParams(configure_every=config.decision_period,
+                                decide_every=config.decide_every)
+    return ReorganisingController(source, make_lower_layer(config.lower, sim), execution,
+                                  params, name=config.lower)
+
+
+class ReorgDriver(PlatoonDriver):
+    """One episode of the reorganisation env: configuration in, observation and reward out."""
+
+    config: ReorgEnvConfig
+
+    def __init__(self, config: PlatoonEnvConfig, sim_config: SimConfig) -> None:
+        if not isinstance(config, ReorgEnvConfig):
+            raise ConfigError("config", type(config).__name__, "a ReorgEnvConfig")
+        super().__init__(config, sim_config)
+        self.source = HeldConfiguration()
+        self.reorganiser = reorganiser_for(config, sim_config, self.source)
+        self.controller = self.reorganiser.execution
+        self.tracker = ReorgTracker()
+        self.platoon_size = sim_config.platoon.size
+        self.n_config = n_configurations(sim_config.platoon.size)
+        self._step = (False, 0.0, 0.0)  # (triggered, tau0, mean speed) of the period
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """Start an episode at ``inp`` (the lower and execution layers draw from ``rng``)."""
+        self.reorganiser.reset(inp, rng)
+        self.tracker.reset()
+        self.targets = inp.lane[inp.platoon].astype(np.int64)
+        self.inp = inp
+        self.kin = Kinematics(inp)
+
+    def begin(self, action: Any) -> None:
+        """Take the configuration of a decision period."""
+        a = np.asarray(action).reshape(-1)
+        if a.size != 1 or not 0 <= int(a[0]) < self.n_config:
+            raise ConfigError("action", action, f"a configuration index in [0, {self.n_config})")
+        inp = self.current()
+        self.source.index = int(a[0])
+        triggered = self.tracker.ask(self.source.index, float(inp.time))
+        self._step = (triggered, leader_ttc(inp), float(np.mean(inp.speed[inp.platoon])))
+
+    def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Acceleration, steering and target lane of every CAV for the next simulation step."""
+        accel, steer = self.reorganiser.act(self.current())
+        self.targets = self.reorganiser.target_lanes
+        return accel, steer, self.targets
+
+    def observe(self, inp: ControlInput, steps: int, rng: np.random.Generator) -> np.ndarray:
+        """Move to ``inp``, settle the reorganisation's state, observe."""
+        self.inp = inp
+        self.tracker.settle(road_is_one_subplatoon(inp), float(inp.time))
+        kin = self._kinematics()
+        kin.update(inp, steps)
+        return reorg_observation(inp, kin, self.tracker, self.config, rng)
+
+    def first_observation(self, rng: np.random.Generator) -> np.ndarray:
+        """The observation at the start of the episode."""
+        return reorg_observation(self.current(), self._kinematics(), self.tracker, self.config,
+                                 rng)
+
+    def score(self, collided: bool, ended: bool) -> tuple[float, bool, bool, dict[str, Any]]:
+        """Eq. 9: ws Rs + we Re + wd Rd + wr Rr of the period just simulated."""
+        inp, p = self.current(), self.config.reorg
+        groups = configuration_from_index(self.platoon_size, self.tracker.configuration)
+        base = platoon_reward(inp, collided, self.config.reward, groups)
+        triggered, tau0, speed = self._step
+        rr = reorg_terms(triggered=triggered, split=self.tracker.configuration != 0,
+                         elapsed=self.tracker.elapsed(float(inp.time)), tau0=tau0,
+                         mean_speed=speed, params=p)
+        total = base.total + p.w_reorg * rr.total
+        terms = {**base._asdict(), "total": float(total), "reorganisation": rr.total,
+                 "r_rf": rr.frequency, "r_re": rr.time, "r_ri": rr.incentive, "tau0": rr.tau0}
+        terminated = bool(collided)
+        info = self.info()
+        info["reward_terms"] = terms
+        return float(total), terminated, bool(not terminated and ended), info
+
+    def info(self, terms: Any = None) -> dict[str, Any]:
+        """The platoon env's info plus the configuration, the lower layer's phase, the road's
+        configuration (Eq. 20), triggers so far and Eq. 16's ratio."""
+        info = super().info(terms)
+        d = self.reorganiser.last_decision
+        info.update(configuration=self.tracker.configuration,
+                    phase=d.phase if d is not None else "hold",
+                    physical=d.physical if d is not None else 0,
+                    n_triggers=self.tracker.n_triggers,
+                    trigger_frequency=self.tracker.frequency(),
+                    reorganising=self.tracker.start is not None)
+        return info
+
+
+class PlatoonReorgEnv(PlatoonEnv):
+    """Gymnasium env of the upper layer (module doc)."""
+
+    driver_class = ReorgDriver
+
+    def __init__(self, config: ReorgEnvConfig | None = None,
+                 render_mode: str | None = None) -> None:
+        config = config if config is not None else ReorgEnvConfig()
+        if not isinstance(config, ReorgEnvConfig):
+            raise ConfigError("config", type(config).__name__, "a ReorgEnvConfig")
+        super().__init__(config, render_mode)
+        n = self.sim.config.platoon.size
+        rows = n + config.observation.k_nearest + 1
+        self.observation_space = spaces.Box(-1.0, 1.0, (rows, len(FEATURES)), np.float32)
+        self.action_space = spaces.Discrete(n_configurations(n))
+
+
+class PlatoonReorgVectorEnv(PlatoonVectorEnv):
+    """Many ``PlatoonReorgEnv`` episodes over one ``SimulatorBatch``."""
+
+    env_class = PlatoonReorgEnv
+
+    def __init__(self, num_envs: int, config: ReorgEnvConfig | None = None,
+                 autoreset_mode: Any = "NextStep") -> None:
+        super().__init__(num_envs, config if config is not None else ReorgEnvConfig(),
+                         autoreset_mode)

@@ -1,0 +1,99 @@
+"""The trained upper layer as a configuration source: GRDF, GRDF-GT and RRL without torch.
+
+:class:`PolicySource` is a :class:`~grdf.control.reorganise.ConfigurationSource`: every
+decision period it builds the observation the policy was trained on (the env's
+:func:`~grdf.rl.reorg_env.reorg_observation`, with the same kinematics and reorganisation
+state, :class:`~grdf.rl.reorg_reward.ReorgTracker`) and runs the NumPy policy
+(:mod:`grdf.rl.policy`) on it.  :func:`policy_controller` puts it in front of the lower layer
+the policy was trained with, as the env does, so ``grdf evaluate --method grdf`` drives the
+platoon as training did.  The shipped policies live in ``grdf/rl/policies/<method>.npz`` +
+``.json`` (``scripts/train_policies.sh`` makes them).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from grdf.control.reorganise import ReorganisingController
+from grdf.errors import ConfigError
+from grdf.rl.observation import Kinematics, ObservationParams
+from grdf.rl.policy import NumpyPolicy, load_policy, policy_paths
+from grdf.rl.reorg_env import ReorgEnvConfig, reorg_observation, reorganiser_for
+from grdf.rl.reorg_reward import ReorgRewardParams, ReorgTracker, road_is_one_subplatoon
+from grdf.sim.config import SimConfig
+from grdf.sim.interface import ControlInput
+
+POLICY_DIR = Path(__file__).parent / "policies"  # the shipped policies
+METHODS = ("grdf", "grdf-gt", "rrl")  # one shipped policy each
+
+
+def shipped_policy(method: str) -> Path:
+    """The stem of the policy shipped for ``method``; ConfigError if it is not there."""
+    if method not in METHODS:
+        raise ConfigError("method", method, f"one of {', '.join(METHODS)}")
+    stem = POLICY_DIR / method
+    npz, meta = policy_paths(stem)
+    if not (npz.is_file() and meta.is_file()):
+        raise ConfigError("policy", str(npz), "a shipped policy: run scripts/train_policies.sh")
+    return stem
+
+
+def env_config_of(policy: NumpyPolicy, scenario: str = "cut-in") -> ReorgEnvConfig:
+    """The parts of the training env's configuration that shape the policy's input."""
+    per_scenario: dict[str, Any] = dict(policy.metadata.get("env_config") or {})
+    # one entry per training scenario; they differ only in the scenario
+    doc: dict[str, Any] = next(iter(per_scenario.values()), {})
+    if not isinstance(doc, dict) or "lower" not in doc:
+        raise ConfigError("policy.env_config", "no 'lower'", "a grdf/PlatoonReorg-v0 policy")
+    return ReorgEnvConfig(scenario=scenario, decision_period=int(doc["decision_period"]),
+                          lower=str(doc["lower"]), decide_every=int(doc["decide_every"]),
+                          observation=ObservationParams(**doc["observation"]),
+                          reorg=ReorgRewardParams(**doc["reorg"]))
+
+
+class PolicySource:
+    """Asks a trained policy for the configuration on the env's observation."""
+
+    def __init__(self, policy: NumpyPolicy, config: ReorgEnvConfig) -> None:
+        self.policy = policy
+        self.config = config
+        self.tracker = ReorgTracker()
+        self.kin: Kinematics | None = None
+        self.last_step = 0
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
+        """New episode: kinematics from ``inp``, one sub-platoon; ``rng`` draws the noise."""
+        self.kin = Kinematics(inp)
+        self.tracker.reset()
+        self.last_step = int(inp.step)
+        self.rng = rng
+
+    def configuration(self, inp: ControlInput) -> int:
+        """Settle the reorganisation, observe as the env does, and take the policy's action."""
+        if self.kin is None:
+            raise RuntimeError("call reset() before configuration()")
+        steps = int(inp.step) - self.last_step
+        if steps > 0:
+            self.tracker.settle(road_is_one_subplatoon(inp), float(inp.time))
+            self.kin.update(inp, steps)
+            self.last_step = int(inp.step)
+        obs = reorg_observation(inp, self.kin, self.tracker, self.config, self.rng)
+        index = int(self.policy.predict(obs))
+        self.tracker.ask(index, float(inp.time))
+        return index
+
+
+def policy_controller(method: str, cfg: SimConfig,
+                      policy: str | Path | None = None) -> ReorganisingController:
+    """GRDF, GRDF-GT or RRL: the (shipped, or given) policy over its lower layer."""
+    pol = load_policy(policy if policy is not None else shipped_policy(method))
+    env_cfg = env_config_of(pol)
+    if env_cfg.lower != method:
+        raise ConfigError("policy", f"trained with lower layer {env_cfg.lower!r}",
+                          f"a policy of {method!r}")
+    source = PolicySource(pol, env_cfg)
+    return reorganiser_for(env_cfg, cfg, source)

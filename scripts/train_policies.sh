@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Train the three shipped upper-layer policies (GRDF, GRDF-GT, RRL) and copy them into the
+# package (grdf/rl/policies/<method>.npz + .json). Fixed seeds; the traffic is a documented
+# mix: half the envs in Case 1 (cut-in), half in Case 2 (hard-brake). Rerunning the script
+# resumes every run from its last checkpoint (runs/policies/<method>/checkpoint.pkl).
+#
+#   bash scripts/train_policies.sh [STEPS] [WORKERS]
+#
+# STEPS defaults to the budget the shipped policies were trained with (README, "Shipped
+# policies"); the paper's is 1e6. The three runs go one after another, each on WORKERS
+# processes (default 2), or side by side with PARALLEL=1 (one process each).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+STEPS="${1:-61440}"
+WORKERS="${2:-2}"
+OUT="${OUT:-runs/policies}"
+run() {
+  local method="$1" workers="$2"
+  grdf train --method "$method" --scenario cut-in,hard-brake --steps "$STEPS" --envs 8 \
+    --workers "$workers" --seed 0 --eval-every 20480 --eval-episodes 5 \
+    --checkpoint-every 10240 --out "$OUT/$method" --quiet
+  mkdir -p grdf/rl/policies
+  cp "$OUT/$method/policy.npz" "grdf/rl/policies/$method.npz"
+  cp "$OUT/$method/policy.json" "grdf/rl/policies/$method.json"
+  cp "$OUT/$method/learning_curve.png" "docs/figures/learning_curve_$method.png"
+}
+if [[ "${PARALLEL:-0}" == "1" ]]; then
+  for m in grdf grdf-gt rrl; do run "$m" 1 > "$OUT.$m.log" 2>&1 & done
+  wait
+else
+  for m in grdf grdf-gt rrl; do run "$m" "$WORKERS"; done
+fi
