@@ -60,7 +60,11 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             prepare_out_file(path, option)
     sim = Simulator(cfg)
-    log = run_episode(sim, make_controller(args.method, cfg), seed=args.seed)
+    controller = make_controller(args.method, cfg)
+    log = run_episode(sim, controller, seed=args.seed)
+    # the configuration a reorganising method asked for, for the pictures' labels
+    log.extra["configurations"] = [(d.time, d.name, d.phase)
+                                   for d in getattr(controller, "decisions", [])]
     summary = summarise(log)
     if args.json:
         print(json.dumps(summary, indent=2))

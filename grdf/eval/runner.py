@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from grdf.baselines.registry import make_controller, method_names
 from grdf.errors import ConfigError, Interrupted
+from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
 from grdf.eval.ray_backend import check_ray, run_ray
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
@@ -55,10 +56,13 @@ class EvalJob:
     seed: int
 
 
-def episode_record(job: EvalJob, log: EpisodeLog, lane_width: float) -> dict[str, Any]:
-    """The JSON record of one finished episode (seed, method, all metrics, digest)."""
+def episode_record(job: EvalJob, log: EpisodeLog, lane_width: float,
+                   controller: object = None) -> dict[str, Any]:
+    """The JSON record of one finished episode (seed, method, all metrics, digest, and what
+    the method decided when it logs its decisions: grdf.eval.decisions)."""
     rec: dict[str, Any] = {"method": job.method, "seed": job.seed}
     rec.update(episode_metrics(log, lane_width))
+    rec.update(controller_decisions(controller))
     s = summarise(log)
     rec["duration"] = s["duration"]
     rec["hdv_lane_changes_into_platoon_lane"] = s["hdv_lane_changes_into_platoon_lane"]
@@ -70,8 +74,9 @@ def episode_record(job: EvalJob, log: EpisodeLog, lane_width: float) -> dict[str
 
 def run_job(cfg: SimConfig, job: EvalJob) -> dict[str, Any]:
     """Run one episode alone and return its record."""
-    log = run_episode(Simulator(cfg), make_controller(job.method, cfg), job.seed)
-    return episode_record(job, log, cfg.road.lane_width)
+    controller = make_controller(job.method, cfg)
+    log = run_episode(Simulator(cfg), controller, job.seed)
+    return episode_record(job, log, cfg.road.lane_width, controller)
 
 
 def run_chunk(cfg: SimConfig, jobs: Sequence[EvalJob]) -> list[dict[str, Any]]:
@@ -79,9 +84,10 @@ def run_chunk(cfg: SimConfig, jobs: Sequence[EvalJob]) -> list[dict[str, Any]]:
     lone run, so the records equal :func:`run_job`'s) and return their records."""
     if len({j.method for j in jobs}) != 1:
         raise ConfigError("jobs", [j.method for j in jobs], "episodes of one method")
-    logs = run_batch(SimulatorBatch(cfg, len(jobs)),
-                     [make_controller(j.method, cfg) for j in jobs], [j.seed for j in jobs])
-    return [episode_record(j, log, cfg.road.lane_width) for j, log in zip(jobs, logs)]
+    controllers = [make_controller(j.method, cfg) for j in jobs]
+    logs = run_batch(SimulatorBatch(cfg, len(jobs)), controllers, [j.seed for j in jobs])
+    return [episode_record(j, log, cfg.road.lane_width, c)
+            for j, log, c in zip(jobs, logs, controllers)]
 
 
 def chunks(jobs: Sequence[EvalJob], size: int = BATCH) -> list[tuple[EvalJob, ...]]:

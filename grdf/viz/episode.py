@@ -27,6 +27,13 @@ def _save_gif(anim: FuncAnimation, path: str | Path, fps: int) -> Path:
     return path
 
 
+def configuration_at(log: EpisodeLog, t: float) -> str:
+    """The configuration the method had asked for at ``t`` and the lower layer's phase
+    (from ``log.extra["configurations"]``: (time, name, phase) rows), or "" without them."""
+    rows = [r for r in log.extra.get("configurations", ()) if r[0] <= t + 1e-9]
+    return f"{rows[-1][1]} {rows[-1][2]}" if rows else ""
+
+
 def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
     """Default slice times: evenly spaced, plus the first cut-in and first collision."""
     t = list(np.linspace(0.0, float(log.time[-1]), n))
@@ -56,7 +63,9 @@ def scenario_slices_figure(
         xc = float(log.arrays["x"][k, log.platoon[0]])
         draw_frame(ax, road, _frame(log, k), log.platoon, aggressive,
                    (xc + window[0], xc + window[1]))
-        ax.set_ylabel(f"t = {log.time[k]:.1f} s", rotation=0, ha="right", va="center", fontsize=8)
+        asked = configuration_at(log, float(log.time[k]))
+        label = f"t = {log.time[k]:.1f} s" + (f"\n{asked}" if asked else "")
+        ax.set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
     axes[-1].set_xlabel("x [m]")
     fig.suptitle(f"{log.controller}, seed {log.seed}: " + LEGEND, fontsize=8)
     fig.tight_layout()
@@ -88,7 +97,9 @@ def animation_gif(
         xc = float(log.arrays["x"][k, log.platoon[0]])
         draw_frame(ax, road, _frame(log, k), log.platoon, aggressive,
                    (xc + window[0], xc + window[1]))
-        ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}", fontsize=8)
+        asked = configuration_at(log, float(log.time[k]))
+        ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}"
+                     + (f" — configuration {asked}" if asked else ""), fontsize=8)
         return []
 
     return _save_gif(FuncAnimation(fig, update, frames=ks.size, blit=False), path, fps)

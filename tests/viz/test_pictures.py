@@ -150,3 +150,12 @@ def test_simulate_writes_snapshot_and_slices_that_show_the_platoon(tmp_path: Pat
     # five slices of three CAVs; a body at >= 5.2 px/m (>= 10 in of axes at 130 dpi for
     # 250 m) has >= 24 x 8 px of fill less its label
     assert _count_colour(sl, PLATOON_COLOUR) >= 5 * 3 * 160
+
+
+def test_slices_and_animation_name_the_asked_configuration(tmp_path: Path) -> None:
+    cfg = scenario_config("free", duration=3.0)
+    log = run_episode(Simulator(cfg), ReferenceController(), seed=0)
+    log.extra["configurations"] = [(0.0, "(0,1,2)", "hold"), (1.2, "(0)(1,2)", "split")]
+    fig = scenario_slices_figure(cfg.road, log, np.array([0.0, 1.0, 1.2, 3.0]))
+    labels = [ax.get_ylabel().split("\n")[1] for ax in fig.axes]
+    assert labels == ["(0,1,2) hold", "(0,1,2) hold", "(0)(1,2) split", "(0)(1,2) split"]
