@@ -1,8 +1,9 @@
 """Speed of the whole training loop: env steps per second of SB3 PPO on a grdf env.
 
 The loop is what ``grdf train`` runs: K envs of a :mod:`grdf.rl.tasks` method stepped by
-:class:`grdf.rl.sb3_vec.ShardedVecEnv` (one ``SimulatorBatch`` per process), the
-execution layer driving the cars, and stable-baselines3's PPO with the paper's
+:class:`grdf.rl.sb3_vec.ShardedVecEnv` (one ``SimulatorBatch`` per process); for the
+default ``grdf`` that is the whole GRDF loop: the configuration from PPO, the coalition-game
+lower layer, the execution layer driving the cars, and stable-baselines3's PPO with the paper's
 hyper-parameters sampling actions and updating (rollout of 128 steps per env, 10
 epochs of minibatches of 64).  Measured for each ``--workers`` value after one warm-up
 rollout, over whole rollouts (their updates included).
@@ -15,7 +16,7 @@ loop reaches the target of 280 steps/s (1e6 steps in an hour on this 2-core mach
 ``--profile`` profiles (cProfile) one measured run with every env in this process and
 prints where the time goes, grouped by package, and the top functions.
 
-    grdf bench train [--method platoon-lanes] [--scenario cut-in] [--envs 8]
+    grdf bench train [--method grdf] [--scenario cut-in] [--envs 8]
                      [--workers 1 2] [--rollouts 3] [--peer-steps 128] [--no-peer]
                      [--profile]
 """
@@ -49,9 +50,11 @@ GROUPS = (  # (label, substring of the code's file path), first match wins
 STAGES = (  # (label, file path substring, function name): inclusive times of the loop's parts
     ("rollout collection (SB3 collect_rollouts)", "on_policy_algorithm.py", "collect_rollouts"),
     ("  env steps (ShardedVecEnv.step_wait)", "grdf/rl/sb3_vec.py", "step_wait"),
+    ("    lower layer (ReorganisingController._decide)", "grdf/control/reorganise.py",
+     "_decide"),
     ("    execution layer (ExecutionController.act)", "grdf/control/platoon.py", "act"),
     ("      lattice planner (plan)", "grdf/planning/lattice.py", "plan"),
-    ("    simulator (step_episodes)", "grdf/sim/simulator.py", "step_episodes"),
+    ("    simulator (step_episodes)", "grdf/sim/step.py", "step_episodes"),
     ("    observation (observe)", "grdf/rl/observation.py", "observe"),
     ("    reward (platoon_reward)", "grdf/rl/reward.py", "platoon_reward"),
     ("  policy forward (ActorCriticPolicy.forward)", "stable_baselines3/common/policies.py",
@@ -188,7 +191,8 @@ def requirement() -> str | None:
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The benchmark's options."""
-    ap.add_argument("--method", default="platoon-lanes", help="a grdf.rl.tasks method")
+    ap.add_argument("--method", default="grdf",
+                    help="a grdf.rl.tasks method (default grdf: the whole GRDF loop)")
     ap.add_argument("--scenario", default="cut-in", help="comma-separated scenarios")
     ap.add_argument("--envs", type=int, default=8, help="K envs")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="layouts to time")

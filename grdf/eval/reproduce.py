@@ -14,11 +14,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from grdf.baselines.registry import method_names
+from grdf.baselines.registry import make_controller, method_names
+from grdf.errors import ConfigError
 from grdf.eval.claims import ALPHA, ClaimResult
 from grdf.eval.document import Block, Heading, Image, Para, Table
 from grdf.eval.paper import PAPER
 from grdf.eval.report import LABELS, ROWS, format_cell, table_rows
+from grdf.sim.scenarios import scenario_config
 
 
 class Case(NamedTuple):
@@ -48,10 +50,21 @@ SEED_RULE = ("the first seed in which both SiPLC and SuPLC collide and GRDF does
              "base seed)")
 
 
+def available(method: str) -> bool:
+    """The registry has ``method`` and can build it (a trained method needs its policy)."""
+    if method not in method_names():
+        return False
+    try:
+        make_controller(method, scenario_config("free"))
+    except ConfigError:
+        return False
+    return True
+
+
 def present_and_missing(methods: Sequence[str]) -> tuple[list[str], list[str]]:
-    """The methods the registry has, and those it has not (yet)."""
-    known = set(method_names())
-    return [m for m in methods if m in known], [m for m in methods if m not in known]
+    """The methods that can run, and those that cannot (not in the registry, or no policy)."""
+    ok = {m: available(m) for m in methods}
+    return [m for m in methods if ok[m]], [m for m in methods if not ok[m]]
 
 
 def slice_seed(records: Sequence[dict[str, Any]], base_seed: int) -> tuple[int, str]:

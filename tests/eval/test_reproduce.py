@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from grdf.baselines.registry import method_names
 from grdf.cli import main
 from grdf.eval.claims import paper_claims
+from grdf.eval.reproduce import available
 
-# The fast methods, plus those of the paper not built yet (listed as missing, not run)
-MISSING = [m for m in ("grdf", "grdf-gt", "rrl") if m not in method_names()]
+# The fast methods, plus those of the paper without a shipped policy (listed as missing, not run)
+MISSING = [m for m in ("grdf", "grdf-gt", "rrl") if not available(m)]
 ARGV = ["reproduce", "--method", ",".join(["siplc", "suplc", "keep-lane", *MISSING]),
         "--episodes", "2", "--duration", "2", "--workers", "1", "--quiet"]
 
