@@ -6,8 +6,9 @@ the decision matters: splitting pays only once the leader's TTC tau0 has fallen 
 costs while the road ahead is free, so the right configuration is "one platoon until the car
 ahead brakes, then split".  A short PPO run (grdf.rl.train, 6 144 steps) must beat both a
 never-split and a uniformly random policy on held-out seeds by a clear margin: the scripted
-rule "split when tau0 < 5 s" beats never-split by about 2.5 per episode here (measured), and
-random loses about 6 to never-split.
+rule "split when tau0 < 5 s" scores 9.8 per episode on the held-out seeds below, never-split
+4.0 and random -10.0 (measured), so a policy that learnt the rule's timing has about 6 to
+spare over never-split.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from grdf.rl import REORG_ENV_ID
 from grdf.rl.evaluation import evaluate
 from grdf.rl.reorg_env import ReorgEnvConfig
 from grdf.rl.reorg_reward import ReorgRewardParams
-from grdf.rl.tasks import TrainTask, register_task
+from grdf.rl.tasks import TrainTask, get_task, register_task
 from grdf.sim.config import HardBrakeConfig
 from grdf.sim.scenarios import scenario_config
 
@@ -43,8 +44,7 @@ def _kwargs(scenario: str, duration: float) -> dict:
     return {"config": _config()}
 
 
-register_task(TrainTask("test-early-brake", REORG_ENV_ID, _kwargs,
-                        lambda kw: {"env_config": dataclasses.asdict(kw["config"])},
+register_task(TrainTask("test-early-brake", REORG_ENV_ID, _kwargs, get_task("rrl").describe,
                         "test: split once the car ahead brakes"))
 
 
