@@ -88,7 +88,7 @@ def command_of(args: argparse.Namespace) -> str:
     """The ``grdf train`` command line that repeats this run, every option spelled out."""
     parts = ["grdf", "train"]
     for key, value in sorted(vars(args).items()):
-        if key in ("func", "command", "quiet"):
+        if key in ("func", "run", "command", "quiet"):
             continue
         flag = "--" + key.replace("_", "-")
         if isinstance(value, bool):
