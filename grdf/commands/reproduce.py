@@ -52,7 +52,7 @@ def _figures(cfg: SimConfig, case_records: list[dict[str, Any]], base_seed: int,
     from grdf.eval.reproduce import slice_seed
     from grdf.sim.episode import run_episode
     from grdf.sim.simulator import Simulator
-    from grdf.viz.episode import comparison_gif, scenario_slices_png
+    from grdf.viz.episode import comparison_gif, keep_configurations, scenario_slices_png
 
     seed, why = slice_seed(case_records, base_seed)
     saved = {r["method"]: r["digest"] for r in case_records if r["seed"] == seed}
@@ -61,7 +61,8 @@ def _figures(cfg: SimConfig, case_records: list[dict[str, Any]], base_seed: int,
         if method not in saved:
             continue
         sim = Simulator(cfg)
-        log = run_episode(sim, make_controller(method, cfg), seed)
+        controller = make_controller(method, cfg)
+        log = keep_configurations(run_episode(sim, controller, seed), controller)
         if log.digest()[:16] != saved[method]:
             mismatched.append(method)
         logs.append(log)

@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from grdf.sim.episode import run_episode, summarise
     from grdf.sim.scenarios import scenario_config
     from grdf.sim.simulator import Simulator
+    from grdf.viz.episode import keep_configurations
 
     overrides = {} if args.duration is None else {"duration": args.duration}
     cfg = scenario_config(args.scenario, **overrides)
@@ -61,10 +62,7 @@ def run(args: argparse.Namespace) -> int:
             prepare_out_file(path, option)
     sim = Simulator(cfg)
     controller = make_controller(args.method, cfg)
-    log = run_episode(sim, controller, seed=args.seed)
-    # the configuration a reorganising method asked for, for the pictures' labels
-    log.extra["configurations"] = [(d.time, d.name, d.phase)
-                                   for d in getattr(controller, "decisions", [])]
+    log = keep_configurations(run_episode(sim, controller, seed=args.seed), controller)
     summary = summarise(log)
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -27,6 +27,14 @@ def _save_gif(anim: FuncAnimation, path: str | Path, fps: int) -> Path:
     return path
 
 
+def keep_configurations(log: EpisodeLog, controller: object) -> EpisodeLog:
+    """Store what a reorganising controller asked for in ``log.extra["configurations"]``
+    ((time, configuration name, phase) per decision), for the pictures' labels."""
+    log.extra["configurations"] = [(d.time, d.name, d.phase)
+                                   for d in getattr(controller, "decisions", [])]
+    return log
+
+
 def configuration_at(log: EpisodeLog, t: float) -> str:
     """The configuration the method had asked for at ``t`` and the lower layer's phase
     (from ``log.extra["configurations"]``: (time, name, phase) rows), or "" without them."""
