@@ -43,7 +43,8 @@ def test_claims_checked_with_direction_test_and_missing() -> None:
     speed = results[("avg_speed", "siplc", "suplc")]  # paper: siplc 24.47 > suplc 24.08
     assert speed.holds is False and speed.test.name == "Wilcoxon signed-rank"
     assert speed.test.p == pytest.approx(2 / 2**10)  # every difference -1: exact, extreme
-    assert results[("collision", "siplc", "grdf")].verdict == "not run: grdf missing"
+    # grdf is a registry method, only not among the methods run here
+    assert results[("collision", "siplc", "grdf")].verdict == "not run: grdf not selected"
     assert results[("collision", "siplc", "grdf")].p_holm is None
     # Holm over the 2 tested claims: both p = 2/1024, adjusted 2 x that
     assert col.p_holm == pytest.approx(4 / 2**10)
