@@ -120,7 +120,7 @@ def options(draw: st.DrawFn, table: dict[str, tuple[list, list]], min_bad: int =
     return argv
 
 
-EXTRA = [[]] * 8 + [["--bogus"], ["stray"], ["--seed"]]
+EXTRA: list[list[str]] = [[]] * 8 + [["--bogus"], ["stray"], ["--seed"]]
 SETTINGS = settings(max_examples=35, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
@@ -170,7 +170,7 @@ def test_fuzz_simulate(argv: list[str]) -> None:
         check(with_paths(argv, Path(tmp)))
 
 
-BENCH = {
+BENCH: dict[str, dict[str, tuple[list, list]]] = {
     "pdi": {"--sizes": (["3", ("2", "4")], ["0", "-1", "11", "x", ("3", "3"), ""]),
             "--layouts": COUNT, "--reps": COUNT, "--seed": SEED, "--literal": FLAG,
             "--others": (["0", "3"], ["-1", "501", "nan", ""])},

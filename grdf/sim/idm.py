@@ -34,11 +34,11 @@ CAH_MIN_GAP = 0.1  # [m] below this bumper gap the CAH is undefined: IDM alone d
 class IDMParams(NamedTuple):
     """Per-vehicle IDM parameters (arrays of one shape, or scalars)."""
 
-    comfort_acc_max: np.ndarray  # [m/s^2] a
-    comfort_acc_min: np.ndarray  # [m/s^2] -b (negative)
-    jam_distance: np.ndarray  # [m] s0, bumper to bumper
-    time_headway: np.ndarray  # [s] T
-    delta: np.ndarray  # [-]
+    comfort_acc_max: np.ndarray | float  # [m/s^2] a
+    comfort_acc_min: np.ndarray | float  # [m/s^2] -b (negative)
+    jam_distance: np.ndarray | float  # [m] s0, bumper to bumper
+    time_headway: np.ndarray | float  # [s] T
+    delta: np.ndarray | float  # [-]
     gap_offset: np.ndarray | float = HIGHWAY_ENV_GAP_OFFSET  # [m] c (module docstring)
 
 

@@ -187,6 +187,7 @@ def test_baselines_follow_the_scenario_platoon() -> None:
                                                                speed=22.0))
     for method in ("siplc", "suplc"):
         ctrl = make_controller(method, cfg)
+        assert isinstance(ctrl, CooperativeLaneChange)
         assert ctrl.exec.params.d_target == 12.0 and ctrl.exec.params.default_speed == 22.0
         assert ctrl.params.trigger.reference_speed == 22.0
 

@@ -41,7 +41,7 @@ def test_claims_checked_with_direction_test_and_missing() -> None:
     assert col.test.p == pytest.approx(2 / 2**10)  # all ten pairs discordant one way
     assert col.verdict == "reversed, significant"
     speed = results[("avg_speed", "siplc", "suplc")]  # paper: siplc 24.47 > suplc 24.08
-    assert speed.holds is False and speed.test.name == "Wilcoxon signed-rank"
+    assert speed.holds is False and speed.test is not None and speed.test.name == "Wilcoxon signed-rank"
     assert speed.test.p == pytest.approx(2 / 2**10)  # every difference -1: exact, extreme
     assert results[("collision", "siplc", "grdf")].verdict == "not run: grdf missing"
     assert results[("collision", "siplc", "grdf")].p_holm is None

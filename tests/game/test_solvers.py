@@ -44,7 +44,7 @@ def random_table(seed: int, n: int, density: float, grid: bool):
     """A random feasible subset of the 3^n joint actions with random profits."""
     rng = np.random.default_rng(seed)
     codes = joint_actions(n)
-    keep = rng.random(codes.shape[0]) < density
+    keep = rng.random(size=len(codes)) < density
     keep[rng.integers(codes.shape[0])] = True
     codes = codes[keep]
     if grid:  # multiples of 1/4 in [-2, 2]: many exact ties

@@ -27,7 +27,7 @@ def test_gymnasium_env_checker_passes(action_type: str) -> None:
     check_env(env.unwrapped)
     env.reset(seed=0)
     frame = env.render()
-    assert frame is not None and frame.ndim == 3 and frame.shape[2] == 3
+    assert isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] == 3
 
 
 def _rollout(seed: int, steps: int = 12) -> tuple[list[np.ndarray], list[float]]:
@@ -93,6 +93,7 @@ def test_finite_differences_give_acceleration_and_jerk() -> None:
     assert kin.acc[lead, 0] == pytest.approx(1.0, abs=1e-9)
     assert kin.jerk[lead, 0] == pytest.approx(0.0, abs=1e-6)
     # A reused slot (new vehicle id) starts from zero.
+    assert inp.vid is not None
     vid = inp.vid.copy()
     vid[lead] += 1000
     kin.update(dataclasses.replace(inp, vid=vid))

@@ -18,6 +18,7 @@ from grdf.rl.policy import Dense, NumpyPolicy, load_policy, save_policy
 
 torch = pytest.importorskip("torch")
 sb3 = pytest.importorskip("stable_baselines3")
+from stable_baselines3.common.running_mean_std import RunningMeanStd  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
 
 from grdf.rl.export import export_sb3_policy, numpy_policy  # noqa: E402
@@ -89,8 +90,10 @@ def test_numpy_policy_equals_the_torch_policy_on_1000_observations(
 def test_numpy_policy_applies_vec_normalize_statistics() -> None:
     venv = VecNormalize(DummyVecEnv([lambda: _Spaces(ACTION_SPACES["discrete"])]))
     rng = np.random.default_rng(3)
-    venv.obs_rms.mean = rng.normal(0.0, 0.5, OBS.shape)
-    venv.obs_rms.var = rng.uniform(0.01, 2.0, OBS.shape)
+    rms = venv.obs_rms
+    assert isinstance(rms, RunningMeanStd)  # a Box observation: one set of statistics
+    rms.mean = rng.normal(0.0, 0.5, OBS.shape)
+    rms.var = rng.uniform(0.01, 2.0, OBS.shape)
     model = _model(ACTION_SPACES["discrete"], env=venv)
     obs = _observations()
     want, _ = model.predict(venv.normalize_obs(obs), deterministic=True)

@@ -146,13 +146,13 @@ def test_idm_acceleration_matches_highway_env() -> None:
             rows.append((ve, v0, ego.lane_distance_to(front),
                          ve - vf * np.cos(he_f - he_e), True, delta, a_he))
         pairs.append((ego, front))
-    ve, v0, dist, dv, has_front, delta, a_he = (np.array(c) for c in zip(*rows))
+    speed, target, dist, dv, has_front, deltas, a_he = (np.array(c) for c in zip(*rows))
     has_front = has_front.astype(bool)
     assert has_front.sum() >= 0.85 * n and (np.abs(dist[has_front]) <= NOT_ZERO_EPS).sum() >= 30
     p = IDMParams(np.full(n, A_MAX), np.full(n, A_MIN), np.full(n, S0), np.full(n, T_HEADWAY),
-                  delta)  # gap_offset: highway-env's 5 m
+                  deltas)  # gap_offset: highway-env's 5 m
     # grdf takes the bumper gap: centre distance minus half of each 5 m length
-    a_grdf = idm_acceleration(ve, v0, dist - 5.0, dv, has_front, p)
+    a_grdf = idm_acceleration(speed, target, dist - 5.0, dv, has_front, p)
     np.testing.assert_allclose(a_grdf, a_he, rtol=1e-12, atol=1e-9)
 
     # The same through pair_acceleration on VehicleArrays (ego slot 2k, front slot 2k+1).
@@ -184,19 +184,19 @@ def _mobil_states(seed: int, n_states: int, lateral: float, heading: float
         delta = rng.uniform(3.5, 4.5, n)
         road = he_road()
         hvs = [he_vehicle(road, x[i], y[i], hdg[i], speed[i], v0[i], delta[i]) for i in range(n)]
-        dec_he = []
+        he_targets = []
         for h in hvs:
             h.target_lane_index = h.lane_index
             h.timer = 2.0 * IDMVehicle.LANE_CHANGE_DELAY
             h.change_lane_policy()
-            dec_he.append(h.target_lane_index[2])
+            he_targets.append(h.target_lane_index[2])
         he_lane = np.array([h.lane_index[2] for h in hvs])
         va = VehicleArrays.empty(n)
         fill_hdv_slots(va, np.arange(n), hvs)
         va.lane[:] = vehicle_lanes(va, groad)
         va.target_lane[:] = va.lane
         dec_grdf = mobil_decisions(va, groad, np.arange(n), HIGHWAY_ENV)
-        dec_he = np.array(dec_he)
+        dec_he = np.array(he_targets)
         total += n
         for i in range(n):
             changes[int(np.sign(dec_he[i] - he_lane[i]))] += 1
