@@ -55,9 +55,13 @@ class CooperativeLaneChange:
                  execution: ExecutionParams | None = None) -> None:
         self.params = params or CooperativeParams()
         self.exec = ExecutionController(execution)
-        self.target_lanes = np.zeros(0, dtype=np.int64)
+        # per-episode state, sized and set by reset()
+        self.target_lanes = np.zeros(0, dtype=np.int64)  # [-] target lane per member
+        self.reference = np.zeros(0, dtype=np.int64)  # [-] reference vehicle slot per member
         self.change_started: list[list[float]] = []  # per member, times its target changed
-        self.triggers: list[tuple[float, str, int]] = []
+        self.triggers: list[tuple[float, str, int]] = []  # (time [s], reason, target lane)
+        self.manoeuvre_lane = -1  # [-] target lane of the manoeuvre under way, -1: none
+        self.last_change_end = -np.inf  # [s] when the latest manoeuvre ended
 
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
         """New episode: everyone keeps the start lane and follows its predecessor."""
