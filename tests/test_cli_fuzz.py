@@ -15,6 +15,7 @@ import json
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -146,6 +147,7 @@ def with_paths(argv: list[str], root: Path) -> list[str]:
     return out
 
 
+@pytest.mark.slow  # ~10 s: evaluate draws run episodes for real
 @given(evaluate_argv())
 @SETTINGS
 def test_fuzz_evaluate(argv: list[str]) -> None:

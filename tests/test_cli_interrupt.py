@@ -30,6 +30,7 @@ def lines(out: Path) -> list[dict]:
     return [json.loads(s) for s in path.read_text().splitlines()] if path.exists() else []
 
 
+@pytest.mark.slow  # ~20 s: two real `grdf evaluate` processes
 @pytest.mark.skipif(sys.platform == "win32", reason="process groups and SIGINT are POSIX")
 def test_sigint_to_process_group_saves_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "run"

@@ -58,7 +58,8 @@ def _mean_platoon_speed(scenario: str, seed: int, controller: PlatoonController)
     return float(np.mean(log.platoon_series("speed")))
 
 
-@pytest.mark.parametrize("scenario", ["cut-in", "free"])
+# free is the slow one (~9 s, the planner replans more often in flowing traffic)
+@pytest.mark.parametrize("scenario", ["cut-in", pytest.param("free", marks=pytest.mark.slow)])
 def test_keeps_up_with_the_reference_controller(scenario: str) -> None:
     # Compared over the seeds together: a single episode can end early in a crash that a
     # forced cut-in made unavoidable for one controller and not the other.

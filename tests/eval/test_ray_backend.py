@@ -15,6 +15,7 @@ from grdf.sim.scenarios import scenario_config
 CFG = scenario_config("cut-in", duration=2.0)
 
 
+@pytest.mark.slow  # ~15 s, most of it starting Ray
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None,
                     reason="Ray is the optional extra .[cluster] (CI installs it)")
 def test_ray_and_local_backends_write_identical_episodes(tmp_path: Path) -> None:

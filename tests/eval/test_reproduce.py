@@ -22,6 +22,7 @@ def episode_lines(out: Path) -> int:
                for s in ("cut-in", "hard-brake"))
 
 
+@pytest.mark.slow  # ~20 s: both cases, every claim and figure
 def test_reproduce_writes_every_claim_and_figure_and_resumes(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "rep"

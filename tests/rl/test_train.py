@@ -42,6 +42,7 @@ def _same_rows(a: list[dict[str, str]], b: list[dict[str, str]]) -> None:
            [{k: v for k, v in r.items() if k not in timing} for r in b]
 
 
+@pytest.mark.slow  # ~9 s: three tiny training runs
 def test_a_run_stopped_after_two_updates_resumes_to_the_unstopped_runs_result(
         tmp_path: Path) -> None:
     whole = train(TINY, tmp_path / "whole", progress=False)
@@ -119,6 +120,7 @@ def test_grdf_train_killed_mid_run_resumes_to_the_unstopped_result(tmp_path: Pat
     _same_rows(_rows(tmp_path / "whole"), _rows(tmp_path / "killed"))
 
 
+@pytest.mark.slow  # ~10 s: starts worker processes
 def test_one_and_two_worker_processes_train_the_same_policy(tmp_path: Path) -> None:
     cfg = TrainConfig(**{**TINY.__dict__, "steps": 48, "envs": 3, "eval_episodes": 0,
                          "ppo": PPOParams(n_steps=8, batch_size=12, n_epochs=2,
