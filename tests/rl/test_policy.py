@@ -36,6 +36,7 @@ class _Spaces(gymnasium.Env):
 
     def __init__(self, action_space: spaces.Space) -> None:
         self.observation_space, self.action_space = OBS, action_space
+        self.observation_space.seed(0)  # reset/step draw from it: the same draws every run
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):  # type: ignore[override]
         super().reset(seed=seed)

@@ -11,7 +11,7 @@ from grdf.baselines.registry import make_controller
 from grdf.errors import ConfigError
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.collision import find_collisions
-from grdf.sim.episode import run_batch, run_episode
+from grdf.sim.episode import run_batch, run_episode, summarise
 from grdf.sim.neighbours import lane_occupancy, neighbours_in_lane
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
@@ -35,13 +35,24 @@ def test_batch_with_lane_changing_controllers_and_early_ends() -> None:
     # SiPLC sets target lanes; with stop_on_platoon_collision some episodes end early
     # while the others go on: each log still equals its lone run.
     cfg = scenario_config("cut-in", duration=10.0)
-    seeds = [1, 3, 14]  # with SiPLC, 3 crashes at 4.4 s and 14 at 4.7 s; 1 runs to the end
+    # Seeds chosen (2026-12-20, issue 9's traffic) so that with SiPLC 3 and 14 crash (at
+    # 4.4 s and 4.7 s) while 1 runs to the end; the test checks that premise rather than
+    # those times, which move with every change of the traffic model.
+    seeds = [1, 3, 14]
     logs = run_batch(SimulatorBatch(cfg, len(seeds)),
                      [make_controller("siplc", cfg) for _ in seeds], seeds)
     for seed, log in zip(seeds, logs):
         alone = run_episode(Simulator(cfg), make_controller("siplc", cfg), seed=seed)
         assert log.digest() == alone.digest()
-    assert [round(float(log.time[-1]), 1) for log in logs] == [10.0, 4.4, 4.7]
+    # The premise: some end early, each at its platoon's first collision, others go on.
+    ended = [bool(log.time[-1] < cfg.duration - 1e-9) for log in logs]
+    assert 0 < sum(ended) < len(logs), [float(log.time[-1]) for log in logs]
+    for log, early in zip(logs, ended):
+        first = summarise(log)["first_platoon_collision_time"]
+        if early:
+            assert first == pytest.approx(float(log.time[-1]), abs=1e-9)
+        else:
+            assert first is None and log.time[-1] == pytest.approx(cfg.duration)
 
 
 def test_reset_one_episode_mid_batch() -> None:

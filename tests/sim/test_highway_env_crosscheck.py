@@ -335,11 +335,30 @@ def test_trajectories_without_lane_change_agree() -> None:
 #   overtake_left: from lane 2 into lane 1 ahead of a car there:
 #                                      |dx| 0.07 m, |dy| 0.25 m, |dv| 0.01 m/s
 # Lateral paths differ from the first steering step (the two bicycle models: rear-axle
-# reference without slip angle against highway-env's centre with slip angle: |dy| <= 0.27
-# m, |d heading| <= 0.03 rad).  Lanes are judged at the body centre in both, so the cars
-# cross the lane line in the same step, except the return of overtake_slow_leader one
-# step later (the 0.27 m lateral difference); until then |dx| < 0.08 m.  (Judged at
-# grdf's rear axle, every crossing came one step late and |dx| reached 1.18 m.)
+# reference without slip angle against highway-env's centre with slip angle).  Lanes are
+# judged at the body centre in both, so the cars cross the lane line in the same step,
+# except the return of overtake_slow_leader one step later (the 0.27 m lateral
+# difference); until then |dx| < 0.08 m.  (Judged at grdf's rear axle, every crossing came
+# one step late and |dx| reached 1.18 m.)
+#
+# Where the tolerances come from:
+# - y (a geometric estimate from the models, computed on each run): both cascades steer a
+#   point onto the lane centre, grdf its rear axle, highway-env its body centre; grdf's
+#   centre lies CENTRE_TO_REAR_AXLE ahead of its steered point along the heading, so the
+#   centres differ sideways by up to CENTRE_TO_REAR_AXLE * sin(max |heading|) (0.31-0.33 m
+#   on these runs), less as highway-env's slip angle carries its centre sideways faster
+#   (measured 0.25-0.27 m).
+# - heading (a bound from the cascade, computed on each run): both headings follow the same
+#   first-order loop (KP_HEADING) to arcsin(-KP_LATERAL e / v), e the steered point's offset
+#   from the target lane centre, so they differ by at most the references' difference:
+#   KP_LATERAL * max|e_grdf - e_he| / min(v) times arcsin's slope at the largest argument
+#   (0.036-0.058 rad here, measured 0.024-0.028 rad).
+# - x, v (REGRESSION TOLERANCES, measured on these runs, re-run 2026-12-20): no closed-form
+#   bound; they come from IDM reacting to gaps that differ by the lateral geometry above and, in
+#   overtake_slow_leader, to a lane line crossed one step apart.  The loose model bound, a
+#   one-step difference of highway-env's whole acceleration range (+-6 m/s^2), is
+#   0.8 m/s; the tolerances are kept at about 1.5x the largest measured values instead so
+#   that a change of the longitudinal model shows.
 LANE_CHANGE_CASES = {
     "overtake_slow_leader": [(250.0, 1, 15.0, 15.0, 4.0), (180.0, 1, 28.0, 30.0, 3.8),
                              (100.0, 0, 25.0, 25.0, 4.2), (400.0, 2, 26.0, 26.0, 3.6)],
@@ -348,8 +367,20 @@ LANE_CHANGE_CASES = {
     "overtake_left": [(250.0, 2, 18.0, 18.0, 4.0), (170.0, 2, 27.0, 29.0, 4.4),
                       (100.0, 1, 26.0, 26.0, 3.9)],
 }
-X_TOL, Y_TOL, V_TOL, HEADING_TOL = 0.25, 0.3, 0.06, 0.035  # [m], [m], [m/s], [rad]
-X_TOL_BEFORE_SWITCH = 0.1  # [m]
+X_TOL, V_TOL = 0.25, 0.06  # [m], [m/s] regression tolerances (see above)
+X_TOL_BEFORE_SWITCH = 0.1  # [m] regression tolerance: measured < 0.08 m
+
+
+def _lateral_bounds(he: np.ndarray, g: np.ndarray) -> tuple[float, float]:
+    """(|dy|, |d heading|) bounds of the two bicycle models on these runs (see above)."""
+    psi = max(np.abs(he[..., 2]).max(), np.abs(g[..., 2]).max())
+    y_bound = CENTRE_TO_REAR_AXLE * np.sin(psi)
+    # lateral offsets of the steered points: grdf's rear axle, highway-env's centre
+    e = (g[..., 1] - CENTRE_TO_REAR_AXLE * np.sin(g[..., 2])) - he[..., 1]
+    v_min = min(he[..., 3].min(), g[..., 3].min())
+    arg = min(ControlledVehicle.KP_LATERAL * LANE_WIDTH / v_min, 0.99)  # largest arcsin input
+    heading_bound = ControlledVehicle.KP_LATERAL * np.abs(e).max() / v_min / np.sqrt(1 - arg**2)
+    return float(y_bound), float(heading_bound)
 
 
 @pytest.mark.parametrize("case", sorted(LANE_CHANGE_CASES))
@@ -364,8 +395,9 @@ def test_trajectories_with_lane_change_agree(case: str) -> None:
     assert (he[-1, :, 4] == g[-1, :, 4]).all()
     d = np.abs(g - he)
     assert d[..., 0].max() < X_TOL
-    assert d[..., 1].max() < Y_TOL
-    assert d[..., 2].max() < HEADING_TOL
+    y_bound, heading_bound = _lateral_bounds(he, g)
+    assert d[..., 1].max() < y_bound, (d[..., 1].max(), y_bound)
+    assert d[..., 2].max() < heading_bound, (d[..., 2].max(), heading_bound)
     assert d[..., 3].max() < V_TOL
     differ = np.flatnonzero((he[..., 4] != g[..., 4]).any(axis=1))
     first = int(differ[0]) if differ.size else len(d) - 1
