@@ -13,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grdf.sim.episode import run_episode, summarise
+from grdf.sim.batch import SimulatorBatch
+from grdf.sim.episode import run_batch, summarise
 from grdf.sim.measure import Record, measure_traffic, pooled
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
-from grdf.sim.simulator import Simulator
 
 
 def hdv_crashes(recs: list[Record]) -> float:
@@ -70,32 +70,86 @@ def test_calibration_over_100_seeds() -> None:
             assert free_flow_ratio(recs) >= 0.85
 
 
-def test_hard_brake_platoon_brakes() -> None:
-    sim = Simulator(scenario_config("hard-brake"))
-    crashes = 0
-    hard = 0
-    n = 30
-    for seed in range(n):
-        log = run_episode(sim, ReferenceController(), seed=seed)
+# Hard-brake, `reference` (keep lane, CACC), seeds 0-99 (measured 2026-12-20): the leader
+# brakes below -3 m/s^2 in 99 episodes, no platoon collides (README's table).  Kinematics
+# say why -3 is the right line: a leader at 25 m/s, 30 m behind a car braking at d to v_end
+# and braking itself at a constant a, needs (625 - v_end^2) / 2a <= (625 - v_end^2) / 2d + 30,
+# i.e. a >= 3.26 m/s^2 for the mildest draw (d = 5, v_end = 8), 4.5 for the hardest; only a
+# leader already slower or farther back at the brake gets away with less.
+# Bounds on a subset of n seeds: the 99 % Clopper-Pearson interval of the 100-seed counts
+# (leader: p >= 0.928 from 99/100; collision: p <= 0.0516 from 0/100), then the count that
+# a binomial(n, p) at that limit passes with >= 99 % (scipy.stats.binom.ppf(0.99, ...)):
+# n = 20: leader >= 15, collisions <= 4; n = 100: leader >= 86, collisions <= 11.
+HB_BOUNDS = {20: (15, 4), 100: (86, 11)}  # n -> (min leaders below -3, max collisions)
+
+
+def hard_brake_counts(seeds: list[int]) -> tuple[int, int]:
+    """Check what every hard-brake episode promises (one scripted brake inside the
+    configured ranges, executed as drawn, the whole platoon braking for it) and return
+    (episodes whose leader brakes below -3 m/s^2, episodes with a platoon collision)."""
+    cfg = scenario_config("hard-brake")
+    hb = cfg.hard_brake
+    logs = run_batch(SimulatorBatch(cfg, len(seeds)), [ReferenceController() for _ in seeds],
+                     seeds)
+    hard = crashes = 0
+    for log in logs:
         brake = [e for e in log.events if e.kind == "hard_brake"]
-        assert len(brake) == 1
-        t0 = brake[0].time
-        after = log.time >= t0
-        acc = log.platoon_series("accel")[after]
-        # Every member brakes, and the platoon ends near the braking car's final speed.
-        assert acc.min(axis=0).max() < -1.0
-        hard += acc[:, 0].min() < -3.0
-        speed = log.platoon_series("speed")[after]
-        v_end = float(brake[0].detail.split()[-2])
+        assert len(brake) == 1, (log.seed, brake)
+        ev = brake[0]
+        dec, v_end = (float(w) for w in ev.detail.split()[1::3])  # "decel D m/s^2 to V m/s"
+        # at the first step at or after the drawn time
+        assert hb.time_range[0] <= ev.time < hb.time_range[1] + cfg.dt
+        assert hb.decel_range[0] <= dec <= hb.decel_range[1]
+        assert hb.final_speed_range[0] <= v_end <= hb.final_speed_range[1]
+        after = log.time >= ev.time
+        k0 = int(np.argmax(after))
+        slot = int(np.flatnonzero(log.arrays["vid"][k0] == ev.vid)[0])
+        assert (log.arrays["vid"][k0:, slot] == ev.vid).all()  # it stays on the road
+        # The brake acts from the step that starts at the event's time (row k0 is the state
+        # before it): at the drawn rate (the event prints it to 0.01), never speeding up.
+        b_speed, b_acc = log.arrays["speed"][k0:, slot], log.arrays["accel"][k0 + 1:, slot]
+        assert abs(b_acc.min() + dec) <= 0.005 + 1e-9 and b_acc.max() <= 0.0
+        assert np.all(np.diff(b_speed) <= 1e-9)
         collided = summarise(log)["platoon_collisions"] > 0
-        assert collided or speed[:, 0].min() < v_end + 5.0
+        acc = log.platoon_series("accel")[after]
+        speed = log.platoon_series("speed")[after]
+        # Every member brakes (highest member minimum over seeds 0-99: -1.47 m/s^2).
+        assert acc.min(axis=0).max() < -1.0, (log.seed, acc.min(axis=0))
+        if not collided:
+            # It gets down to v_end; the leader follows it there: a leader staying 1 m/s
+            # faster for the >= 30 s left would close 30 m, the whole gap (measured: the
+            # leader always went below v_end, by 0.07-1.14 m/s).
+            assert b_speed.min() <= v_end + 0.005
+            assert speed[:, 0].min() < v_end + 1.0, (log.seed, speed[:, 0].min(), v_end)
+        hard += bool(acc[:, 0].min() < -3.0)
         crashes += collided
-    print(f"hard-brake keep-lane collision rate over {n} seeds: {crashes / n:.2f}")
-    assert hard >= n // 2
-    assert crashes < n
+    return hard, crashes
 
 
-def test_free_has_no_forced_emergency() -> None:
-    log = run_episode(Simulator(scenario_config("free", duration=10.0)), ReferenceController(), 0)
-    assert not any(e.kind == "hard_brake" for e in log.events)
-    assert np.isfinite(log.arrays["x"]).all()
+@pytest.mark.parametrize("n", [20, pytest.param(100, marks=pytest.mark.slow)])
+def test_hard_brake_platoon_brakes(n: int) -> None:
+    hard, crashes = hard_brake_counts(list(range(n)))
+    min_hard, max_crashes = HB_BOUNDS[n]
+    assert hard >= min_hard and crashes <= max_crashes, (hard, crashes)
+
+
+# Free, `reference`, seeds 0-99 (measured 2026-12-20): no scripted brake, no collision of any
+# kind (platoon or HDV), platoon mean speed 23.55 m/s of its 25 (episodes 18.9-24.9; cut-ins
+# from neighbouring lanes, 0.18 per episode, make it brake now and then).  On 10 seeds: no
+# brake event ever (none is configured); platoon collisions <= 3 (the binomial(10, 0.0516)
+# bound as above: 0/100 cannot exclude a small rate); mean speed >= 22.6 m/s, the 0.5 %
+# quantile of the mean over 2000 random 10-seed subsets of seeds 0-99.
+FREE_SEEDS = list(range(10))
+FREE_MAX_CRASHES = 3
+FREE_MIN_SPEED = 22.6  # [m/s]
+
+
+def test_free_has_no_forced_emergency_and_keeps_its_speed() -> None:
+    cfg = scenario_config("free")
+    logs = run_batch(SimulatorBatch(cfg, len(FREE_SEEDS)),
+                     [ReferenceController() for _ in FREE_SEEDS], FREE_SEEDS)
+    assert not any(e.kind == "hard_brake" for log in logs for e in log.events)
+    sums = [summarise(log) for log in logs]
+    assert sum(s["platoon_collisions"] > 0 for s in sums) <= FREE_MAX_CRASHES
+    assert np.mean([s["mean_platoon_speed"] for s in sums]) >= FREE_MIN_SPEED
+    assert all(np.isfinite(log.arrays["x"]).all() for log in logs)
