@@ -15,6 +15,7 @@ import json
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -120,7 +121,7 @@ def options(draw: st.DrawFn, table: dict[str, tuple[list, list]], min_bad: int =
     return argv
 
 
-EXTRA = [[]] * 8 + [["--bogus"], ["stray"], ["--seed"]]
+EXTRA: list[list[str]] = [[]] * 8 + [["--bogus"], ["stray"], ["--seed"]]
 SETTINGS = settings(max_examples=35, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
@@ -146,6 +147,7 @@ def with_paths(argv: list[str], root: Path) -> list[str]:
     return out
 
 
+@pytest.mark.slow  # ~10 s: evaluate draws run episodes for real
 @given(evaluate_argv())
 @SETTINGS
 def test_fuzz_evaluate(argv: list[str]) -> None:
@@ -170,7 +172,7 @@ def test_fuzz_simulate(argv: list[str]) -> None:
         check(with_paths(argv, Path(tmp)))
 
 
-BENCH = {
+BENCH: dict[str, dict[str, tuple[list, list]]] = {
     "pdi": {"--sizes": (["3", ("2", "4")], ["0", "-1", "11", "x", ("3", "3"), ""]),
             "--layouts": COUNT, "--reps": COUNT, "--seed": SEED, "--literal": FLAG,
             "--others": (["0", "3"], ["-1", "501", "nan", ""])},
