@@ -221,8 +221,10 @@ class PlatoonReorgEnv(PlatoonEnv):
         super().__init__(config, render_mode)
         n = self.sim.config.platoon.size
         rows = n + config.observation.k_nearest + 1
-        self.observation_space = spaces.Box(-1.0, 1.0, (rows, len(FEATURES)), np.float32)
-        self.action_space = spaces.Discrete(n_configurations(n))
+        self.obs_shape = (rows, len(FEATURES))
+        self.observation_space = spaces.Box(-1.0, 1.0, self.obs_shape, np.float32)
+        self.n_configurations = n_configurations(n)  # [-] 2^(n-1), the action space's size
+        self.action_space = spaces.Discrete(self.n_configurations)
 
 
 class PlatoonReorgVectorEnv(PlatoonVectorEnv):

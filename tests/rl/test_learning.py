@@ -58,7 +58,7 @@ def test_a_short_ppo_run_beats_never_split_and_random(tmp_path: Path) -> None:
                          ppo=PPOParams(learning_rate=1e-3, n_steps=32),
                          eval_every=10**6, eval_episodes=0, checkpoint_every=10**6)
     res = train(config, tmp_path / "run", progress=False)
-    assert res.finished
+    assert res.finished and res.policy is not None
     policy = load_policy(res.policy)
     kw = [_kwargs("hard-brake", DURATION)]
     rng = np.random.default_rng(0)

@@ -23,7 +23,7 @@ SHORT = ReorgEnvConfig(scenario="hard-brake", duration=2.4)  # 6 decisions of 0.
 def test_env_checker_passes_and_spaces_follow_eq_7() -> None:
     env = gymnasium.make("grdf/PlatoonReorg-v0", config=SHORT)
     check_env(env.unwrapped, skip_render_check=True)
-    n = env.unwrapped.sim.config.platoon.size
+    n = SHORT.sim_config().platoon.size
     assert env.action_space == gymnasium.spaces.Discrete(2 ** (n - 1))
     # Eq. 8 rows (members + K nearest) and the upper layer's state row
     assert env.observation_space.shape == (n + SHORT.observation.k_nearest + 1, 10)
@@ -32,7 +32,7 @@ def test_env_checker_passes_and_spaces_follow_eq_7() -> None:
 def _episode(config: ReorgEnvConfig, seed: int, actions: list[int]) -> list[tuple]:
     env = PlatoonReorgEnv(config)
     obs, _ = env.reset(seed=seed)
-    out = [(obs, 0.0, False, False, {})]
+    out: list[tuple] = [(obs, 0.0, False, False, {})]
     for a in actions:
         obs, r, term, trunc, info = env.step(a)
         out.append((obs, r, term, trunc, info["reward_terms"]))
@@ -71,7 +71,7 @@ def test_reward_terms_add_up_to_eq_9_and_mark_the_trigger() -> None:
 def test_vector_env_equals_lone_envs_across_autoresets() -> None:
     venv = PlatoonReorgVectorEnv(2, SHORT)
     rng = np.random.default_rng(1)
-    actions = rng.integers(0, venv.single_action_space.n, size=(9, 2))
+    actions = rng.integers(0, PlatoonReorgEnv(SHORT).n_configurations, size=(9, 2))
     obs, _ = venv.reset(seed=20)
     got: list[list[tuple]] = [[(obs[b], 0.0)] for b in range(2)]
     for a in actions:
@@ -87,15 +87,15 @@ def test_vector_env_equals_lone_envs_across_autoresets() -> None:
 
 def _random_policy(env: PlatoonReorgEnv, seed: int = 0) -> NumpyPolicy:
     rng = np.random.default_rng(seed)
-    d_in = int(np.prod(env.observation_space.shape))
-    m = int(env.action_space.n)
+    d_in = int(np.prod(env.obs_shape))
+    m = env.n_configurations
     hidden = (Dense(rng.normal(0, 0.3, (16, d_in)).astype(np.float32), np.zeros(16, np.float32)),)
     head = Dense(rng.normal(0, 3.0, (m, 16)).astype(np.float32), np.zeros(m, np.float32))
     vhead = Dense(np.zeros((1, 16), np.float32), np.zeros(1, np.float32))
     cfg = dataclasses.asdict(env.config)
     return NumpyPolicy(actor=hidden, action_head=head, critic=hidden, value_head=vhead,
                        activation="tanh", action_space={"kind": "discrete", "n": m},
-                       observation_shape=tuple(env.observation_space.shape),
+                       observation_shape=env.obs_shape,
                        metadata={"env_config": {env.config.scenario: cfg}})
 
 

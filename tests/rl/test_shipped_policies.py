@@ -19,8 +19,8 @@ def test_each_method_ships_a_policy_of_its_own_lower_layer(method: str) -> None:
     cfg = env_config_of(policy)
     assert cfg.lower == method
     env = PlatoonReorgEnv(cfg)
-    assert tuple(policy.observation_shape) == env.observation_space.shape
-    assert policy.action_space == {"kind": "discrete", "n": int(env.action_space.n), "start": 0}
+    assert tuple(policy.observation_shape) == env.obs_shape
+    assert policy.action_space == {"kind": "discrete", "n": env.n_configurations, "start": 0}
     train = policy.metadata["training"]
     assert "scripts/train_policies.sh" in json.dumps(policy.metadata) or "grdf train" in str(train)
     assert set(policy.metadata["scenarios"]) == {"cut-in", "hard-brake"}
