@@ -23,7 +23,9 @@ Time grid t_k = k dt, k = 0..K, K = horizon / dt.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -185,6 +187,14 @@ class JointPrediction(NamedTuple):
     reference: NDArray[np.int64]  # (A, n) reference member (-1 none)
 
 
+@lru_cache(maxsize=16)
+def _not_self(n: int) -> NDArray[np.bool_]:
+    """(1, n, 1, n, 1) read-only mask: False where a member would meet itself."""
+    out = ~np.eye(n, dtype=bool)[None, :, None, :, None]
+    out.setflags(write=False)
+    return out
+
+
 def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
                     widths: FloatArray, p: PredictionParams
                     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -194,7 +204,7 @@ def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
     half = 0.5 * view.width
     over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
     over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
-    over_m &= ~np.eye(view.x.size, dtype=bool)[None, :, None, :, None]
+    over_m &= _not_self(view.x.size)
     return over_o, over_m
 
 
@@ -221,59 +231,76 @@ class _JointSetup(NamedTuple):
     """What the joint integration of :func:`predict_joint` looks up at every step."""
 
     others: OthersPrediction  # (K+1, M), a far stand-in when there is none
-    over_o: NDArray[np.bool_]  # (K+1, A, n, M) lateral overlap with every other vehicle
-    over_m: NDArray[np.bool_]  # (K+1, A, n, n) ... with every other member
+    # (K+1, A, n, M) x of every other vehicle where it overlaps the CAV laterally, else inf
+    # (so x_o - x is the rear-axle distance exactly where it counts and inf elsewhere)
+    x_over: FloatArray
+    over_m: NDArray[np.bool_]  # (K+1, A, n, n) lateral overlap with every other member
+    cap_m: NDArray[np.bool_]  # (K+1, A, n, n) over_m without each CAV's reference (the caps)
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
-    ref_col: NDArray[np.int64]  # (A, n) reference column (0 when none)
+    ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
-    not_ref: NDArray[np.bool_]  # (A, n, n) False at each CAV's reference
+    base_m: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, n)
+    base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
 def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
                  lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
     """Overlaps and references of every row (per-action tables gathered per joint action)."""
-    n = codes.shape[1]
+    a_rows, n = codes.shape
     members = np.arange(n)[None, :]
     widths = np.asarray(view.others.width, dtype=np.float64)
     if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
         far = np.full((p.steps + 1, 1), 1e9)
         others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
     over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
-    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    x_over = np.where(over_o_tab[:, members, codes], others.x[:, None, None, :], np.inf)
     over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
                         codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
     ref_col = np.where(has_ref, ref, 0)
-    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
-    return _JointSetup(others, over_o, over_m, ref, ref_col, has_ref.astype(np.float64), not_ref)
+    not_ref = ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
+    return _JointSetup(others, x_over, over_m, over_m & not_ref, ref, base * n + ref_col,
+                       has_ref.astype(np.float64), base * n, base * others.x.shape[1])  # fmt: skip
 
 
-def _following(v: FloatArray, dx_m: FloatArray, way_m: NDArray[np.bool_], d_o: FloatArray,
+def _following(v: FloatArray, dx_m: FloatArray, cap_m: NDArray[np.bool_], d_o: FloatArray,
                v_o: FloatArray, js: _JointSetup, length: float, p: PredictionParams
                ) -> FloatArray:
     """(A, n) acceleration of the following law (module docstring) at one step."""
-    rows, cols = np.arange(v.shape[0])[:, None], np.arange(v.shape[1])[None, :]
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
     cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
-    capped = np.where(way_m & js.not_ref, cacc, np.inf)
-    member = capped[rows, cols, capped.argmin(axis=2)]
+    capped = np.where(cap_m & (dx_m > 0.0), cacc, np.inf)
+    member = capped.reshape(-1).take(js.base_m + capped.argmin(axis=2))
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
         r = v * (1.0 / p.cruise_speed)
         r *= r
         free = p.idm_accel * (1.0 - r * r)
     else:
         free = free_accel(v, p)
-    goal = free + js.has_ref * (cacc[rows, cols, js.ref_col] - free)  # CACC with a reference
+    goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
     # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
-    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
+    c_int = 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel))
     s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
     q = s_star / np.maximum(d_o - length, 0.1)
     q *= q
     a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
     np.maximum(a, -p.max_decel, out=a)
     return np.minimum(a, p.max_accel, out=a)
+
+
+def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
+                     ) -> tuple[FloatArray, FloatArray]:
+    """(K+1, A, n) rear-axle distance to, and speed of, the nearest member in the way ahead
+    (inf and an arbitrary speed when none), all steps at once."""
+    k1, a_rows, n = xs.shape
+    dx = xs[:, :, None, :] - xs[:, :, :, None]  # [k, row, i, j]: member j ahead of i
+    g = np.where(over_m & (dx > 0.0), dx, np.inf)
+    j = g.argmin(axis=3)
+    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
+    return g.reshape(-1).take(base * n + j), vs.reshape(-1).take(base - base % n + j)
 
 
 def predict_joint(
@@ -291,29 +318,23 @@ def predict_joint(
     members = np.arange(n)[None, :]
     js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
     xs = np.empty((p.steps + 1, a_rows, n))
-    vs, d_o_all, d_m_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
-    v_o_all, v_m_all = np.empty_like(xs), np.empty_like(xs)
-    x = view.x[None, :].repeat(a_rows, axis=0)
-    v = np.maximum(view.vx, 0.0)[None, :].repeat(a_rows, axis=0)
-    rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
-    for k, (xo_k, vo_k) in enumerate(zip(js.others.x, js.others.vx, strict=True)):
-        xs[k], vs[k] = x, v
+    vs, d_o_all, v_o_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
+    xs[0], vs[0] = view.x, np.maximum(view.vx, 0.0)
+    for k in range(p.steps + 1):
+        x, v = xs[k], vs[k]
         x3 = x[:, :, None]
-        dx_o = xo_k - x3  # (A, n, M) rear axles ahead
-        dx_m = x[:, None, :] - x3  # (A, n, n)
-        g_o = np.where(js.over_o[k] & (dx_o > 0.0), dx_o, np.inf)
-        way_m = js.over_m[k] & (dx_m > 0.0)
-        g_m = np.where(way_m, dx_m, np.inf)
-        j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
-        d_o = d_o_all[k] = g_o[rows, cols, j_o]
-        d_m_all[k], v_m_all[k] = g_m[rows, cols, j_m], v[rows, j_m]
-        v_o = v_o_all[k] = vo_k[j_o]
+        dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
+        g_o = np.where(dx_o > 0.0, dx_o, np.inf)
+        j_o = g_o.argmin(axis=2)
+        d_o = d_o_all[k] = g_o.reshape(-1).take(js.base_o + j_o)
+        v_o = v_o_all[k] = js.others.vx[k].take(j_o)
         if k == p.steps:
             break
-        a = _following(v, dx_m, way_m, d_o, v_o, js, view.length, p)
-        v_new = np.maximum(v + a * p.dt, 0.0)
-        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
-        v = v_new
+        a = _following(v, x[:, None, :] - x3, js.cap_m[k], d_o, v_o, js, view.length, p)
+        v_new = np.maximum(v + a * p.dt, 0.0, out=vs[k + 1])
+        # exact for constant a (a stop within dt: trapezoid)
+        np.add(x, (0.5 * p.dt) * (v + v_new), out=xs[k + 1])
+    d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
     return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
