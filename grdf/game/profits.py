@@ -37,6 +37,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -123,73 +124,111 @@ class ProfitTable(NamedTuple):
     terms: dict[str, FloatArray]  # weighted parts: safety, efficiency, integrity, formation, lane_change
 
 
+@lru_cache(maxsize=16)
+def _self_shift(n: int) -> FloatArray:
+    """(n, 1, 1, n) read-only: ``_SELF`` where a member's column is the member itself."""
+    out = (_SELF * np.eye(n))[:, None, None, :]
+    out.setflags(write=False)
+    return out
+
+
 def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
           prm: RiskFieldParams) -> FloatArray:
     """(K, A, n) normalised risk field at each CAV's body centre from every other vehicle."""
     k1 = slice(1, None)
     x, y, vx, vy = pred.x[k1], pred.y[k1], pred.vx[k1], pred.vy[k1]  # (K, A, n)
     kk, a_rows, n = x.shape
-    off_c = 0.5 * view.length - view.rear_overhang
-    off_o = 0.5 * view.others.length - view.rear_overhang
+    xc = x + (0.5 * view.length - view.rear_overhang)
     m = others.x.shape[1]
-    # objects: the other vehicles (first M) and the members (last n) of each row, (4, K, A, M+n)
-    obj = np.empty((4, kk, a_rows, m + n))
-    obj[:, :, :, :m] = np.stack([others.x[k1] + off_o, others.y[k1], others.vx[k1],
-                                 others.vy[k1]])[:, :, None, :]  # fmt: skip
-    obj[:, :, :, m:] = np.stack([x + off_c, y, vx, vy])
-    rx = (x + off_c)[..., None] - obj[0][:, :, None, :]  # from object to ego, (K, A, n, M+n)
-    ry = y[..., None] - obj[1][:, :, None, :]
-    rx[..., m:] += _SELF * np.eye(n)  # a CAV is no risk to itself: put itself far away
+    # objects first, so the max over them is elementwise: the other vehicles (first M) and
+    # the members (last n) of each row, (4, M+n, K, A, 1): x (body centre), y, vx, vy
+    obj = np.empty((4, m + n, kk, a_rows, 1))
+    if m:
+        obj[0, :m] = (others.x[k1] + (0.5 * view.others.length - view.rear_overhang)).T[..., None, None]
+        for f, col in enumerate((others.y, others.vx, others.vy), start=1):
+            obj[f, :m] = col[k1].T[..., None, None]
+    for f, col in enumerate((xc, y, vx, vy)):
+        obj[f, m:, :, :, 0] = col.transpose(2, 0, 1)
+    rx = xc[None] - obj[0]  # from object to ego, (M+n, K, A, n)
+    rx[m:] += _self_shift(n)  # a CAV is no risk to itself: put itself far away
+    ry = y[None] - obj[1]
     dist = np.hypot(rx, ry)
-    dot = (obj[2][:, :, None, :] - vx[..., None]) * rx + (obj[3][:, :, None, :] - vy[..., None]) * ry
+    dot = (obj[2] - vx[None]) * rx + (obj[3] - vy[None]) * ry
     e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
-    return np.minimum(e.max(axis=3, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
+    return np.minimum(e.max(axis=0, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
+
+
+def _mean_steps(a: FloatArray) -> FloatArray:
+    """Mean over the leading (step) axis: ndarray.mean's sum and division, without its wrapper."""
+    return np.add.reduce(a, axis=0) / a.shape[0]
 
 
 def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
            p: ProfitParams) -> FloatArray:
     """(A, n) J_s (Eq. 23 as read in the module docstring), unweighted."""
     gap, closing = pred.gap[1:], pred.closing[1:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ttc = np.where(closing > 1e-9, np.maximum(gap, 0.0) / np.where(closing > 1e-9, closing, 1.0),
-                       np.inf)  # fmt: skip
+    closes = closing > 1e-9  # a finite gap over a positive speed: no division warning
+    ttc = np.where(closes, np.maximum(gap, 0.0) / np.where(closes, closing, 1.0), np.inf)
     ttc_part = np.minimum(ttc, p.ttc_cap) / p.ttc_cap
     d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
     d_part = np.minimum(np.maximum(gap / np.maximum(d_safe, 1e-6), 0.0), 1.0)
     risk = _risk(pred, others, view, p.risk)
-    return (-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part).mean(axis=0)
+    return _mean_steps(-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part)
 
 
 def efficiency(pred: JointPrediction, p: ProfitParams) -> FloatArray:
     """(A, n) J_e (Eq. 24): mean predicted longitudinal speed, normalised."""
-    return pred.vx[1:].mean(axis=0) / p.speed_scale
+    return _mean_steps(pred.vx[1:]) / p.speed_scale
+
+
+@lru_cache(maxsize=256)
+def _membership_of(groups: tuple[tuple[int, ...], ...], n: int) -> tuple[FloatArray, FloatArray]:
+    """(n, C) read-only 0/1 matrix (member i belongs to coalition c) and its (C,) column sums."""
+    g = np.zeros((n, len(groups)))
+    for c, grp in enumerate(groups):
+        g[list(grp), c] = 1.0
+    size = g.sum(axis=0)
+    g.setflags(write=False)
+    size.setflags(write=False)
+    return g, size
+
+
+def _as_groups(groups: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
+    """Coalitions as a hashable tuple of tuples (the cache key of the per-partition tables)."""
+    if isinstance(groups, tuple) and all(type(g) is tuple for g in groups):
+        return groups  # type: ignore[return-value]
+    return tuple(tuple(int(i) for i in grp) for grp in groups)
 
 
 def _membership(groups: Sequence[Sequence[int]], n: int) -> FloatArray:
     """(n, C) 0/1 matrix: member i belongs to coalition c."""
-    g = np.zeros((n, len(groups)))
-    for c, grp in enumerate(groups):
-        g[list(grp), c] = 1.0
-    return g
+    return _membership_of(_as_groups(groups), n)[0]
 
 
 def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_count: int) -> FloatArray:
     """(A, n) J_it (Eq. 25): minus the entropy of each CAV's coalition over the target lanes."""
     a_rows, n = lanes.shape
-    member = _membership(groups, n)  # (n, C)
+    member, size = _membership_of(_as_groups(groups), n)  # (n, C), (C,)
     one_hot = (lanes[:, None, :] == np.arange(lanes_count)[None, :, None]).astype(np.float64)
-    p = (one_hot @ member) / member.sum(axis=0)  # (A, L, C) share of each coalition per lane
+    p = (one_hot @ member) / size  # (A, L, C) share of each coalition per lane
     h = -(p * np.log(np.maximum(p, 1e-300))).sum(axis=1)  # (A, C); p = 0 adds 0 * finite
     return -(h @ member.T)
 
 
-def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
-    """(n,) the member ahead of each CAV in its coalition (-1 for coalition leaders)."""
+@lru_cache(maxsize=256)
+def _predecessors_of(groups: tuple[tuple[int, ...], ...], n: int) -> NDArray[np.int64]:
+    """(n,) read-only: the member ahead of each CAV in its coalition (-1 for leaders)."""
     pred = np.full(n, -1, dtype=np.int64)
     for grp in groups:
         for a, b in zip(grp[:-1], grp[1:], strict=True):
             pred[b] = a
+    pred.setflags(write=False)
     return pred
+
+
+def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
+    """(n,) the member ahead of each CAV in its coalition (-1 for coalition leaders)."""
+    return _predecessors_of(_as_groups(groups), n)
 
 
 def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitParams) -> FloatArray:
