@@ -118,13 +118,53 @@ def _check_table(
     return c, u, g
 
 
+@lru_cache(maxsize=256)
+def _member_matrix(groups: tuple[tuple[int, ...], ...], n: int) -> NDArray[np.float64]:
+    """(n, C) read-only 0/1 matrix: member i belongs to coalition c."""
+    member = np.zeros((n, len(groups)))
+    for k, grp in enumerate(groups):
+        member[list(grp), k] = 1.0
+    member.setflags(write=False)
+    return member
+
+
+def _hashable(groups: Sequence[Sequence[int]]) -> tuple[tuple[int, ...], ...]:
+    """Coalitions as a tuple of int tuples (the key of the per-partition tables)."""
+    if isinstance(groups, tuple) and all(type(g) is tuple for g in groups):
+        return groups  # type: ignore[return-value]
+    return tuple(tuple(int(i) for i in grp) for grp in groups)
+
+
 def coalition_sums(profits: NDArray[np.floating], groups: Sequence[Sequence[int]]) -> NDArray[np.float64]:
     """(A, C): every coalition's sum of its members' profits in every row (Eq. 21)."""
     u = np.asarray(profits, dtype=np.float64)
-    member = np.zeros((u.shape[1], len(groups)))
-    for k, grp in enumerate(groups):
-        member[list(grp), k] = 1.0
-    return u @ member
+    return u @ _member_matrix(_hashable(groups), u.shape[1])
+
+
+@lru_cache(maxsize=256)
+def _best_response_layout(groups: tuple[tuple[int, ...], ...], n: int
+                          ) -> tuple[tuple[tuple[int, ...], NDArray[np.int64]], ...]:
+    """Per coalition: the axes of its members in the (3,)*n tensor and the strides of the
+    others' profile in its best-response table (see :func:`equilibrium_mask`)."""
+    out = []
+    for grp in groups:
+        # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor
+        axes = tuple(n - 1 - i for i in grp)
+        # CAV i outside the coalition has stride 3^(number of CAVs j < i outside it)
+        outside = np.ones(n, dtype=bool)
+        outside[list(grp)] = False
+        stride = np.where(outside, N_ACTIONS ** (np.cumsum(outside) - outside), 0)
+        stride.setflags(write=False)
+        out.append((axes, stride))
+    return tuple(out)
+
+
+@lru_cache(maxsize=MAX_PLAYERS + 1)
+def _index_weights(n: int) -> NDArray[np.int64]:
+    """(n,) read-only 3^i: the joint index of a row is codes @ this."""
+    w = N_ACTIONS ** np.arange(n, dtype=np.int64)
+    w.setflags(write=False)
+    return w
 
 
 def equilibrium_mask(
@@ -142,22 +182,17 @@ def equilibrium_mask(
         codes, profits, groups = _check_table(codes, profits, groups)
     c = np.asarray(codes, dtype=np.int64)
     n = c.shape[1]
-    idx = joint_index(c)
-    sums = coalition_sums(profits, groups)
+    g = _hashable(groups)
+    idx = c @ _index_weights(n)
+    sums = coalition_sums(profits, g)
     stable = np.ones(c.shape[0], dtype=bool)
     dense = np.full(N_ACTIONS**n, -np.inf)
     shape = (N_ACTIONS,) * n
-    for k, grp in enumerate(groups):
+    for k, (axes, stride) in enumerate(_best_response_layout(g, n)):
         dense[idx] = sums[:, k]
-        # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor; the
-        # coalition's best response to every profile of the others is a max over its axes
-        axes = tuple(n - 1 - i for i in grp)
+        # the coalition's best response to every profile of the others is a max over its
+        # axes; ``c @ stride`` is each row's profile of the others in ``best``
         best = dense.reshape(shape).max(axis=axes, keepdims=True).reshape(-1)
-        # flat index of each row's profile of the others in ``best``: CAV i outside the
-        # coalition has stride 3^(number of CAVs j < i outside it)
-        outside = np.ones(n, dtype=bool)
-        outside[list(grp)] = False
-        stride = np.where(outside, N_ACTIONS ** (np.cumsum(outside) - outside), 0)
         stable &= sums[:, k] >= best[c @ stride] - tol
     return stable
 
@@ -168,7 +203,7 @@ def _pick(candidates: NDArray[np.bool_], total: NDArray[np.float64],
     t = np.where(candidates, total, -np.inf)
     top = candidates & (t >= t.max() - tol)
     key = np.where(top, tie_key, np.inf)
-    return int(np.flatnonzero(top & (key == key.min()))[0])
+    return int(np.argmax(top & (key == key.min())))  # the first such row (one always is)
 
 
 def _tie_key(tie_key: NDArray[np.floating] | None, a: int) -> NDArray[np.float64]:
