@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 __all__ = ["ActionSet", "LANE_OFFSET", "action_set", "nearest_lane"]
 
 LANE_OFFSET = np.array([0, -1, 1], dtype=np.int64)  # keep, left, right
+_CODES = np.arange(3)[None, :]  # (1, 3) the action codes
 
 
 class ActionSet(NamedTuple):
@@ -65,20 +66,17 @@ def action_set(
     y = np.asarray(y, dtype=np.float64)
     t = np.asarray(target_lane, dtype=np.int64)
     c = nearest_lane(y, lane_width, lanes_count)
-    n = c.size
     target = c[:, None] + LANE_OFFSET[None, :]
     before_line = t != c
     offset = y - c * lane_width
     settling = ~before_line & (np.abs(offset) > settle_tol)
     changing = before_line | settling
-    cont = np.full(n, -1, dtype=np.int64)
-    abort = np.full(n, -1, dtype=np.int64)
-    cont[before_line] = np.where(t[before_line] < c[before_line], 1, 2)
-    abort[before_line] = 0
-    cont[settling] = 0
-    abort[settling] = np.where(offset[settling] < 0.0, 1, 2)
-    codes = np.arange(3)[None, :]
+    # before the line: continue towards t (1 left, 2 right), abort = 0; settling: continue 0,
+    # abort back to the side it came from; not changing: -1
+    cont = np.where(before_line, np.where(t < c, 1, 2), np.where(settling, 0, -1))
+    abort = np.where(before_line, 0, np.where(settling, np.where(offset < 0.0, 1, 2), -1))
+    codes = _CODES
     mid = changing[:, None] & (codes != cont[:, None]) & (codes != abort[:, None])
     off = (target < 0) | (target >= lanes_count)
-    return ActionSet(target, c, changing, cont, off, mid, target != t[:, None],
+    return ActionSet(target, c, changing, cont.astype(np.int64), off, mid, target != t[:, None],
                      changing[:, None] & (codes == abort[:, None]), target != c[:, None])  # fmt: skip

@@ -17,14 +17,24 @@ Lanes: if lane arrays are not given they are derived from y by ``grdf.sim.road.l
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import ConfigError, check_range
-from grdf.game.configurations import MAX_PLATOON_SIZE, Partition
+from grdf.game.configurations import MAX_PLATOON_SIZE, Partition, configuration_from_index
 from grdf.sim.road import lane_index
 
-__all__ = ["X_LIM", "Y_LIM", "detect_subplatoons", "lane_of", "same_subplatoon_links"]
+__all__ = [
+    "X_LIM",
+    "Y_LIM",
+    "detect_subplatoons",
+    "lane_of",
+    "partition_of_links",
+    "same_subplatoon_links",
+    "subplatoons_of",
+]
 
 X_LIM = 30.0  # [m] Eq. 20 longitudinal limit between consecutive members
 Y_LIM = 1.5  # [m] Eq. 20 lateral limit between consecutive members
@@ -71,10 +81,26 @@ def same_subplatoon_links(
     ol = lane_of(oy, lane_width) if other_lane is None else np.asarray(other_lane).reshape(-1)
     if ol.shape[0] != ox.shape[0]:
         raise ConfigError("other_lane", ol.shape, f"length {ox.shape[0]}")
+    return _eq20_links(px, py, pl, ox, ol, x_lim, y_lim)
+
+
+@lru_cache(maxsize=16)
+def _not_pair(n: int) -> NDArray[np.bool_]:
+    """(n-1, n) read-only: False where member j is one of the pair (k, k+1) itself."""
+    k = np.arange(n - 1)[:, None]
+    member = np.arange(n)[None, :]
+    out = ~((member == k) | (member == k + 1))
+    out.setflags(write=False)
+    return out
+
+
+def _eq20_links(px: NDArray[np.float64], py: NDArray[np.float64], pl: NDArray[np.int64],
+                ox: NDArray[np.float64], ol: NDArray[np.int64], x_lim: float, y_lim: float
+                ) -> NDArray[np.bool_]:
+    """Eq. 20 on consecutive pairs (k, k+1) of validated arrays (see same_subplatoon_links)."""
+    n = px.shape[0]
     if n == 1:
         return np.zeros(0, dtype=bool)
-
-    # Eq. 20 on consecutive pairs (k, k+1)
     same_lane = pl[:-1] == pl[1:]
     close_x = np.abs(px[:-1] - px[1:]) < x_lim
     close_y = np.abs(py[:-1] - py[1:]) < y_lim
@@ -86,12 +112,25 @@ def same_subplatoon_links(
     bx = np.concatenate([ox, px])
     bl = np.concatenate([ol, pl])
     inside = (bx[None, :] > lo) & (bx[None, :] < hi) & (bl[None, :] == lane_k)  # (n-1, M+n)
-    k = np.arange(n - 1)[:, None]
-    member = np.arange(n)[None, :]
-    is_pair = (member == k) | (member == k + 1)
-    inside[:, ox.shape[0] :] &= ~is_pair
+    inside[:, ox.shape[0] :] &= _not_pair(n)
     blocked = inside.any(axis=1)
     return same_lane & close_x & close_y & ~blocked
+
+
+def partition_of_links(links: NDArray[np.bool_]) -> Partition:
+    """The contiguous partition whose groups are joined by ``links`` (n-1,): a new group
+    starts after every broken link (the configuration index has bit k set for a cut after k)."""
+    ok = np.asarray(links, dtype=bool).tolist()
+    return configuration_from_index(len(ok) + 1, sum(1 << k for k, j in enumerate(ok) if not j))
+
+
+def subplatoons_of(px: NDArray[np.float64], py: NDArray[np.float64], ox: NDArray[np.float64],
+                   oy: NDArray[np.float64], lane_width: float) -> Partition:
+    """:func:`detect_subplatoons` with the default limits on float arrays the caller has
+    checked (the decision layers' view): no validation, lanes from y."""
+    links = _eq20_links(px, py, lane_index(py, lane_width), ox, lane_index(oy, lane_width),
+                        X_LIM, Y_LIM)  # fmt: skip
+    return partition_of_links(links)
 
 
 def detect_subplatoons(
@@ -113,7 +152,4 @@ def detect_subplatoons(
     links = same_subplatoon_links(
         platoon_x, platoon_y, platoon_lane, other_x, other_y, other_lane, x_lim, y_lim, lane_width
     )
-    n = links.shape[0] + 1
-    cuts = np.flatnonzero(~links) + 1  # a new group starts after every broken link
-    bounds = np.concatenate([[0], cuts, [n]])
-    return tuple(tuple(range(int(a), int(b))) for a, b in zip(bounds[:-1], bounds[1:], strict=True))
+    return partition_of_links(links)

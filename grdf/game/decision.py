@@ -29,7 +29,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from grdf.game.coalitions import detect_subplatoons
+from grdf.game.coalitions import subplatoons_of
 from grdf.game.configurations import Partition, configuration_from_index
 from grdf.game.prediction import references
 from grdf.game.view import GameView, LeaderInbox
@@ -93,8 +93,7 @@ class LowerLayer(Protocol):
 def physical_partition(view: GameView) -> Partition:
     """The road's sub-platoons by Eq. 20 on the leader's view (members and sensed others)."""
     o = view.others
-    return detect_subplatoons(view.x, view.y, other_x=o.x, other_y=o.y,
-                              lane_width=view.lane_width)  # fmt: skip
+    return subplatoons_of(view.x, view.y, o.x, o.y, view.lane_width)
 
 
 def phase_of(physical: Partition, wanted: Partition) -> str:
@@ -109,29 +108,37 @@ def phase_of(physical: Partition, wanted: Partition) -> str:
 
 
 def choose_references(
-    view: GameView, lanes: NDArray[np.int64], follow_range: float, follow_non_members: bool
+    view: GameView, lanes: NDArray[np.int64], follow_range: float, follow_non_members: bool,
+    member_ref: NDArray[np.int64] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """(reference, front) slots per CAV for target ``lanes`` (n,) (module docstring)."""
+    """(reference, front) slots per CAV for target ``lanes`` (n,) (module docstring).
+
+    ``member_ref`` (n,): the nearest member ahead per CAV if the caller has it already
+    (``grdf.game.prediction.references`` of these lanes), else it is computed.
+    """
     n = lanes.size
-    ref = references(view.x, lanes[None, :], follow_range)[0]
-    d_member = np.where(ref >= 0, view.x[np.where(ref >= 0, ref, 0)] - view.x, np.inf)
+    ref = references(view.x, lanes[None, :], follow_range)[0] if member_ref is None else member_ref
+    has = ref >= 0
+    col = np.where(has, ref, 0)
+    d_member = np.where(has, view.x[col] - view.x, np.inf)
     o = view.others
-    centre = lanes[:, None] * view.lane_width
-    in_lane = (np.abs(o.y[None, :] - centre) <= 0.5 * view.lane_width + ON_LANE) | (
-        o.target_lane[None, :] == lanes[:, None])
-    dx = o.x[None, :] - view.x[:, None]
-    d = np.where(in_lane & (dx > 0.0), dx, np.inf)
-    j = np.argmin(d, axis=1) if o.x.size else np.zeros(n, dtype=np.int64)
-    d_other = d[np.arange(n), j] if o.x.size else np.full(n, np.inf)
-    other_slot = o.slot[j] if o.x.size else np.full(n, -1)
+    if o.x.size:
+        centre = lanes[:, None] * view.lane_width
+        in_lane = (np.abs(o.y[None, :] - centre) <= 0.5 * view.lane_width + ON_LANE) | (
+            o.target_lane[None, :] == lanes[:, None])
+        dx = o.x[None, :] - view.x[:, None]
+        d = np.where(in_lane & (dx > 0.0), dx, np.inf)
+        j = np.argmin(d, axis=1)
+        d_other, other_slot = d[np.arange(n), j], o.slot[j]
+    else:
+        d_other, other_slot = np.full(n, np.inf), np.full(n, -1)
     member_first = d_member <= d_other
-    slot_m = view.slot[np.where(ref >= 0, ref, 0)]
-    front = np.where(member_first & (ref >= 0), slot_m,
+    slot_m = view.slot[col]
+    front = np.where(member_first & has, slot_m,
                      np.where(np.isfinite(d_other), other_slot, -1))  # fmt: skip
-    reference = np.where(member_first, np.where(ref >= 0, slot_m, -1),
+    reference = np.where(member_first, np.where(has, slot_m, -1),
                          other_slot if follow_non_members else -1)  # fmt: skip
     return reference.astype(np.int64), front.astype(np.int64)
-
 
 
 class InboxLayer:

@@ -114,6 +114,7 @@ class GameTable(NamedTuple):
     lanes: np.ndarray  # (A, n) target lanes of every row
     new_change: np.ndarray  # (A, n) a new lane change (pays w_lc)
     table: ProfitTable  # (A, n) profits and their parts
+    reference: np.ndarray  # (A, n) nearest member ahead in every row's target lanes (-1 none)
 
 
 def game_table(view: GameView, configuration: int, params: GameParams) -> GameTable:
@@ -136,7 +137,8 @@ def game_table(view: GameView, configuration: int, params: GameParams) -> GameTa
     formation = "none" if phase == "split" else params.formation
     table = profit_table(pred, others, view, lanes, new_change, acts.abort[members, codes],
                          wanted, formation, params.profits)  # fmt: skip
-    return GameTable(phase, wanted, physical, acts, pruned, lanes, new_change, table)
+    return GameTable(phase, wanted, physical, acts, pruned, lanes, new_change, table,
+                     pred.reference)  # fmt: skip
 
 
 def game_decision(view: GameView, configuration: int, params: GameParams,
@@ -147,7 +149,7 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     sol = _solve(codes, profits, g.wanted, g.new_change.sum(axis=1), params)
     chosen = g.lanes[sol.row]
     reference, front = choose_references(view, chosen, params.prediction.follow_range,
-                                         params.follow_non_members)  # fmt: skip
+                                         params.follow_non_members, g.reference[sol.row])
     out_flags = flags + (() if sol.equilibrium else ("no_equilibrium",))
     return LowerDecision(
         target_lane=chosen.astype(np.int64), reference=reference, phase=g.phase,
