@@ -102,19 +102,28 @@ class PredictionParams:
 
     @property
     def times(self) -> FloatArray:
-        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K."""
-        return np.arange(self.steps + 1, dtype=np.float64) * float(self.dt)
+        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K (read-only, cached per grid)."""
+        return _grid(self.steps, float(self.dt))
+
+
+@lru_cache(maxsize=64)
+def _grid(steps: int, dt: float) -> FloatArray:
+    """(steps+1,) read-only k dt."""
+    t = np.arange(steps + 1, dtype=np.float64) * dt
+    t.setflags(write=False)
+    return t
 
 
 def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
              t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
-    h = d1 - d0 - v0 * T - 0.5 * a0 * T**2
+    T2, T3, T4 = T**2, T**3, T**4
+    h = d1 - d0 - v0 * T - 0.5 * a0 * T2
     dv = -v0 - a0 * T
     da = -a0
-    c3 = 10.0 * h / T**3 - 4.0 * dv / T**2 + 0.5 * da / T
-    c4 = -15.0 * h / T**4 + 7.0 * dv / T**3 - da / T**2
-    c5 = 6.0 * h / T**5 - 3.0 * dv / T**4 + 0.5 * da / T**3
+    c3 = 10.0 * h / T3 - 4.0 * dv / T2 + 0.5 * da / T
+    c4 = -15.0 * h / T4 + 7.0 * dv / T3 - da / T2
+    c5 = 6.0 * h / T**5 - 3.0 * dv / T4 + 0.5 * da / T3
     tau = np.minimum(t, T)
     pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
     vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
@@ -124,8 +133,8 @@ def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: 
 def lateral_paths(view: GameView, target: NDArray[np.int64],
                   params: PredictionParams) -> tuple[FloatArray, FloatArray]:
     """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
-    s = view.states
-    d0, v0, a0 = (s[:, f][:, None, None] for f in (F_Y, F_VY, F_AY))
+    s = view.states[:, :, None, None]
+    d0, v0, a0 = s[:, F_Y], s[:, F_VY], s[:, F_AY]  # (n, 1, 1)
     d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
     frac = np.abs(d1 - d0) / view.lane_width
     T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),

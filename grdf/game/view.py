@@ -168,8 +168,8 @@ def _sense_others(
     i = mask.nonzero()[0]
     h = inp.heading[i]
     cols = np.array([inp.x[i], inp.y[i], inp.speed[i] * np.cos(h), inp.speed[i] * np.sin(h)])
-    std = np.asarray(params.noise_std, dtype=np.float64)
-    if rng is not None and np.any(std > 0.0) and i.size:
+    if rng is not None and i.size and any(s > 0.0 for s in params.noise_std):
+        std = np.asarray(params.noise_std, dtype=np.float64)
         cols = cols + rng.standard_normal(cols.shape) * std[:, None]
     return Others(cols[0], cols[1], cols[2], cols[3], inp.accel[i] * np.cos(h),
                   inp.target_lane[i].astype(np.int64), inp.length[i].astype(np.float64),
