@@ -113,7 +113,7 @@ def _eq20_links(px: NDArray[np.float64], py: NDArray[np.float64], pl: NDArray[np
     bl = np.concatenate([ol, pl])
     inside = (bx[None, :] > lo) & (bx[None, :] < hi) & (bl[None, :] == lane_k)  # (n-1, M+n)
     inside[:, ox.shape[0] :] &= _not_pair(n)
-    blocked = inside.any(axis=1)
+    blocked = np.logical_or.reduce(inside, axis=1)
     return same_lane & close_x & close_y & ~blocked
 
 

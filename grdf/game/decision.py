@@ -164,7 +164,7 @@ class InboxLayer:
         """Decide for ``configuration`` on what the channel and the sensors deliver."""
         n = int(np.asarray(inp.platoon).size)
         view = self.inbox.view(inp, configuration_from_index(n, configuration))
-        flags = ("missing_messages",) if bool(view.missing.any()) else ()
+        flags = ("missing_messages",) if np.count_nonzero(view.missing) else ()
         return self.decide_view(view, configuration, flags)
 
     def decide_view(self, view: GameView, configuration: int,

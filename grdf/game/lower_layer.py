@@ -146,7 +146,7 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     """One decision of the coalition game on the leader's view (module docstring)."""
     g = game_table(view, configuration, params)
     codes, profits = g.pruning.codes, g.table.profits
-    sol = _solve(codes, profits, g.wanted, g.new_change.sum(axis=1), params)
+    sol = _solve(codes, profits, g.wanted, np.add.reduce(g.new_change, axis=1), params)
     chosen = g.lanes[sol.row]
     reference, front = choose_references(view, chosen, params.prediction.follow_range,
                                          params.follow_non_members, g.reference[sol.row])

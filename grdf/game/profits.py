@@ -155,7 +155,7 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     dist = np.hypot(rx, ry)
     dot = (obj[2] - vx[None]) * rx + (obj[3] - vy[None]) * ry
     e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
-    return np.minimum(e.max(axis=0, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
+    return np.minimum(np.maximum.reduce(e, axis=0, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
 
 
 def _mean_steps(a: FloatArray) -> FloatArray:
@@ -211,7 +211,7 @@ def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_c
     member, size = _membership_of(_as_groups(groups), n)  # (n, C), (C,)
     one_hot = (lanes[:, None, :] == np.arange(lanes_count)[None, :, None]).astype(np.float64)
     p = (one_hot @ member) / size  # (A, L, C) share of each coalition per lane
-    h = -(p * np.log(np.maximum(p, 1e-300))).sum(axis=1)  # (A, C); p = 0 adds 0 * finite
+    h = -np.add.reduce(p * np.log(np.maximum(p, 1e-300)), axis=1)  # (A, C); p = 0 adds 0 * finite
     return -(h @ member.T)
 
 

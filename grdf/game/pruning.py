@@ -97,7 +97,7 @@ def unsafe_gaps(
               + params.closing_horizon * np.maximum(v_o - v, 0.0))  # fmt: skip
     short = np.where(ahead, dx - view.length < need_f,
                      -dx - view.others.length[None, None, :, None] < need_r)  # fmt: skip
-    bad = (ego_in[:, :, None, :] & o_in & short).any(axis=(2, 3))
+    bad = np.logical_or.reduce(ego_in[:, :, None, :] & o_in & short, axis=(2, 3))
     return bad & acts.enters
 
 
@@ -111,7 +111,7 @@ def same_space(
     close_x = np.abs(x[:, None, :] - x[None, :, :]) < view.length + params.margin_lon  # (n,n,K)
     y = lat_y[:, :, 1:]  # (n, 3, K)
     close_y = np.abs(y[:, :, None, None, :] - y[None, None, :, :, :]) < view.width + params.margin_lat
-    meet = (close_y & close_x[:, None, :, None, :]).any(axis=4)  # (n, 3, n, 3)
+    meet = np.logical_or.reduce(close_y & close_x[:, None, :, None, :], axis=4)  # (n, 3, n, 3)
     moving = acts.enters[:, :, None, None] | acts.enters[None, None, :, :]
     n = x.shape[0]
     distinct = ~np.eye(n, dtype=bool)[:, None, :, None]
@@ -140,18 +140,19 @@ def prune(
     ok = ~(off | mid | gap)
     codes = joint_actions(n)
     members = np.arange(n)[None, :]
-    per_vehicle = ok[members, codes].all(axis=1)
+    per_vehicle = np.logical_and.reduce(ok[members, codes], axis=1)
     cand = codes[per_vehicle]
     conflict = same_space(view, acts, lat_y, pred, params)
     pi, pj = _pairs(n)  # every pair i < j, gathered for all rows at once
-    clash = conflict[pi, cand[:, pi], pj, cand[:, pj]].any(axis=1)
+    clash = np.logical_or.reduce(conflict[pi, cand[:, pi], pj, cand[:, pj]], axis=1)
+    n_clash = int(np.count_nonzero(clash))
     counts = {
-        "off_road": int(off.sum()),
-        "mid_change": int(mid.sum()),
-        "unsafe_gap": int(gap.sum()),
+        "off_road": int(np.count_nonzero(off)),
+        "mid_change": int(np.count_nonzero(mid)),
+        "unsafe_gap": int(np.count_nonzero(gap)),
         "joint_by_vehicle_rules": int(codes.shape[0] - cand.shape[0]),
-        "same_space": int(clash.sum()),
+        "same_space": n_clash,
         "joint_total": int(codes.shape[0]),
-        "joint_feasible": int(cand.shape[0] - clash.sum()),
+        "joint_feasible": int(cand.shape[0] - n_clash),
     }
     return Pruning(cand[~clash], ok, counts)

@@ -192,7 +192,7 @@ def equilibrium_mask(
         dense[idx] = sums[:, k]
         # the coalition's best response to every profile of the others is a max over its
         # axes; ``c @ stride`` is each row's profile of the others in ``best``
-        best = dense.reshape(shape).max(axis=axes, keepdims=True).reshape(-1)
+        best = np.maximum.reduce(dense.reshape(shape), axis=axes, keepdims=True).reshape(-1)
         stable &= sums[:, k] >= best[c @ stride] - tol
     return stable
 
@@ -201,9 +201,9 @@ def _pick(candidates: NDArray[np.bool_], total: NDArray[np.float64],
           tie_key: NDArray[np.float64], tol: float) -> int:
     """Row of highest total among candidates; ties (within tol) by tie_key, then row order."""
     t = np.where(candidates, total, -np.inf)
-    top = candidates & (t >= t.max() - tol)
+    top = candidates & (t >= np.maximum.reduce(t) - tol)
     key = np.where(top, tie_key, np.inf)
-    return int(np.argmax(top & (key == key.min())))  # the first such row (one always is)
+    return int(np.argmax(top & (key == np.minimum.reduce(key))))  # the first such row (one always is)
 
 
 def _tie_key(tie_key: NDArray[np.floating] | None, a: int) -> NDArray[np.float64]:
@@ -227,11 +227,12 @@ def solve_enumeration(
     """Best coalition-level equilibrium by enumerating the table (module docstring)."""
     stable = equilibrium_mask(codes, profits, groups, tol, check)
     u = np.asarray(profits, dtype=np.float64)
-    total = u.sum(axis=1)
+    total = np.add.reduce(u, axis=1)
     key = _tie_key(tie_key, u.shape[0])
-    found = bool(stable.any())
+    count = int(np.count_nonzero(stable))
+    found = count > 0
     row = _pick(stable if found else np.ones_like(stable), total, key, tol)
-    return GameSolution(row, found, int(stable.sum()), float(total[row]), "enumeration")
+    return GameSolution(row, found, count, float(total[row]), "enumeration")
 
 
 def _deviation_rows(

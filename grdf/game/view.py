@@ -142,7 +142,7 @@ def _read_members(
     n = plat.size
     if messages.shape != (n, n, N_FIELDS):
         raise ConfigError("messages", messages.shape, f"shape ({n}, {n}, {N_FIELDS})")
-    heard = np.asarray(np.isfinite(messages).all(axis=2))  # [receiver, sender]
+    heard = np.logical_and.reduce(np.isfinite(messages), axis=2)  # [receiver, sender]
     first = np.argmax(heard, axis=0)  # receiver 0 first, else the lowest relaying index
     got: NDArray[np.bool_] = heard[first, np.arange(n)]
     states: NDArray[np.float64] = messages[first, np.arange(n)]
@@ -161,8 +161,8 @@ def _sense_others(
 ) -> Others:
     """Non-platoon vehicles in the perception window, with sensor noise."""
     plat = np.asarray(inp.platoon, dtype=np.int64)
-    x_front = float(inp.x[plat].max()) + params.perception_ahead
-    x_back = float(inp.x[plat].min()) - params.perception_behind
+    x_front = float(np.maximum.reduce(inp.x[plat])) + params.perception_ahead
+    x_back = float(np.minimum.reduce(inp.x[plat])) - params.perception_behind
     mask = inp.active & (inp.x >= x_back) & (inp.x <= x_front)
     mask[plat] = False
     i = mask.nonzero()[0]
