@@ -245,6 +245,8 @@ class _JointSetup(NamedTuple):
     x_over: FloatArray
     over_m: NDArray[np.bool_]  # (K+1, A, n, n) lateral overlap with every other member
     cap_m: NDArray[np.bool_]  # (K+1, A, n, n) over_m without each CAV's reference (the caps)
+    any_over_o: list[bool]  # (K+1,) some CAV of some row overlaps some other vehicle
+    any_cap: list[bool]  # (K+1,) cap_m has a True
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
     ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
@@ -262,27 +264,31 @@ def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int
         far = np.full((p.steps + 1, 1), 1e9)
         others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
     over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
-    x_over = np.where(over_o_tab[:, members, codes], others.x[:, None, None, :], np.inf)
+    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    x_over = np.where(over_o, others.x[:, None, None, :], np.inf)
     over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
                         codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
     ref_col = np.where(has_ref, ref, 0)
-    not_ref = ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    cap_m = over_m & ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    steps = p.steps + 1
+    any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
+    any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
-    return _JointSetup(others, x_over, over_m, over_m & not_ref, ref, base * n + ref_col,
+    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
                        has_ref.astype(np.float64), base * n, base * others.x.shape[1])  # fmt: skip
 
 
-def _following(v: FloatArray, dx_m: FloatArray, cap_m: NDArray[np.bool_], d_o: FloatArray,
-               v_o: FloatArray, js: _JointSetup, length: float, p: PredictionParams
-               ) -> FloatArray:
-    """(A, n) acceleration of the following law (module docstring) at one step."""
+def _following(v: FloatArray, dx_m: FloatArray, k: int,
+               other: tuple[FloatArray, FloatArray] | None, js: _JointSetup, length: float,
+               p: PredictionParams) -> FloatArray:
+    """(A, n) acceleration of the following law (module docstring) at step k; ``other``: the
+    (A, n) bumper distance and speed of the nearest other vehicle in the way, None when no
+    CAV has one (then IDM's interaction term is a = idm_accel)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
     cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
-    capped = np.where(cap_m & (dx_m > 0.0), cacc, np.inf)
-    member = capped.reshape(-1).take(js.base_m + capped.argmin(axis=2))
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
         r = v * (1.0 / p.cruise_speed)
         r *= r
@@ -290,12 +296,18 @@ def _following(v: FloatArray, dx_m: FloatArray, cap_m: NDArray[np.bool_], d_o: F
     else:
         free = free_accel(v, p)
     goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
-    # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
-    c_int = 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel))
-    s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
-    q = s_star / np.maximum(d_o - length, 0.1)
-    q *= q
-    a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
+    if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
+        capped = np.where(js.cap_m[k] & (dx_m > 0.0), cacc, np.inf)
+        goal = np.minimum(goal, capped.reshape(-1).take(js.base_m + capped.argmin(axis=2)))
+    if other is None:  # s* / inf = 0 for every CAV: the interaction term is idm_accel
+        a = np.minimum(goal, p.idm_accel)
+    else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
+        d_o, v_o = other
+        c_int = 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel))
+        s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
+        q = s_star / np.maximum(d_o - length, 0.1)
+        q *= q
+        a = np.minimum(goal, p.idm_accel * (1.0 - q))
     np.maximum(a, -p.max_decel, out=a)
     return np.minimum(a, p.max_accel, out=a)
 
@@ -327,19 +339,25 @@ def predict_joint(
     members = np.arange(n)[None, :]
     js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
     xs = np.empty((p.steps + 1, a_rows, n))
-    vs, d_o_all, v_o_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
+    vs = np.empty_like(xs)
+    # no other vehicle in the way: distance inf (its speed never enters: see _following)
+    d_o_all, v_o_all = np.full_like(xs, np.inf), np.zeros_like(xs)
     xs[0], vs[0] = view.x, np.maximum(view.vx, 0.0)
     for k in range(p.steps + 1):
         x, v = xs[k], vs[k]
         x3 = x[:, :, None]
-        dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
-        g_o = np.where(dx_o > 0.0, dx_o, np.inf)
-        j_o = g_o.argmin(axis=2)
-        d_o = d_o_all[k] = g_o.reshape(-1).take(js.base_o + j_o)
-        v_o = v_o_all[k] = js.others.vx[k].take(j_o)
+        other = None
+        if js.any_over_o[k]:
+            dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
+            g_o = np.where(dx_o > 0.0, dx_o, np.inf)
+            j_o = g_o.argmin(axis=2)
+            d_o = d_o_all[k] = g_o.reshape(-1).take(js.base_o + j_o)
+            v_o = v_o_all[k] = js.others.vx[k].take(j_o)
+            if np.minimum.reduce(d_o, axis=None) < np.inf:
+                other = (d_o, v_o)
         if k == p.steps:
             break
-        a = _following(v, x[:, None, :] - x3, js.cap_m[k], d_o, v_o, js, view.length, p)
+        a = _following(v, x[:, None, :] - x3, k, other, js, view.length, p)
         v_new = np.maximum(v + a * p.dt, 0.0, out=vs[k + 1])
         # exact for constant a (a stop within dt: trapezoid)
         np.add(x, (0.5 * p.dt) * (v + v_new), out=xs[k + 1])
