@@ -155,6 +155,9 @@ class OthersPrediction(NamedTuple):
 def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
     """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
     indicated lane's centre (module docstring)."""
+    if others.x.size == 0:  # nobody sensed: (K+1, 0) tables
+        empty = np.zeros((params.steps + 1, 0))
+        return OthersPrediction(empty, empty.copy(), empty.copy(), empty.copy())
     t = params.times[:, None]
     b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
     v0 = np.maximum(others.vx, 0.0)[None, :]

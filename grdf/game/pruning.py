@@ -83,7 +83,7 @@ def unsafe_gaps(
         return np.zeros((n, 3), dtype=bool)
     w = view.lane_width
     t = pred.times
-    centre = (acts.target * w)[:, :, None].astype(np.float64)  # (n, 3, 1)
+    centre = (acts.target * w)[:, :, None]  # (n, 3, 1) [m] (int64 x float: float64)
     ego_in = np.abs(lat_y - centre) < 0.5 * (w + view.width)  # (n, 3, K+1)
     o_w = view.others.width[None, None, :, None]
     o_in = np.abs(others.y.T[None, None] - centre[..., None]) < 0.5 * (w + o_w)  # (n,3,M,K+1)
