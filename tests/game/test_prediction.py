@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from grdf.game.actions import action_set
 from grdf.game.communication import ChannelParams
 from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
-from grdf.game.scene import Car, make_scene
+from grdf.game.scene import Car, make_scene, random_scene
 from grdf.game.solvers import joint_actions
 from grdf.game.view import LeaderInbox, SensingParams
 from grdf.planning.polynomials import evaluate, quintic_coeffs
@@ -74,3 +76,88 @@ def test_follower_closes_up_on_its_reference_and_brakes_for_an_intruder() -> Non
     pred2 = predict_joint(v2, codes, lanes, lat, o2, P)
     assert pred2.vx[1, 0, 1] < 25.0
     assert pred2.gap[0, 0, 1] == pytest.approx(3.0) and not pred2.front_member[0, 0, 1]
+
+
+def _scalar_cacc(p: PredictionParams, x: list, vel: list, i: int, j: int) -> float:
+    """The LQR's CACC law of CAV i behind member j."""
+    return p.k_gap * (x[j] - x[i] - p.d_target) + p.k_rel * (vel[j] - vel[i])
+
+
+def _scalar_step(v, others, p: PredictionParams, k: int, x: list, vel: list, y: list,
+                 ref: list) -> tuple[list, list]:
+    """One step for every CAV of one row: (x, v, gap, closing, front member) and acceleration."""
+    n, m, half, wo = len(x), others.x.shape[1], 0.5 * v.width, v.others.width
+    step, acc = [], []
+    for i in range(n):
+        mem = [j for j in range(n) if j != i and abs(y[i] - y[j]) < 2 * half + p.lat_margin
+               and x[j] - x[i] > 0.0]
+        oth = [o for o in range(m) if abs(y[i] - others.y[k, o]) < half + 0.5 * wo[o]
+               + p.lat_margin and others.x[k, o] - x[i] > 0.0]
+        dm = min((x[j] - x[i], j) for j in mem) if mem else (math.inf, -1)
+        do = min((others.x[k, o] - x[i], o) for o in oth) if oth else (math.inf, -1)
+        member_first = dm[0] <= do[0]
+        v_front = vel[dm[1]] if member_first else float(others.vx[k, do[1]])
+        step.append((x[i], vel[i], min(dm[0], do[0]) - v.length, vel[i] - v_front,
+                     member_first and dm[0] < math.inf))
+        goal = (_scalar_cacc(p, x, vel, i, ref[i]) if ref[i] >= 0
+                else p.idm_accel * (1.0 - (vel[i] / p.cruise_speed) ** 4))
+        cap = min([_scalar_cacc(p, x, vel, i, j) for j in mem if j != ref[i]], default=math.inf)
+        inter = p.idm_accel
+        if do[1] >= 0:
+            vo = float(others.vx[k, do[1]])
+            c_int = 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel))
+            s = p.idm_jam + max(vel[i] * (p.idm_time_gap + (vel[i] - vo) * c_int), 0.0)
+            inter = p.idm_accel * (1.0 - (s / max(do[0] - v.length, 0.1)) ** 2)
+        acc.append(min(max(min(goal, cap, inter), -p.max_decel), p.max_accel))
+    return step, acc
+
+
+def scalar_prediction(v, codes, lanes, lat_y, others, p: PredictionParams) -> np.ndarray:
+    """The following law of the module docstring, one row, one CAV, one step at a time in
+    Python floats: (A, K+1, n, 5) x, v, gap, closing and front-member flag."""
+    n, rows = v.x.size, []
+    for r in range(codes.shape[0]):
+        x, vel = [float(a) for a in v.x], [max(float(a), 0.0) for a in v.vx]
+        ref = []
+        for i in range(n):  # nearest member ahead (current x) with the same target lane
+            ahead = [(v.x[j] - v.x[i], j) for j in range(n) if lanes[r, j] == lanes[r, i]
+                     and 0.0 < v.x[j] - v.x[i] <= p.follow_range]
+            ref.append(min(ahead)[1] if ahead else -1)
+        out = []
+        for k in range(p.steps + 1):
+            y = [lat_y[i, codes[r, i], k] for i in range(n)]
+            step, acc = _scalar_step(v, others, p, k, x, vel, y, ref)
+            out.append(step)
+            for i in range(n):
+                v_new = max(vel[i] + acc[i] * p.dt, 0.0)
+                x[i], vel[i] = x[i] + 0.5 * p.dt * (vel[i] + v_new), v_new
+        rows.append(out)
+    return np.array(rows, dtype=np.float64)
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_joint_prediction_equals_a_scalar_brute_force(seed: int) -> None:
+    # every joint action (pruned or not) on random roads: free (no HDV) and dense traffic
+    rng = np.random.default_rng([seed, 11])
+    n, n_others = 2 + seed % 3, (0, 6, 16)[seed % 3 if seed < 12 else (seed + 1) % 3]
+    inp = random_scene(rng, n, n_others, spread=0.5)
+    box = LeaderInbox(ChannelParams(), SensingParams())
+    box.reset(inp, np.random.default_rng(0))
+    box.send(inp)
+    v = box.view(inp, (tuple(range(n)),))
+    acts = action_set(v.y, v.target_lane, 3, 4.0, 1.0)
+    codes = joint_actions(n)
+    lanes = acts.target[np.arange(n)[None, :], codes]
+    lat = lateral_paths(v, acts.target, P)
+    others = predict_others(v.others, 4.0, P)
+    pred = predict_joint(v, codes, lanes, lat, others, P)
+    want = scalar_prediction(v, codes, lanes, lat[0], others, P)
+    got = np.stack([pred.x, pred.vx, pred.gap, pred.closing, pred.front_member], axis=-1)
+    got = got.transpose(1, 0, 2, 3)  # (A, K+1, n, 5)
+    w = want
+    finite = np.isfinite(w[..., 2])
+    assert np.allclose(got[..., :2], w[..., :2], rtol=1e-12, atol=1e-9)
+    assert np.array_equal(np.isfinite(got[..., 2]), finite)
+    assert np.allclose(got[..., 2][finite], w[..., 2][finite], rtol=1e-12, atol=1e-9)
+    assert np.allclose(got[..., 3][finite], w[..., 3][finite], rtol=1e-12, atol=1e-9)
+    assert np.array_equal(got[..., 4].astype(bool), w[..., 4].astype(bool))
