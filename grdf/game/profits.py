@@ -226,6 +226,18 @@ def _predecessors_of(groups: tuple[tuple[int, ...], ...], n: int) -> NDArray[np.
     return pred
 
 
+@lru_cache(maxsize=256)
+def _predecessor_columns(groups: tuple[tuple[int, ...], ...], n: int
+                         ) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+    """(n,) read-only: whether each CAV has a coalition predecessor, and its column (0: none)."""
+    pr = _predecessors_of(groups, n)
+    has = pr >= 0
+    col = np.where(has, pr, 0)
+    has.setflags(write=False)
+    col.setflags(write=False)
+    return has, col
+
+
 def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
     """(n,) the member ahead of each CAV in its coalition (-1 for coalition leaders)."""
     return _predecessors_of(_as_groups(groups), n)
@@ -233,10 +245,7 @@ def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
 
 def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitParams) -> FloatArray:
     """(A, n) J_tr (Eq. 26): minus the end-of-horizon errors to the coalition predecessor."""
-    n = pred.x.shape[2]
-    pr = _predecessors(groups, n)
-    has = pr >= 0
-    q = np.where(has, pr, 0)
+    has, q = _predecessor_columns(_as_groups(groups), pred.x.shape[2])
     x, y, v = pred.x[-1], pred.y[-1], pred.vx[-1]
     err = (np.abs(x[:, q] - x - p.d_target) / p.spacing_scale
            + p.k_y * np.abs(y[:, q] - y) / p.lateral_scale

@@ -113,9 +113,15 @@ def same_space(
     close_y = np.abs(y[:, :, None, None, :] - y[None, None, :, :, :]) < view.width + params.margin_lat
     meet = np.logical_or.reduce(close_y & close_x[:, None, :, None, :], axis=4)  # (n, 3, n, 3)
     moving = acts.enters[:, :, None, None] | acts.enters[None, None, :, :]
-    n = x.shape[0]
-    distinct = ~np.eye(n, dtype=bool)[:, None, :, None]
-    return meet & moving & distinct
+    return meet & moving & _distinct(x.shape[0])
+
+
+@lru_cache(maxsize=16)
+def _distinct(n: int) -> NDArray[np.bool_]:
+    """(n, 1, n, 1) read-only: False where a CAV would meet itself."""
+    out = ~np.eye(n, dtype=bool)[:, None, :, None]
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=16)
