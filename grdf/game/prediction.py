@@ -253,7 +253,6 @@ class _JointSetup(NamedTuple):
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
     ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
-    base_m: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, n)
     base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
@@ -280,7 +279,7 @@ def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
     return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
-                       has_ref.astype(np.float64), base * n, base * others.x.shape[1])  # fmt: skip
+                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
 
 
 def _following(v: FloatArray, dx_m: FloatArray, k: int,
@@ -291,7 +290,10 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     CAV has one (then IDM's interaction term is a = idm_accel)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
-    cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
+    spacing = dx_m - p.d_target
+    if p.k_gap != 1.0:  # (1.0 * e is e, bit for bit: the default LQR gain skips a product)
+        spacing = p.k_gap * spacing
+    cacc = spacing + p.k_rel * (v[:, None, :] - v[:, :, None])
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
         r = v * (1.0 / p.cruise_speed)
         r *= r
@@ -300,8 +302,8 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
         free = free_accel(v, p)
     goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
-        capped = np.where(js.cap_m[k] & (dx_m > 0.0), cacc, np.inf)
-        goal = np.minimum(goal, capped.reshape(-1).take(js.base_m + capped.argmin(axis=2)))
+        cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > 0.0))
+        goal = np.minimum(goal, cap)
     if other is None:  # s* / inf = 0 for every CAV: the interaction term is idm_accel
         a = np.minimum(goal, p.idm_accel)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
