@@ -48,3 +48,49 @@ def test_tracking_is_zero_in_perfect_formation_and_sums_the_errors() -> None:
 def test_efficiency_is_the_mean_predicted_speed_over_the_scale() -> None:
     pred = prediction(np.zeros(2), np.zeros(2), np.array([20.0, 30.0]))
     assert efficiency(pred, P).tolist() == [[20.0 / 25.0, 30.0 / 25.0]]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int) -> None:
+    # the game's vectorised risk (K, A, n) against grdf.risk.field.field_at called point by
+    # point: the strongest field (Eq. 12) from every other vehicle and every other member at
+    # the CAV's body centre, over the normaliser, capped at 1
+    from grdf.game.actions import action_set
+    from grdf.game.communication import ChannelParams
+    from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
+    from grdf.game.profits import _risk
+    from grdf.game.scene import random_scene
+    from grdf.game.solvers import joint_actions
+    from grdf.game.view import LeaderInbox, SensingParams
+    from grdf.risk.field import field_at, field_normaliser
+
+    rng = np.random.default_rng([seed, 5])
+    n = 2 + seed % 3
+    inp = random_scene(rng, n, (0, 8, 16)[seed % 3], spread=0.5)
+    box = LeaderInbox(ChannelParams(), SensingParams())
+    box.reset(inp, np.random.default_rng(0))
+    box.send(inp)
+    v = box.view(inp, (tuple(range(n)),))
+    pp = PredictionParams()
+    acts = action_set(v.y, v.target_lane, 3, 4.0, 1.0)
+    codes = joint_actions(n)
+    lanes = acts.target[np.arange(n)[None, :], codes]
+    lat = lateral_paths(v, acts.target, pp)
+    oth = predict_others(v.others, 4.0, pp)
+    pred = predict_joint(v, codes, lanes, lat, oth, pp)
+    got = _risk(pred, oth, v, P.risk)
+    off_c, off_o = 0.5 * v.length - v.rear_overhang, 0.5 * v.others.length - v.rear_overhang
+    norm = field_normaliser(P.risk)
+    for k in range(1, pp.steps + 1):
+        for r in range(codes.shape[0]):
+            for i in range(n):
+                rest = [j for j in range(n) if j != i]
+                pos = np.concatenate([np.stack([oth.x[k], oth.y[k]], 1),
+                                      np.stack([pred.x[k, r, rest], pred.y[k, r, rest]], 1)])
+                vel = np.concatenate([np.stack([oth.vx[k], oth.vy[k]], 1),
+                                      np.stack([pred.vx[k, r, rest], pred.vy[k, r, rest]], 1)])
+                offs = np.concatenate([off_o, np.full(len(rest), off_c)])
+                point = [[pred.x[k, r, i] + off_c, pred.y[k, r, i]]]
+                e = field_at(point, pos, vel, [pred.vx[k, r, i], pred.vy[k, r, i]], P.risk,
+                             reduce="max", obj_centre_offset=offs)[0]
+                assert got[k - 1, r, i] == pytest.approx(min(e / norm, 1.0), rel=1e-9, abs=1e-11)
