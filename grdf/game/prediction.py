@@ -282,39 +282,76 @@ def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int
                        has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
 
 
+class _Constants(NamedTuple):
+    """The following law's constants as read-only 0-d float64 arrays: a ufunc takes a 0-d
+    array operand for about 5k instructions and a Python float for about 7k (the value and
+    every result are the same double)."""
+
+    zero: FloatArray
+    inf: FloatArray
+    one: FloatArray
+    d_target: FloatArray
+    k_gap: FloatArray
+    k_rel: FloatArray
+    inv_cruise: FloatArray  # 1 / cruise_speed
+    idm_accel: FloatArray
+    idm_jam: FloatArray
+    idm_time_gap: FloatArray
+    c_int: FloatArray  # 1 / (2 sqrt(a b)), IDM's braking-interaction factor
+    length: FloatArray  # [m] members' body length
+    min_gap: FloatArray  # [m] 0.1, IDM's smallest bumper gap
+    neg_max_decel: FloatArray
+    max_accel: FloatArray
+    dt: FloatArray
+    half_dt: FloatArray
+
+
+@lru_cache(maxsize=64)
+def _constants(p: PredictionParams, length: float) -> _Constants:
+    """The 0-d constants of :func:`_following` for one parameter set and body length."""
+    values = (0.0, np.inf, 1.0, p.d_target, p.k_gap, p.k_rel, 1.0 / p.cruise_speed, p.idm_accel,
+              p.idm_jam, p.idm_time_gap, 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel)),
+              length, 0.1, -p.max_decel, p.max_accel, p.dt, 0.5 * p.dt)  # fmt: skip
+    out = []
+    for v in values:
+        a = np.array(v, dtype=np.float64)
+        a.setflags(write=False)
+        out.append(a)
+    return _Constants(*out)
+
+
 def _following(v: FloatArray, dx_m: FloatArray, k: int,
-               other: tuple[FloatArray, FloatArray] | None, js: _JointSetup, length: float,
-               p: PredictionParams) -> FloatArray:
+               other: tuple[FloatArray, FloatArray] | None, js: _JointSetup,
+               p: PredictionParams, c: _Constants) -> FloatArray:
     """(A, n) acceleration of the following law (module docstring) at step k; ``other``: the
     (A, n) bumper distance and speed of the nearest other vehicle in the way, None when no
     CAV has one (then IDM's interaction term is a = idm_accel)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
-    spacing = dx_m - p.d_target
+    spacing = dx_m - c.d_target
     if p.k_gap != 1.0:  # (1.0 * e is e, bit for bit: the default LQR gain skips a product)
-        spacing = p.k_gap * spacing
-    cacc = spacing + p.k_rel * (v[:, None, :] - v[:, :, None])
+        spacing = c.k_gap * spacing
+    cacc = spacing + c.k_rel * (v[:, None, :] - v[:, :, None])
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
-        r = v * (1.0 / p.cruise_speed)
+        r = v * c.inv_cruise
         r *= r
-        free = p.idm_accel * (1.0 - r * r)
+        free = c.idm_accel * (c.one - r * r)
     else:
         free = free_accel(v, p)
     goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
-        cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > 0.0))
+        cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
         goal = np.minimum(goal, cap)
     if other is None:  # s* / inf = 0 for every CAV: the interaction term is idm_accel
-        a = np.minimum(goal, p.idm_accel)
+        a = np.minimum(goal, c.idm_accel)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
         d_o, v_o = other
-        c_int = 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel))
-        s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
-        q = s_star / np.maximum(d_o - length, 0.1)
+        s_star = c.idm_jam + np.maximum(v * (c.idm_time_gap + (v - v_o) * c.c_int), c.zero)
+        q = s_star / np.maximum(d_o - c.length, c.min_gap)
         q *= q
-        a = np.minimum(goal, p.idm_accel * (1.0 - q))
-    np.maximum(a, -p.max_decel, out=a)
-    return np.minimum(a, p.max_accel, out=a)
+        a = np.minimum(goal, c.idm_accel * (c.one - q))
+    np.maximum(a, c.neg_max_decel, out=a)
+    return np.minimum(a, c.max_accel, out=a)
 
 
 def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
@@ -348,13 +385,14 @@ def predict_joint(
     # no other vehicle in the way: distance inf (its speed never enters: see _following)
     d_o_all, v_o_all = np.full_like(xs, np.inf), np.zeros_like(xs)
     xs[0], vs[0] = view.x, np.maximum(view.vx, 0.0)
+    c = _constants(p, float(view.length))
     for k in range(p.steps + 1):
         x, v = xs[k], vs[k]
         x3 = x[:, :, None]
         other = None
         if js.any_over_o[k]:
             dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
-            g_o = np.where(dx_o > 0.0, dx_o, np.inf)
+            g_o = np.where(dx_o > c.zero, dx_o, c.inf)
             j_o = g_o.argmin(axis=2)
             d_o = d_o_all[k] = g_o.reshape(-1).take(js.base_o + j_o)
             v_o = v_o_all[k] = js.others.vx[k].take(j_o)
@@ -362,10 +400,10 @@ def predict_joint(
                 other = (d_o, v_o)
         if k == p.steps:
             break
-        a = _following(v, x[:, None, :] - x3, k, other, js, view.length, p)
-        v_new = np.maximum(v + a * p.dt, 0.0, out=vs[k + 1])
+        a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
+        v_new = np.maximum(v + a * c.dt, c.zero, out=vs[k + 1])
         # exact for constant a (a stop within dt: trapezoid)
-        np.add(x, (0.5 * p.dt) * (v + v_new), out=xs[k + 1])
+        np.add(x, c.half_dt * (v + v_new), out=xs[k + 1])
     d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
