@@ -134,7 +134,8 @@ def _self_shift(n: int) -> FloatArray:
 
 def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
           prm: RiskFieldParams) -> FloatArray:
-    """(K, A, n) normalised risk field at each CAV's body centre from every other vehicle."""
+    """(K, A, n) normalised risk field (Eq. 12: strongest kernel over the objects / the
+    normaliser, capped at 1) at each CAV's body centre from every other vehicle and member."""
     k1 = slice(1, None)
     x, y, vx, vy = pred.x[k1], pred.y[k1], pred.vx[k1], pred.vy[k1]  # (K, A, n)
     kk, a_rows, n = x.shape

@@ -145,7 +145,8 @@ def coalition_sums(profits: NDArray[np.floating], groups: Sequence[Sequence[int]
 def _best_response_layout(groups: tuple[tuple[int, ...], ...], n: int
                           ) -> tuple[tuple[tuple[int, ...], NDArray[np.int64]], ...]:
     """Per coalition: the axes of its members in the (3,)*n tensor and the strides of the
-    others' profile in its best-response table (see :func:`equilibrium_mask`)."""
+    others' profile in its best-response table v(S) = max over a_S (Eq. 19, sums of Eq. 21;
+    see :func:`equilibrium_mask`)."""
     out = []
     for grp in groups:
         # row index sum a_i 3^i in C order: CAV i is axis n - 1 - i of the (3,)*n tensor
