@@ -324,8 +324,9 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
                other: tuple[FloatArray, FloatArray] | None, js: _JointSetup,
                p: PredictionParams, c: _Constants) -> FloatArray:
     """(A, n) acceleration of the following law (module docstring) at step k; ``other``: the
-    (A, n) bumper distance and speed of the nearest other vehicle in the way, None when no
-    CAV has one (then IDM's interaction term is a = idm_accel)."""
+    (A, n) rear-axle distance (inf: none) and speed of the nearest other vehicle in the way,
+    None when no CAV of any row overlaps another vehicle laterally at this step (then IDM's
+    interaction term is a = idm_accel for all, as it is for an inf distance)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
     spacing = dx_m - c.d_target
@@ -342,7 +343,7 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
         cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
         goal = np.minimum(goal, cap)
-    if other is None:  # s* / inf = 0 for every CAV: the interaction term is idm_accel
+    if other is None:  # d_o = inf for every CAV, s* / inf = 0: the term is idm_accel
         a = np.minimum(goal, c.idm_accel)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
         d_o, v_o = other
@@ -390,14 +391,13 @@ def predict_joint(
         x, v = xs[k], vs[k]
         x3 = x[:, :, None]
         other = None
-        if js.any_over_o[k]:
+        if js.any_over_o[k]:  # (else: nobody in the way, d_o stays inf)
             dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
             g_o = np.where(dx_o > c.zero, dx_o, c.inf)
             j_o = g_o.argmin(axis=2)
-            d_o = d_o_all[k] = g_o.reshape(-1).take(js.base_o + j_o)
-            v_o = v_o_all[k] = js.others.vx[k].take(j_o)
-            if np.minimum.reduce(d_o, axis=None) < np.inf:
-                other = (d_o, v_o)
+            # written in place; mode="clip" only spares take's buffering (the indices are valid)
+            other = (g_o.reshape(-1).take(js.base_o + j_o, out=d_o_all[k], mode="clip"),
+                     js.others.vx[k].take(j_o, out=v_o_all[k], mode="clip"))
         if k == p.steps:
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
