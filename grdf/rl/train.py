@@ -291,6 +291,10 @@ def _make_callback(run: Run, total: int, progress: bool,
     from tqdm import tqdm
 
     class Loop(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.bar: Any = None  # the tqdm bar, opened when training starts
+
         def _on_training_start(self) -> None:
             self.bar = tqdm(total=total, initial=int(self.model.num_timesteps), unit="step",
                             disable=not progress, smoothing=0.05, dynamic_ncols=True)
