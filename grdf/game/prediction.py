@@ -23,7 +23,9 @@ Time grid t_k = k dt, k = 0..K, K = horizon / dt.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -100,19 +102,28 @@ class PredictionParams:
 
     @property
     def times(self) -> FloatArray:
-        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K."""
-        return np.arange(self.steps + 1, dtype=np.float64) * float(self.dt)
+        """(K+1,) [s] the prediction grid t_0 = 0 .. t_K (read-only, cached per grid)."""
+        return _grid(self.steps, float(self.dt))
+
+
+@lru_cache(maxsize=64)
+def _grid(steps: int, dt: float) -> FloatArray:
+    """(steps+1,) read-only k dt."""
+    t = np.arange(steps + 1, dtype=np.float64) * dt
+    t.setflags(write=False)
+    return t
 
 
 def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
              t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
-    h = d1 - d0 - v0 * T - 0.5 * a0 * T**2
+    T2, T3, T4 = T**2, T**3, T**4
+    h = d1 - d0 - v0 * T - 0.5 * a0 * T2
     dv = -v0 - a0 * T
     da = -a0
-    c3 = 10.0 * h / T**3 - 4.0 * dv / T**2 + 0.5 * da / T
-    c4 = -15.0 * h / T**4 + 7.0 * dv / T**3 - da / T**2
-    c5 = 6.0 * h / T**5 - 3.0 * dv / T**4 + 0.5 * da / T**3
+    c3 = 10.0 * h / T3 - 4.0 * dv / T2 + 0.5 * da / T
+    c4 = -15.0 * h / T4 + 7.0 * dv / T3 - da / T2
+    c5 = 6.0 * h / T**5 - 3.0 * dv / T4 + 0.5 * da / T3
     tau = np.minimum(t, T)
     pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
     vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
@@ -122,8 +133,8 @@ def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: 
 def lateral_paths(view: GameView, target: NDArray[np.int64],
                   params: PredictionParams) -> tuple[FloatArray, FloatArray]:
     """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
-    s = view.states
-    d0, v0, a0 = (s[:, f][:, None, None] for f in (F_Y, F_VY, F_AY))
+    s = view.states[:, :, None, None]
+    d0, v0, a0 = s[:, F_Y], s[:, F_VY], s[:, F_AY]  # (n, 1, 1)
     d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
     frac = np.abs(d1 - d0) / view.lane_width
     T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
@@ -144,6 +155,9 @@ class OthersPrediction(NamedTuple):
 def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
     """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
     indicated lane's centre (module docstring)."""
+    if others.x.size == 0:  # nobody sensed: (K+1, 0) tables
+        empty = np.zeros((params.steps + 1, 0))
+        return OthersPrediction(empty, empty.copy(), empty.copy(), empty.copy())
     t = params.times[:, None]
     b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
     v0 = np.maximum(others.vx, 0.0)[None, :]
@@ -185,6 +199,14 @@ class JointPrediction(NamedTuple):
     reference: NDArray[np.int64]  # (A, n) reference member (-1 none)
 
 
+@lru_cache(maxsize=16)
+def _not_self(n: int) -> NDArray[np.bool_]:
+    """(1, n, 1, n, 1) read-only mask: False where a member would meet itself."""
+    out = ~np.eye(n, dtype=bool)[None, :, None, :, None]
+    out.setflags(write=False)
+    return out
+
+
 def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
                     widths: FloatArray, p: PredictionParams
                     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
@@ -194,7 +216,7 @@ def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
     half = 0.5 * view.width
     over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
     over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
-    over_m &= ~np.eye(view.x.size, dtype=bool)[None, :, None, :, None]
+    over_m &= _not_self(view.x.size)
     return over_o, over_m
 
 
@@ -221,18 +243,23 @@ class _JointSetup(NamedTuple):
     """What the joint integration of :func:`predict_joint` looks up at every step."""
 
     others: OthersPrediction  # (K+1, M), a far stand-in when there is none
-    over_o: NDArray[np.bool_]  # (K+1, A, n, M) lateral overlap with every other vehicle
-    over_m: NDArray[np.bool_]  # (K+1, A, n, n) ... with every other member
+    # (K+1, A, n, M) x of every other vehicle where it overlaps the CAV laterally, else inf
+    # (so x_o - x is the rear-axle distance exactly where it counts and inf elsewhere)
+    x_over: FloatArray
+    over_m: NDArray[np.bool_]  # (K+1, A, n, n) lateral overlap with every other member
+    cap_m: NDArray[np.bool_]  # (K+1, A, n, n) over_m without each CAV's reference (the caps)
+    any_over_o: list[bool]  # (K+1,) some CAV of some row overlaps some other vehicle
+    any_cap: list[bool]  # (K+1,) cap_m has a True
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
-    ref_col: NDArray[np.int64]  # (A, n) reference column (0 when none)
+    ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
-    not_ref: NDArray[np.bool_]  # (A, n, n) False at each CAV's reference
+    base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
 def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
                  lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
     """Overlaps and references of every row (per-action tables gathered per joint action)."""
-    n = codes.shape[1]
+    a_rows, n = codes.shape
     members = np.arange(n)[None, :]
     widths = np.asarray(view.others.width, dtype=np.float64)
     if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
@@ -240,40 +267,104 @@ def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int
         others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
     over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
     over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    x_over = np.where(over_o, others.x[:, None, None, :], np.inf)
     over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
                         codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
     ref_col = np.where(has_ref, ref, 0)
-    not_ref = ~((ref_col[:, :, None] == np.arange(n)[None, None, :]) & has_ref[:, :, None])
-    return _JointSetup(others, over_o, over_m, ref, ref_col, has_ref.astype(np.float64), not_ref)
+    cap_m = over_m & ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    steps = p.steps + 1
+    any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
+    any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
+    base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
+    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
+                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
 
 
-def _following(v: FloatArray, dx_m: FloatArray, way_m: NDArray[np.bool_], d_o: FloatArray,
-               v_o: FloatArray, js: _JointSetup, length: float, p: PredictionParams
-               ) -> FloatArray:
-    """(A, n) acceleration of the following law (module docstring) at one step."""
-    rows, cols = np.arange(v.shape[0])[:, None], np.arange(v.shape[1])[None, :]
+class _Constants(NamedTuple):
+    """The following law's constants as read-only 0-d float64 arrays: a ufunc takes a 0-d
+    array operand for about 5k instructions and a Python float for about 7k (the value and
+    every result are the same double)."""
+
+    zero: FloatArray
+    inf: FloatArray
+    one: FloatArray
+    d_target: FloatArray
+    k_gap: FloatArray
+    k_rel: FloatArray
+    inv_cruise: FloatArray  # 1 / cruise_speed
+    idm_accel: FloatArray
+    idm_jam: FloatArray
+    idm_time_gap: FloatArray
+    c_int: FloatArray  # 1 / (2 sqrt(a b)), IDM's braking-interaction factor
+    length: FloatArray  # [m] members' body length
+    min_gap: FloatArray  # [m] 0.1, IDM's smallest bumper gap
+    neg_max_decel: FloatArray
+    max_accel: FloatArray
+    dt: FloatArray
+    half_dt: FloatArray
+
+
+@lru_cache(maxsize=64)
+def _constants(p: PredictionParams, length: float) -> _Constants:
+    """The 0-d constants of :func:`_following` for one parameter set and body length."""
+    values = (0.0, np.inf, 1.0, p.d_target, p.k_gap, p.k_rel, 1.0 / p.cruise_speed, p.idm_accel,
+              p.idm_jam, p.idm_time_gap, 1.0 / (2.0 * math.sqrt(p.idm_accel * p.idm_decel)),
+              length, 0.1, -p.max_decel, p.max_accel, p.dt, 0.5 * p.dt)  # fmt: skip
+    out = []
+    for v in values:
+        a = np.array(v, dtype=np.float64)
+        a.setflags(write=False)
+        out.append(a)
+    return _Constants(*out)
+
+
+def _following(v: FloatArray, dx_m: FloatArray, k: int,
+               other: tuple[FloatArray, FloatArray] | None, js: _JointSetup,
+               p: PredictionParams, c: _Constants) -> FloatArray:
+    """(A, n) acceleration of the following law (module docstring) at step k; ``other``: the
+    (A, n) rear-axle distance (inf: none) and speed of the nearest other vehicle in the way,
+    None when no CAV of any row overlaps another vehicle laterally at this step (then IDM's
+    interaction term is a = idm_accel for all, as it is for an inf distance)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
     # smallest over the other members in the way caps it
-    cacc = p.k_gap * (dx_m - p.d_target) + p.k_rel * (v[:, None, :] - v[:, :, None])
-    capped = np.where(way_m & js.not_ref, cacc, np.inf)
-    member = capped[rows, cols, capped.argmin(axis=2)]
+    spacing = dx_m - c.d_target
+    if p.k_gap != 1.0:  # (1.0 * e is e, bit for bit: the default LQR gain skips a product)
+        spacing = c.k_gap * spacing
+    cacc = spacing + c.k_rel * (v[:, None, :] - v[:, :, None])
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
-        r = v * (1.0 / p.cruise_speed)
+        r = v * c.inv_cruise
         r *= r
-        free = p.idm_accel * (1.0 - r * r)
+        free = c.idm_accel * (c.one - r * r)
     else:
         free = free_accel(v, p)
-    goal = free + js.has_ref * (cacc[rows, cols, js.ref_col] - free)  # CACC with a reference
-    # IDM interaction behind the nearest other vehicle in the way (none: a = idm_accel)
-    c_int = 1.0 / (2.0 * np.sqrt(p.idm_accel * p.idm_decel))
-    s_star = p.idm_jam + np.maximum(v * (p.idm_time_gap + (v - v_o) * c_int), 0.0)
-    q = s_star / np.maximum(d_o - length, 0.1)
-    q *= q
-    a = np.minimum(np.minimum(goal, member), p.idm_accel * (1.0 - q))
-    np.maximum(a, -p.max_decel, out=a)
-    return np.minimum(a, p.max_accel, out=a)
+    goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
+    if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
+        cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
+        goal = np.minimum(goal, cap)
+    if other is None:  # d_o = inf for every CAV, s* / inf = 0: the term is idm_accel
+        a = np.minimum(goal, c.idm_accel)
+    else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
+        d_o, v_o = other
+        s_star = c.idm_jam + np.maximum(v * (c.idm_time_gap + (v - v_o) * c.c_int), c.zero)
+        q = s_star / np.maximum(d_o - c.length, c.min_gap)
+        q *= q
+        a = np.minimum(goal, c.idm_accel * (c.one - q))
+    np.maximum(a, c.neg_max_decel, out=a)
+    return np.minimum(a, c.max_accel, out=a)
+
+
+def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
+                     ) -> tuple[FloatArray, FloatArray]:
+    """(K+1, A, n) rear-axle distance to, and speed of, the nearest member in the way ahead
+    (inf and an arbitrary speed when none), all steps at once."""
+    k1, a_rows, n = xs.shape
+    dx = xs[:, :, None, :] - xs[:, :, :, None]  # [k, row, i, j]: member j ahead of i
+    g = np.where(over_m & (dx > 0.0), dx, np.inf)
+    j = g.argmin(axis=3)
+    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
+    return g.reshape(-1).take(base * n + j), vs.reshape(-1).take(base - base % n + j)
 
 
 def predict_joint(
@@ -291,29 +382,29 @@ def predict_joint(
     members = np.arange(n)[None, :]
     js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
     xs = np.empty((p.steps + 1, a_rows, n))
-    vs, d_o_all, d_m_all = np.empty_like(xs), np.empty_like(xs), np.empty_like(xs)
-    v_o_all, v_m_all = np.empty_like(xs), np.empty_like(xs)
-    x = view.x[None, :].repeat(a_rows, axis=0)
-    v = np.maximum(view.vx, 0.0)[None, :].repeat(a_rows, axis=0)
-    rows, cols = np.arange(a_rows)[:, None], np.arange(n)[None, :]
-    for k, (xo_k, vo_k) in enumerate(zip(js.others.x, js.others.vx, strict=True)):
-        xs[k], vs[k] = x, v
+    vs = np.empty_like(xs)
+    # no other vehicle in the way: distance inf (its speed never enters: see _following)
+    d_o_all, v_o_all = np.full_like(xs, np.inf), np.zeros_like(xs)
+    xs[0], vs[0] = view.x, np.maximum(view.vx, 0.0)
+    c = _constants(p, float(view.length))
+    for k in range(p.steps + 1):
+        x, v = xs[k], vs[k]
         x3 = x[:, :, None]
-        dx_o = xo_k - x3  # (A, n, M) rear axles ahead
-        dx_m = x[:, None, :] - x3  # (A, n, n)
-        g_o = np.where(js.over_o[k] & (dx_o > 0.0), dx_o, np.inf)
-        way_m = js.over_m[k] & (dx_m > 0.0)
-        g_m = np.where(way_m, dx_m, np.inf)
-        j_o, j_m = g_o.argmin(axis=2), g_m.argmin(axis=2)
-        d_o = d_o_all[k] = g_o[rows, cols, j_o]
-        d_m_all[k], v_m_all[k] = g_m[rows, cols, j_m], v[rows, j_m]
-        v_o = v_o_all[k] = vo_k[j_o]
+        other = None
+        if js.any_over_o[k]:  # (else: nobody in the way, d_o stays inf)
+            dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
+            g_o = np.where(dx_o > c.zero, dx_o, c.inf)
+            j_o = g_o.argmin(axis=2)
+            # written in place; mode="clip" only spares take's buffering (the indices are valid)
+            other = (g_o.reshape(-1).take(js.base_o + j_o, out=d_o_all[k], mode="clip"),
+                     js.others.vx[k].take(j_o, out=v_o_all[k], mode="clip"))
         if k == p.steps:
             break
-        a = _following(v, dx_m, way_m, d_o, v_o, js, view.length, p)
-        v_new = np.maximum(v + a * p.dt, 0.0)
-        x = x + (0.5 * p.dt) * (v + v_new)  # exact for constant a (a stop within dt: trapezoid)
-        v = v_new
+        a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
+        v_new = np.maximum(v + a * c.dt, c.zero, out=vs[k + 1])
+        # exact for constant a (a stop within dt: trapezoid)
+        np.add(x, c.half_dt * (v + v_new), out=xs[k + 1])
+    d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
     return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
