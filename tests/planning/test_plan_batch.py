@@ -33,6 +33,7 @@ def _assert_identical(got: PlanResult, want: PlanResult) -> None:
     """Every field equal, arrays with the same dtype, shape and bits."""
     for name, a, b in zip(want._fields, got, want):
         if isinstance(b, np.ndarray):
+            assert isinstance(a, np.ndarray), name
             assert a.dtype == b.dtype and a.shape == b.shape, name
             assert a.tobytes() == b.tobytes(), name
         else:
@@ -138,4 +139,5 @@ def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
     for (lo, hi), boxes in zip(zip(bounds[:-1], bounds[1:]), got):
         alone = predict_boxes(cat.select(np.arange(lo, hi)), t, LatticeParams(), x_pred[:, lo:hi])
         for name, a, b in zip(alone._fields, boxes, alone):
+            assert a is not None and b is not None, name
             assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
