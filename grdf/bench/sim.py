@@ -357,17 +357,11 @@ def main(argv: list[str] | None = None) -> None:
     standalone(__name__, argv)
 
 
-def run(args: argparse.Namespace) -> None:
-    """Run the comparison and the scaling benchmark, print tables."""
+def compare_with_highway_env(args: argparse.Namespace) -> list[tuple]:
+    """Step 1: the same HDVs in highway-env and grdf (lone, batched, own traffic); prints a
+    row per simulator and returns (n, highway-env, one road, batch) vehicle-steps/s."""
     steps = args.steps
-
-    print(f"3-lane road, IDM/MOBIL HDVs, {FREQ:g} Hz, {steps} steps, no rendering; "
-          f"best of {args.repeats} (grdf) / {args.he_repeats} (highway-env) runs\n")
-    head = (f"{'vehicles':>8}  {'simulator':44s} {'us/step':>9} {'veh-steps/s':>12} "
-            f"{'grdf speed-up':>14}")
-    print(head)
-    print("-" * len(head))
-    summary = []
+    summary: list[tuple] = []
     for n in args.counts:
         pl = seeded_placement(n, args.seed + n)
         t_he, road = best_of(args.he_repeats, partial(time_highway_env_manual, pl, steps))
@@ -401,10 +395,15 @@ def run(args: argparse.Namespace) -> None:
               f"grdf lane changes {n_lc}; own-traffic active {counts.min()}-{counts.max()})")
         summary.append((n, vps_he, n * steps / t_g,
                         None if t_b is None else n * args.batch * steps / t_b))
+    return summary
+
+
+def print_verdicts(summary: list[tuple], batch: int) -> None:
+    """Step 2: grdf / highway-env against the 50x (100x from 60 vehicles) targets."""
     print()
     for n, vps_he, vps_g, vps_b in summary:
         target = 100.0 if n >= 60 else 50.0
-        for label, vps in (("one road", vps_g), (f"{args.batch} roads in one batch", vps_b)):
+        for label, vps in (("one road", vps_g), (f"{batch} roads in one batch", vps_b)):
             if vps is None:
                 continue
             ratio = vps / vps_he
@@ -412,7 +411,11 @@ def run(args: argparse.Namespace) -> None:
             print(f"{n} vehicles per road, {label}: grdf / highway-env = {ratio:.1f}x "
                   f"vehicle-steps per second (target >= {target:g}x: {verdict})")
 
-    # ---------------------------------------------------------------- scaling
+
+
+def scaling_benchmark(args: argparse.Namespace) -> None:
+    """Step 3: grdf's step time against the number of vehicles, and its least-squares line."""
+    steps = args.steps
     print(f"\ngrdf scaling (Simulator + ReferenceController, own traffic, {steps} steps)")
     head = (f"{'target':>6} {'active (min-mean-max)':>22} {'density':>8} {'window':>7} "
             f"{'us/step':>9} {'us/veh-step':>12} {'veh-steps/s':>12}")
@@ -447,6 +450,21 @@ def run(args: argparse.Namespace) -> None:
         print(f"least-squares line: step time = {1e6 * a:.0f} us + {1e6 * b:.2f} us x vehicles; "
               f"largest deviation of a measured point from it {100 * dev:.1f} %")
 
+
+
+def run(args: argparse.Namespace) -> None:
+    """Run the comparison with highway-env, the verdicts, the scaling benchmark and (with
+    ``--profile``) a profile of grdf's step; print tables."""
+    steps = args.steps
+
+    print(f"3-lane road, IDM/MOBIL HDVs, {FREQ:g} Hz, {steps} steps, no rendering; "
+          f"best of {args.repeats} (grdf) / {args.he_repeats} (highway-env) runs\n")
+    head = (f"{'vehicles':>8}  {'simulator':44s} {'us/step':>9} {'veh-steps/s':>12} "
+            f"{'grdf speed-up':>14}")
+    print(head)
+    print("-" * len(head))
+    print_verdicts(compare_with_highway_env(args), args.batch)
+    scaling_benchmark(args)
     if args.profile:
         n = max(args.counts)
         print(f"\n--- profile of grdf's step, {n} HDVs, {max(steps, 1000)} steps ---")
