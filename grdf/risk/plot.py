@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -16,6 +18,43 @@ __all__ = ["plot_risk_field", "risk_field_figure"]
 
 PLATOON_FACE = "tab:cyan"  # platoon vehicles
 OTHER_FACE = "lightgrey"  # every other vehicle
+
+
+def _field_grid(xs: np.ndarray, ys: np.ndarray, pos: np.ndarray, vel: np.ndarray,
+                offset: np.ndarray, ego_vel: ArrayLike, prm: RiskFieldParams,
+                log_scale: bool) -> tuple[np.ndarray, str]:
+    """The summed field on the grid xs x ys over the r_ris normaliser (log10 if asked), and
+    its colour-bar label."""
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    e = field_at(pts, pos, vel, ego_vel, prm, reduce="sum", obj_centre_offset=offset)
+    z = (e / field_normaliser(prm)).reshape(gy.shape)
+    label = "risk field E / E(d_min, v_max)"
+    if log_scale:
+        z = np.log10(np.maximum(z, 1e-6))
+        label = "log10 " + label
+    return z, label
+
+
+def _draw_lanes_and_bodies(ax: Any, lanes_count: int, lane_width: float, pos: np.ndarray,
+                           length: np.ndarray, width: np.ndarray, mask: np.ndarray,
+                           rear_overhang: float) -> None:
+    """Lane lines (white) and one rectangle per vehicle body, the platoon's highlighted."""
+    for k in range(lanes_count + 1):
+        yk = (k - 0.5) * lane_width
+        style = "-" if k in (0, lanes_count) else "--"
+        ax.axhline(yk, color="white", lw=1.0, ls=style, alpha=0.8)
+    for i in range(pos.shape[0]):  # drawing only: one patch per vehicle
+        rect = Rectangle(
+            (pos[i, 0] - rear_overhang, pos[i, 1] - 0.5 * width[i]),
+            length[i],
+            width[i],
+            facecolor=PLATOON_FACE if mask[i] else OTHER_FACE,
+            edgecolor="blue" if mask[i] else "black",
+            lw=1.5 if mask[i] else 0.8,
+            zorder=3,
+        )
+        ax.add_patch(rect)
 
 
 def risk_field_figure(
@@ -65,37 +104,17 @@ def risk_field_figure(
     y1 = (lanes_count - 0.5) * lane_width
     xs = np.arange(x0, x1 + 0.5 * resolution, resolution)
     ys = np.arange(y0, y1 + 0.5 * resolution, resolution)
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.column_stack([gx.ravel(), gy.ravel()])
     src = np.ones(n, dtype=bool) if include_platoon_sources else ~mask
     offset = 0.5 * length - prm.rear_overhang
-    e = field_at(pts, pos[src], vel[src], ego_vel, prm, reduce="sum", obj_centre_offset=offset[src])
-    z = (e / field_normaliser(prm)).reshape(gy.shape)
-    label = "risk field E / E(d_min, v_max)"
-    if log_scale:
-        z = np.log10(np.maximum(z, 1e-6))
-        label = "log10 " + label
+    z, label = _field_grid(xs, ys, pos[src], vel[src], offset[src], ego_vel, prm, log_scale)
 
     fig = Figure(figsize=_road_figsize(x1 - x0, y1 - y0), dpi=120, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="inferno")
     fig.colorbar(mesh, ax=ax, label=label, orientation="horizontal", shrink=0.5, aspect=40)
-    for k in range(lanes_count + 1):
-        yk = (k - 0.5) * lane_width
-        style = "-" if k in (0, lanes_count) else "--"
-        ax.axhline(yk, color="white", lw=1.0, ls=style, alpha=0.8)
-    for i in range(n):  # drawing only: one patch per vehicle
-        rect = Rectangle(
-            (pos[i, 0] - prm.rear_overhang, pos[i, 1] - 0.5 * width[i]),
-            length[i],
-            width[i],
-            facecolor=PLATOON_FACE if mask[i] else OTHER_FACE,
-            edgecolor="blue" if mask[i] else "black",
-            lw=1.5 if mask[i] else 0.8,
-            zorder=3,
-        )
-        ax.add_patch(rect)
+    _draw_lanes_and_bodies(ax, lanes_count, lane_width, pos, length, width, mask,
+                           prm.rear_overhang)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y1, y0)  # lane 0 (leftmost) on top
     ax.set_aspect("equal")  # metres on both axes at one scale: bodies keep their shape
