@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from grdf.sim.episode import run_episode, summarise
     from grdf.sim.scenarios import scenario_config
     from grdf.sim.simulator import Simulator
+    from grdf.viz.episode import keep_configurations
 
     overrides = {} if args.duration is None else {"duration": args.duration}
     cfg = scenario_config(args.scenario, **overrides)
@@ -60,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         if path is not None:
             prepare_out_file(path, option)
     sim = Simulator(cfg)
-    log = run_episode(sim, make_controller(args.method, cfg), seed=args.seed)
+    controller = make_controller(args.method, cfg)
+    log = keep_configurations(run_episode(sim, controller, seed=args.seed), controller)
     summary = summarise(log)
     if args.json:
         print(json.dumps(summary, indent=2))

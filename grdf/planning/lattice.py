@@ -148,19 +148,30 @@ def _grid(horizons: tuple[float, ...], dt: float) -> _Grid:
 
 
 def _evaluate_rows(
-    coeffs: np.ndarray, h_of_row: np.ndarray, g: _Grid
+    coeffs: np.ndarray, h_of_row: np.ndarray, g: _Grid, blocks: list[int] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(p, v, a, j) (R, K) of polynomials with horizons T[h_of_row] on the grid.
 
     Same as :func:`grdf.planning.polynomials.evaluate` with ``stop_at_zero``: past its
     T a row continues at its end acceleration until its speed reaches 0 (one block
-    matrix product with the cached bases, then the continuation).
+    matrix product with the cached bases, then the continuation).  ``blocks`` (row
+    offsets, first 0, last R) splits the product into one per block of rows (one per plan
+    request of :func:`grdf.planning.batch.plan_batch`: the very BLAS call a lone plan
+    makes, and below the size at which BLAS starts threads -- on busy cores those cost
+    tens of ms).
     """
     n_r, n_h, n_k = coeffs.shape[0], g.T.size, g.t.size
     z = np.zeros((n_r, n_h, 6))
     rows = np.arange(n_r)
     z[rows, h_of_row] = coeffs
-    val = (z.reshape(n_r, n_h * 6) @ g.basis).reshape(n_r, 4, n_k)
+    z2 = z.reshape(n_r, n_h * 6)
+    if blocks is None:
+        val = (z2 @ g.basis).reshape(n_r, 4, n_k)
+    else:
+        val = np.empty((n_r, 4, n_k))
+        flat = val.reshape(n_r, 4 * n_k)
+        for lo, hi in zip(blocks[:-1], blocks[1:]):
+            flat[lo:hi] = z2[lo:hi] @ g.basis
     pos, vel, acc, jerk = val[:, 0], val[:, 1], val[:, 2], val[:, 3]
     k_t = g.h_idx[h_of_row]
     v_t, a_t = vel[rows, k_t][:, None], acc[rows, k_t][:, None]
@@ -196,7 +207,12 @@ def _quintic_into(
 
 
 def _quartic_into(
-    out: np.ndarray, s0: float, v0: float, a0: float, v1: np.ndarray, T: np.ndarray
+    out: np.ndarray,
+    s0: float | np.ndarray,
+    v0: float | np.ndarray,
+    a0: float | np.ndarray,
+    v1: np.ndarray,
+    T: np.ndarray,
 ) -> None:
     """Quartic coefficients to (v1, a = 0) at T (as :func:`quartic_coeffs`) into out (R, 6)."""
     dv = v1 - v0 - a0 * T
@@ -476,8 +492,26 @@ def _base_cost(
     p: LatticeParams,
 ) -> np.ndarray:
     """Cost (C,) of candidates (li, mi) without the collision terms (reference gap aside)."""
-    ev = evel[mi] - decision.ref_speed
-    el = ep[li] - decision.target_d
+    return _base_cost_to(ep, evel, jerk2, rows_T, li, mi, decision.ref_speed,
+                         decision.target_d, p)  # fmt: skip
+
+
+def _base_cost_to(
+    ep: np.ndarray,
+    evel: np.ndarray,
+    jerk2: np.ndarray,
+    rows_T: np.ndarray,
+    li: np.ndarray,
+    mi: np.ndarray,
+    ref_speed: float | np.ndarray,
+    target_d: float | np.ndarray,
+    p: LatticeParams,
+) -> np.ndarray:
+    """:func:`_base_cost` for a reference speed and target line given as numbers or as
+    columns (C, 1), one per candidate (Werling 2010's cost: efficiency, comfort = squared
+    jerk, lateral offset, time; the paper's Section III.B weights)."""
+    ev = evel[mi] - ref_speed
+    el = ep[li] - target_d
     n_k = ep.shape[1]
     return (
         (p.w_efficiency / n_k) * np.einsum("ck,ck->c", ev, ev)
@@ -502,23 +536,43 @@ def _check_candidates(
     first), by batches, until no unchecked candidate can beat the best feasible total
     (the collision terms only add to the base cost); ``must`` ones are always checked.
     """
+    if li.size == 0 or ctx.empty:
+        return _check_paths(None, base, must, ctx)
+    cs, cd, csd = ep[mi], ep[li], evel[mi]
+    return _check_paths(_Paths(cs, cd, csd, ego_extents(cs, cd, csd, evel[li], ctx.p)), base,
+                        must, ctx)  # fmt: skip
+
+
+class _Paths(NamedTuple):
+    """The candidates' paths: longitudinal and lateral position and speed along the road
+    (C, K), and the ego's box extents on them (:func:`ego_extents`)."""
+
+    s: np.ndarray  # [m]
+    d: np.ndarray  # [m]
+    s_d: np.ndarray  # [m/s]
+    ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # [m] x_lo, x_hi, y_lo, y_hi
+
+
+def _check_paths(
+    paths: _Paths | None, base: np.ndarray, must: np.ndarray, ctx: _CheckContext
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_check_candidates` on the gathered paths (None: no candidate, or no vehicle)."""
     p = ctx.p
-    n_c = li.size
+    n_c = base.size
     total = np.full(n_c, np.inf)
     checked = np.zeros(n_c, dtype=bool)
     if n_c == 0:
         return total, checked
-    if ctx.empty:  # nothing to collide with
+    if ctx.empty or paths is None:  # nothing to collide with
         return base.copy(), np.ones(n_c, dtype=bool)
-    cs, cd, csd = ep[mi], ep[li], evel[mi]
-    ext = ego_extents(cs, cd, csd, evel[li], p)
+    cs, cd, csd, ext = paths
     kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p)
     pr = make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
     in_lane = ego_in_lane(cd, p) if pr.behind.size else None
     order = np.argsort(base, kind="stable")
     first = must.copy()
     first[order[: p.check_batch]] = True
-    batch = np.flatnonzero(first)
+    batch = first.nonzero()[0]
     size, best_total = p.check_batch, np.inf
     while batch.size:
         checked[batch] = True
@@ -537,7 +591,7 @@ def _check_candidates(
     return total, checked
 
 
-def overshoot(d: np.ndarray, d0: float, centre: np.ndarray) -> np.ndarray:
+def overshoot(d: np.ndarray, d0: float | np.ndarray, centre: np.ndarray) -> np.ndarray:
     """Largest distance [m] each lateral row ``d`` (rows x grid) goes past its end
     ``centre`` on the far side from the start ``d0`` (0 for a row starting on it)."""
     side = np.sign(centre - d0)
@@ -665,15 +719,20 @@ def _combinations(rows: _Rows, lon_ok: np.ndarray) -> tuple[np.ndarray, np.ndarr
     k = np.arange(rows.n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
     li = k // n_m  # lateral row h * L + l
     mi = n_lat + (k // (n_l * n_m)) * n_m + k % n_m  # longitudinal row
-    pre = np.flatnonzero(lon_ok[mi - n_lat])
+    pre = lon_ok[mi - n_lat].nonzero()[0]
     return li[pre], mi[pre], int(k.size)
 
 
 def _calm_rows(rows: _Rows, p: LatticeParams) -> np.ndarray:
     """Lateral rows (n_lat,) (nearly) without lateral motion: they pass the combined check
     whatever the longitudinal profile, |a_lat| <= (|s'| |d''| + |d'| |s''|) / v, v >= floor."""
-    vd = np.abs(rows.vel[: rows.n_lat]).max(axis=1)
-    ad = np.abs(rows.acc[: rows.n_lat]).max(axis=1)
+    return _calm(rows.vel[: rows.n_lat], rows.acc[: rows.n_lat], p)
+
+
+def _calm(vel: np.ndarray, acc: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """:func:`_calm_rows` of lateral profiles (rows of vel, acc)."""
+    vd = np.abs(vel).max(axis=1)
+    ad = np.abs(acc).max(axis=1)
     fl = p.speed_floor
     cross = p.max_speed * ad + vd * max(p.max_accel, p.max_decel)
     return (cross <= min(p.max_lat_accel * fl, p.max_curvature * fl**3)) & (
@@ -685,7 +744,7 @@ def _keep_lateral_ok(
     rows: _Rows, li: np.ndarray, mi: np.ndarray, calm: np.ndarray, p: LatticeParams
 ) -> tuple[np.ndarray, np.ndarray]:
     """The candidates within the combined limits (lateral acceleration, curvature, heading)."""
-    chk = np.flatnonzero(~calm[li])
+    chk = (~calm[li]).nonzero()[0]
     if chk.size:
         v, a = rows.vel, rows.acc
         bad = chk[~lateral_dynamics_ok(v[mi[chk]], a[mi[chk]], v[li[chk]], a[li[chk]], p)]
@@ -756,12 +815,12 @@ def _braking_profiles(
     lv = np.asarray(p.brake_levels, dtype=float) * p.max_decel
     decel = np.concatenate([np.tile(lv, vt.size), min_brake_decel(state, vt, p)])
     v_tgt = np.concatenate([np.repeat(vt, lv.size), vt])
-    use = np.flatnonzero(np.isfinite(decel))
+    use = np.isfinite(decel).nonzero()[0]
     if not use.size:
         e = np.zeros((0, t.size))
         return e, e, e, np.zeros(0)
     bpos, bvel, bacc, bj2, bvalid = brake_profiles(state, v_tgt[use], decel[use], t, p)
-    keep = np.flatnonzero(bvalid)
+    keep = np.asarray(bvalid).nonzero()[0]
     return bpos[keep], bvel[keep], bacc[keep], bj2[keep]
 
 

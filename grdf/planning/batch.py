@@ -1,0 +1,371 @@
+"""Several lattice plans at once: :func:`plan_batch`, bit for bit :func:`plan` per request.
+
+The execution layer plans every CAV of a platoon at the same instant.  One
+:func:`grdf.planning.lattice.plan` call spends most of its time in the overhead of a few
+hundred NumPy calls on small arrays (~50-100 trajectory rows of 41 samples), so
+:func:`plan_batch` stacks the requests' trajectory rows into one array and runs the
+row-wise stages once for all of them: the polynomial coefficients (Werling 2010, the
+quintic / quartic boundary-value solutions of :mod:`grdf.planning.polynomials`), their
+evaluation on the grid, the dynamic stability checker, the combined (lateral) limits, the
+road check and the cost without the collision terms.  Setting (predictions, end states)
+and the collision checks, cheapest first, stay per request.
+
+Bit for bit: every batched stage is elementwise or reduces along a row's own samples, so
+a row's numbers do not depend on the rows stacked with it; a request's scalars
+(its start state, reference speed, ...) become per-row columns with the same IEEE
+operations.  ``tests/planning/test_batch.py`` and ``benchmarks/planner_digest.py
+--cross-check`` compare the results with :func:`plan`'s.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from grdf.planning.checks import dynamics_ok, ego_extents, lateral_dynamics_ok
+from grdf.planning.lattice import (
+    _base_cost_to,
+    _braking_stage,
+    _calm,
+    _cheapest,
+    _check_context,
+    _check_inputs,
+    _check_paths,
+    _Checked,
+    _emergency_result,
+    _evaluate_rows,
+    _Grid,
+    _grid,
+    _jerk2,
+    _longitudinal_targets,
+    _Paths,
+    _quartic_into,
+    _quintic_into,
+    _Rows,
+    _Setting,
+    _start_states,
+    overshoot,
+)
+from grdf.planning.prediction import (
+    Boxes,
+    drop_followers,
+    predict_boxes,
+    predict_boxes_batch,
+    predict_constant_accel,
+)
+from grdf.planning.types import (
+    DEFAULT_PARAMS,
+    Decision,
+    FrenetState,
+    LatticeParams,
+    PlanResult,
+    Surroundings,
+)
+from grdf.sim.road import lane_index
+
+Request = tuple[FrenetState, Decision, Surroundings]
+
+
+class _Prepared(NamedTuple):
+    """One request after the input checks and its setting."""
+
+    state: FrenetState  # where the candidates start
+    actual: FrenetState  # where the emergency trajectory starts
+    decision: Decision
+    st: _Setting
+
+
+class _Stack(NamedTuple):
+    """The trajectory rows of every request stacked: request b owns rows off[b]:off[b+1]
+    laid out as :class:`grdf.planning.lattice._Rows` describes."""
+
+    pos: np.ndarray  # [m] (R, K)
+    vel: np.ndarray  # [m/s] (R, K)
+    acc: np.ndarray  # [m/s^2] (R, K)
+    jerk: np.ndarray  # [m/s^3] (R, K)
+    jerk2: np.ndarray  # [m^2/s^5] (R,)
+    T: np.ndarray  # [s] (R,)
+    start: np.ndarray  # (R,) quintic rows: start value (lateral: d now); others 0
+    end: np.ndarray  # (R,) quintic rows: end value (lateral: the centre line); others 0
+    off: list[int]  # (B + 1,) first row of each request
+    n_l: list[int]  # lateral rows per horizon of each request
+    n_m: list[int]  # longitudinal rows per horizon of each request
+
+    def rows(self, b: int, n_h: int) -> _Rows:
+        """Request b's rows (views)."""
+        lo, hi = self.off[b], self.off[b + 1]
+        return _Rows(self.pos[lo:hi], self.vel[lo:hi], self.acc[lo:hi], self.jerk2[lo:hi],
+                     self.T[lo:hi], n_h, self.n_l[b], self.n_m[b])  # fmt: skip
+
+
+def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prepared]:
+    """Checks, start states and settings of every request (as :func:`plan` and
+    :func:`grdf.planning.lattice._setting`), the predictions of all requests' vehicles
+    (and follow targets) in one call each: they are elementwise per vehicle."""
+    starts, kept = [], []
+    for state, decision, others in reqs:
+        _check_inputs(state, decision, others)
+        start, actual = _start_states(state, p)
+        starts.append((start, actual))
+        kept.append(drop_followers(start, others, p))
+    cols: list[list[np.ndarray]] = [[], [], []]  # x, vx, ax: each request's vehicles, target
+    bounds: list[int] = [0]  # prediction columns of each request
+    inner: list[int] = []  # the columns of the vehicles (not the targets)
+    for (_, decision, _), o in zip(reqs, kept):
+        for col, a in zip(cols, (o.x, o.vx, o.ax)):
+            col.append(np.asarray(a))
+        f = decision.follow
+        if f is not None:  # (as np.append in _predict_all)
+            for col, fa in zip(cols, (f.s, f.speed, f.accel)):
+                col.append(np.array([fa], dtype=float))
+        inner.extend(range(bounds[-1], bounds[-1] + o.x.size))
+        bounds.append(bounds[-1] + o.x.size + (f is not None))
+    x, vx, ax = (np.concatenate(c) for c in cols)
+    pos, vel, acc = predict_constant_accel(x, vx, ax, g.t)
+    boxes = _boxes(kept, g, p, pos[:, np.array(inner, dtype=int)])
+    out = []
+    for b, ((_, decision, _), o) in enumerate(zip(reqs, kept)):
+        start = starts[b][0]
+        lo, hi = bounds[b], bounds[b + 1]
+        pred = (pos[:, lo:hi], vel[:, lo:hi], acc[:, lo:hi])
+        centre = float(lane_index(start.d, p.lane_width)) * p.lane_width
+        centres = np.array(sorted({float(decision.target_d), centre}))
+        lat_d = np.array(sorted({c + w for c in centres.tolist() for w in p.lateral_offsets}))
+        ends = _longitudinal_targets(start, decision, o, pred, boxes[b], g.h_idx, centres, p)
+        st = _Setting(centre, centres, lat_d, o, pred, boxes[b], ends)
+        out.append(_Prepared(start, starts[b][1], decision, st))
+    return out
+
+
+def _boxes(kept: list[Surroundings], g: _Grid, p: LatticeParams, x_pred: np.ndarray
+           ) -> list[Boxes]:  # fmt: skip
+    """Predicted boxes of each request's vehicles (x_pred: their predicted positions side by
+    side), at once unless some requests give headings and others not."""
+    if len({o.heading is None for o in kept}) > 1:
+        n = np.cumsum([0] + [o.x.size for o in kept])
+        return [predict_boxes(o, g.t, p, x_pred[:, n[b] : n[b + 1]]) for b, o in enumerate(kept)]
+    x, y, vx, vy, ax, length, width = (np.concatenate(c) for c in zip(*(o[:7] for o in kept)))
+    heading = None
+    if kept[0].heading is not None:
+        heading = np.concatenate([np.asarray(o.heading) for o in kept])
+    cat = Surroundings(x, y, vx, vy, ax, length, width, heading)
+    bounds = np.cumsum([0] + [o.x.size for o in kept]).tolist()
+    return predict_boxes_batch(cat, g.t, p, x_pred, bounds)
+
+
+def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int], list[int]]:
+    """Row offsets (B + 1,), lateral and longitudinal rows per horizon of each request."""
+    n_l = [int(q.st.lat_d.size) for q in preps]
+    n_m = [int(q.st.ends.s1.shape[1] + q.st.ends.vk_v.shape[1]) for q in preps]
+    off = [0]
+    for lb, mb in zip(n_l, n_m):
+        off.append(off[-1] + n_h * (lb + mb))
+    return off, n_l, n_m
+
+
+class _Pattern(NamedTuple):
+    """Where one request's rows of each kind lie (rows relative to its first) and their
+    horizon, for given rows per horizon: lateral (L), quintic (Q) and quartic (V)."""
+
+    rows: tuple[np.ndarray, np.ndarray, np.ndarray]  # lateral, quintic, quartic rows
+    T: tuple[np.ndarray, np.ndarray, np.ndarray]  # [s] their horizons
+    rows_h: np.ndarray  # horizon index of every row, in row order
+
+
+@functools.lru_cache(maxsize=512)
+def _pattern(T: tuple[float, ...], n_l: int, n_q: int, n_v: int) -> _Pattern:
+    """The row layout of :func:`grdf.planning.lattice._sample_rows` (read-only arrays)."""
+    n_h, n_m = len(T), n_q + n_v
+    Ta = np.asarray(T, dtype=float)
+    hh = np.arange(n_h)
+    first = n_h * n_l + hh[:, None] * n_m  # first longitudinal row of each horizon
+    rows = (np.arange(n_h * n_l), (first + np.arange(n_q)).ravel(),
+            (first + n_q + np.arange(n_v)).ravel())
+    Ts = (np.repeat(Ta, n_l), np.repeat(Ta, n_q), np.repeat(Ta, n_v))
+    rows_h = np.concatenate([np.repeat(hh, n_l), np.repeat(hh, n_m)])
+    for a in (*rows, *Ts, rows_h):
+        a.setflags(write=False)
+    return _Pattern(rows, Ts, rows_h)
+
+
+def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
+                  n_m: list[int]) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Coefficients (R, 6), horizon index (R,) and, for the lateral rows, start and end
+    values (R,) of every row (others 0): one :func:`_quintic_into` for the lateral rows of
+    all requests (end speed and acceleration 0, as in _sample_rows), one for the
+    longitudinal quintics and one :func:`_quartic_into` for the quartics."""
+    T = tuple(g.T.tolist())
+    pats = [_pattern(T, n_l[b], q.st.ends.s1.shape[1], q.st.ends.vk_v.shape[1])
+            for b, q in enumerate(preps)]  # fmt: skip
+    rows = [np.concatenate([pt.rows[i] + o for pt, o in zip(pats, off)]) for i in range(3)]
+    Ts = [np.concatenate([pt.T[i] for pt in pats]) for i in range(3)]
+    counts = [[pt.rows[i].size for pt in pats] for i in range(3)]
+    lat0 = np.array([(q.state.d, q.state.d_d, q.state.d_dd) for q in preps])
+    lon0 = np.array([(q.state.s, q.state.s_d, q.state.s_dd) for q in preps])
+    coeffs = np.empty((off[-1], 6))
+    start, end = np.zeros(off[-1]), np.zeros(off[-1])
+    c = np.empty((rows[0].size, 6))
+    d0, v0, a0 = np.repeat(lat0, counts[0], axis=0).T
+    d1 = np.concatenate([np.tile(q.st.lat_d, g.T.size) for q in preps])
+    _quintic_into(c, d0, v0, a0, d1, 0.0, 0.0, Ts[0])
+    coeffs[rows[0]], start[rows[0]], end[rows[0]] = c, d0, d1
+    c = np.empty((rows[1].size, 6))
+    s0, v0, a0 = np.repeat(lon0, counts[1], axis=0).T
+    e = [q.st.ends for q in preps]
+    s1, v1, a1 = (np.concatenate([x.ravel() for x in col])
+                  for col in zip(*((x.s1, x.v1, x.a1) for x in e)))  # fmt: skip
+    _quintic_into(c, s0, v0, a0, s1, v1, a1, Ts[1])
+    coeffs[rows[1]] = c
+    c = np.empty((rows[2].size, 6))
+    s0, v0, a0 = np.repeat(lon0, counts[2], axis=0).T
+    _quartic_into(c, s0, v0, a0, np.concatenate([x.vk_v.ravel() for x in e]), Ts[2])
+    coeffs[rows[2]] = c
+    return coeffs, np.concatenate([pt.rows_h for pt in pats]), start, end
+
+
+def _stack_rows(preps: Sequence[_Prepared], g: _Grid) -> _Stack:
+    """Every request's trajectory rows, evaluated on the grid at once."""
+    off, n_l, n_m = _layout(preps, g.T.size)
+    coeffs, rows_h, start, end = _coefficients(preps, g, off, n_l, n_m)
+    rows_T = g.T[rows_h]
+    pos, vel, acc, jerk = _evaluate_rows(coeffs, rows_h, g, off)
+    return _Stack(pos, vel, acc, jerk, _jerk2(coeffs, rows_T), rows_T, start, end, off, n_l,
+                  n_m)  # fmt: skip
+
+
+class _Cands(NamedTuple):
+    """Candidates of every request: lateral and longitudinal rows (of the stack), their
+    request, and per request the number generated (H * L * M)."""
+
+    li: np.ndarray  # (C,) row of the lateral profile
+    mi: np.ndarray  # (C,) row of the longitudinal profile
+    req: np.ndarray  # (C,) request index, non-decreasing
+    n_cand: list[int]
+
+
+@functools.lru_cache(maxsize=512)
+def _combination_rows(n_h: int, n_l: int, n_m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (li, mi) of every candidate of :func:`grdf.planning.lattice._combinations`
+    (relative to the request's first row; read-only)."""
+    n_lat = n_h * n_l
+    k = np.arange(n_h * n_l * n_m)  # candidate k = (h * L + l) * M + m
+    li, mi = k // n_m, n_lat + (k // (n_l * n_m)) * n_m + k % n_m
+    li.setflags(write=False)
+    mi.setflags(write=False)
+    return li, mi
+
+
+def _admissible(preps: Sequence[_Prepared], sk: _Stack, calm: np.ndarray, n_h: int,
+                p: LatticeParams) -> _Cands:  # fmt: skip
+    """The checks that need no other vehicle (as :func:`plan`: longitudinal limits and stop
+    wall, combinations, combined lateral limits, road edges), for all requests at once."""
+    ok = dynamics_ok(sk.vel, sk.acc, sk.jerk, p)  # (R,) row-wise, the lateral rows unused
+    walls = [(b, q.decision.stop_s) for b, q in enumerate(preps) if q.decision.stop_s is not None]
+    for b, stop_s in walls:  # the stop position is a virtual wall
+        r0, r1 = sk.off[b], sk.off[b + 1]
+        ok[r0:r1] &= sk.pos[r0:r1, -1] <= float(stop_s) + p.tolerance
+    combos = [_combination_rows(n_h, sk.n_l[b], sk.n_m[b]) for b in range(len(preps))]
+    n_cand = [c[0].size for c in combos]
+    li = np.concatenate([c[0] + o for c, o in zip(combos, sk.off)])
+    mi = np.concatenate([c[1] + o for c, o in zip(combos, sk.off)])
+    req = np.repeat(np.arange(len(preps)), n_cand)
+    pre = ok[mi].nonzero()[0]  # (as _combinations: admissible longitudinal rows)
+    li, mi, req = li[pre], mi[pre], req[pre]
+    chk = (~calm[li]).nonzero()[0]
+    keep = np.ones(li.size, dtype=bool)
+    if chk.size:
+        v, a = sk.vel, sk.acc
+        keep[chk] = lateral_dynamics_ok(v[mi[chk]], a[mi[chk]], v[li[chk]], a[li[chk]], p)
+    # road edges (road_ok): the lateral row's extremes against the request's bounds
+    lo = -0.5 * p.lane_width + 0.5 * p.ego_width
+    hi = (p.lanes_count - 0.5) * p.lane_width - 0.5 * p.ego_width
+    d_lo = np.array([min(lo, q.state.d) - p.tolerance for q in preps])
+    d_hi = np.array([max(hi, q.state.d) + p.tolerance for q in preps])
+    keep &= (sk.pos.min(axis=1)[li] >= d_lo[req]) & (sk.pos.max(axis=1)[li] <= d_hi[req])
+    return _Cands(li[keep], mi[keep], req[keep], n_cand)
+
+
+def _costs(preps: Sequence[_Prepared], sk: _Stack, c: _Cands, n_h: int,
+           p: LatticeParams) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Cost without the collision terms and "follows the reference vehicle" of every
+    candidate (as :func:`grdf.planning.lattice._polynomial_costs` per request)."""
+    ref = np.array([q.decision.ref_speed for q in preps], dtype=float)[c.req]
+    tgt = np.array([q.decision.target_d for q in preps], dtype=float)[c.req]
+    base = _base_cost_to(sk.pos, sk.vel, sk.jerk2, sk.T, c.li, c.mi, ref[:, None],
+                         tgt[:, None], p)  # fmt: skip
+    if p.w_overshoot > 0:
+        # (lateral rows: from d now to the row's centre line; other rows unused)
+        base = base + p.w_overshoot * overshoot(sk.pos, sk.start, sk.end)[c.li] ** 2
+    follows = np.array([q.decision.follow is not None for q in preps])
+    is_follow = np.zeros(c.li.size, dtype=bool)
+    if follows.any():
+        s_ref = np.array([q.st.pred[0][-1, q.st.others.x.size] - q.decision.follow.gap
+                          if q.decision.follow is not None else 0.0 for q in preps])  # fmt: skip
+        fm = follows[c.req]
+        gap_cost = base + p.w_gap * (sk.pos[c.mi, -1] - s_ref[c.req]) ** 2
+        base = np.where(fm, gap_cost, base)
+        n_lat = n_h * np.asarray(sk.n_l)
+        m_loc = c.mi - np.asarray(sk.off[:-1])[c.req] - n_lat[c.req]
+        is_follow = fm & (m_loc % np.asarray(sk.n_m)[c.req] < len(p.follow_gap_offsets))
+    return base, is_follow
+
+
+def _paths(sk: _Stack, c: _Cands, n_req: int, p: LatticeParams) -> _Paths:
+    """Every candidate's paths and ego boxes (as _check_candidates gathers them per
+    request; the boxes aligned with the road for a request without lateral motion)."""
+    cs, cd, csd, cdd = sk.pos[c.mi], sk.pos[c.li], sk.vel[c.mi], sk.vel[c.li]
+    moving = np.bincount(c.req[cdd.any(axis=1)], minlength=n_req) > 0  # per request
+    if moving.all() or not moving.any():
+        return _Paths(cs, cd, csd, ego_extents(cs, cd, csd, cdd, p, not moving.any()))
+    al = ego_extents(cs, cd, csd, cdd, p, True)
+    mo = ego_extents(cs, cd, csd, cdd, p, False)
+    m = moving[c.req][:, None]
+    x_lo, x_hi, y_lo, y_hi = (np.where(m, b, a) for a, b in zip(al, mo))
+    return _Paths(cs, cd, csd, (x_lo, x_hi, y_lo, y_hi))
+
+
+def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, base: np.ndarray,
+            is_follow: np.ndarray, paths: _Paths | None, n_cand: int, calm: np.ndarray,
+            g: _Grid, p: LatticeParams) -> PlanResult:  # fmt: skip
+    """One request's collision checks, cheapest first, and its result (as :func:`plan`)."""
+    ctx = _check_context(q.state, q.decision, q.st, p)
+    total, checked = _check_paths(paths if li.size else None, base, is_follow, ctx)
+    n_feasible = int(np.isfinite(total).sum())
+    res = _Checked(rows, li, mi, total, is_follow, n_cand, n_feasible,
+                   int(checked.sum()) - n_feasible, "ok")  # fmt: skip
+    if res.n_feasible == 0:
+        res = _braking_stage(res, q.state, q.decision, q.st, calm, ctx, g.t, p)
+    if res.n_feasible == 0:
+        return _emergency_result(q.actual, res, g.t, p)
+    return _cheapest(res, g.t)
+
+
+def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
+               ) -> list[PlanResult]:  # fmt: skip
+    """Plan every request (state, decision, others) with one set of parameters; the
+    results are those of :func:`grdf.planning.lattice.plan` on each, bit for bit."""
+    p = params if params is not None else DEFAULT_PARAMS
+    if not requests:
+        return []
+    g = _grid(tuple(p.horizons), float(p.dt))
+    n_h = g.T.size
+    preps = _settings(requests, g, p)
+    sk = _stack_rows(preps, g)
+    calm = _calm(sk.vel, sk.acc, p)  # (R,) row-wise, used for the lateral rows
+    c = _admissible(preps, sk, calm, n_h, p)
+    base, is_follow = _costs(preps, sk, c, n_h, p)
+    paths = _paths(sk, c, len(preps), p)
+    bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
+    out = []
+    for b, q in enumerate(preps):
+        lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
+        rows = sk.rows(b, n_h)
+        pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
+                    (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
+                     paths.ext[3][lo:hi]))  # fmt: skip
+        out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, base[lo:hi],
+                           is_follow[lo:hi], pb, c.n_cand[b], calm[o : o + rows.n_lat], g, p))
+    return out
