@@ -110,10 +110,11 @@ class DriverStyle:
 
 
 # Three documented styles.  "normal" is highway-env's IDMVehicle.  "aggressive" follows
-# closely (T = 0.8 s, s0 = 2 m), accepts any positive gain and imposes up to 7 m/s^2 of
-# braking on its new follower (MOBIL b_safe), judging that follower with its own short
-# headway, which is what lets it squeeze in front of / into a platoon.  "defensive"
-# keeps long gaps and changes lanes only for a large gain.
+# closely (T = 0.6 s, s0 = 1.5 m), accepts any positive gain and imposes up to 4 m/s^2 of
+# braking on its new follower (MOBIL b_safe, below what any follower can brake), judging
+# that follower with its own short headway, and forces a change after waiting
+# (forced_decel 8 m/s^2, Hidas 2005), which is what lets it squeeze in front of / into a
+# platoon.  "defensive" keeps long gaps and changes lanes only for a large gain.
 NORMAL = DriverStyle()
 AGGRESSIVE = DriverStyle(
     name="aggressive", comfort_acc_max=4.0, comfort_acc_min=-6.0, jam_distance=1.5,
