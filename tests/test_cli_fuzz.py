@@ -176,7 +176,7 @@ BENCH: dict[str, dict[str, tuple[list, list]]] = {
     "pdi": {"--sizes": (["3", ("2", "4")], ["0", "-1", "11", "x", ("3", "3"), ""]),
             "--layouts": COUNT, "--reps": COUNT, "--seed": SEED, "--literal": FLAG,
             "--others": (["0", "3"], ["-1", "501", "nan", ""])},
-    "planner": {"--calls": COUNT, "--seed": SEED},
+    "planner": {"--calls": COUNT, "--seed": SEED, "--batch": COUNT},
     "sim": {"--steps": COUNT, "--counts": (["2", ("1", "2")], ["0", "-3", "501", ("2", "2")]),
             "--scaling": (["2", ("1", "2")], ["0", "851", ("2", "2"), ""]), "--batch": COUNT,
             "--repeats": COUNT, "--he-repeats": COUNT, "--seed": SEED},
