@@ -79,6 +79,18 @@ def predict_lateral(
     return y + sgn * np.minimum(raw, room), drifting
 
 
+def body_direction(others: Surroundings) -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) of each other vehicle's body direction: its heading when known, else the
+    direction of its velocity (the road's for a standing car)."""
+    if others.heading is not None:
+        return np.cos(others.heading), np.sin(others.heading)
+    sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
+    moving = sp > EPS
+    co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
+    so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+    return co, so
+
+
 def predict_boxes(
     others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray | None = None
 ) -> Boxes:
@@ -101,13 +113,7 @@ def predict_boxes(
         oriented = drifting
     if not oriented.any():  # all aligned with the road
         return Boxes(x_pred + off, oy, 0.5 * others.length, 0.5 * others.width, v_end)
-    if others.heading is not None:
-        co, so = np.cos(others.heading), np.sin(others.heading)
-    else:
-        sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
-        moving = sp > EPS
-        co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
-        so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+    co, so = body_direction(others)
     co_k = np.where(oriented, co[None, :], 1.0)
     so_k = np.where(oriented, so[None, :], 0.0)
     hx, hy = half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
@@ -170,13 +176,7 @@ def predict_boxes_batch(
     if not all(turned):
         ax_x, ax_hx, ax_hy = x_pred + off, 0.5 * others.length, 0.5 * others.width
     if any(turned):
-        if others.heading is not None:
-            co, so = np.cos(others.heading), np.sin(others.heading)
-        else:
-            sp = np.sqrt(others.vx * others.vx + others.vy * others.vy)
-            moving = sp > EPS
-            co = np.where(moving, others.vx / np.where(moving, sp, 1.0), 1.0)
-            so = np.where(moving, others.vy / np.where(moving, sp, 1.0), 0.0)
+        co, so = body_direction(others)
         co_k = np.where(oriented, co[None, :], 1.0)
         so_k = np.where(oriented, so[None, :], 0.0)
         hx, hy = half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
