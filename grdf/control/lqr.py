@@ -92,19 +92,11 @@ def track_model(dt: float) -> tuple[np.ndarray, np.ndarray]:
 # very array a fresh solve gives).  ExecutionController.reset asks for both every episode,
 # and solve_discrete_are costs 0.6 ms to (BLAS threads on busy cores) 100 ms.
 @functools.lru_cache(maxsize=64)
-def _follow_gain(dt: float, q_gap: float, q_rel_speed: float, r_follow: float) -> np.ndarray:
-    """Read-only gain of :func:`follow_gain`."""
-    A, B = follow_model(dt)
-    K = lqr_gain(A, B, np.diag([q_gap, q_rel_speed]) * dt, np.array([[r_follow]]) * dt)[0]
-    K.setflags(write=False)
-    return K
-
-
-@functools.lru_cache(maxsize=64)
-def _track_gain(dt: float, q_speed: float, q_speed_int: float, r_track: float) -> np.ndarray:
-    """Read-only gain of :func:`track_gain`."""
-    A, B = track_model(dt)
-    K = lqr_gain(A, B, np.diag([q_speed, q_speed_int]) * dt, np.array([[r_track]]) * dt)[0]
+def _solved_gain(model: str, dt: float, q1: float, q2: float, r: float) -> np.ndarray:
+    """Read-only LQR gain of the ``"follow"`` or ``"track"`` model with Q = diag(q1, q2) dt
+    and R = r dt."""
+    A, B = follow_model(dt) if model == "follow" else track_model(dt)
+    K = lqr_gain(A, B, np.diag([q1, q2]) * dt, np.array([[r]]) * dt)[0]
     K.setflags(write=False)
     return K
 
@@ -112,15 +104,15 @@ def _track_gain(dt: float, q_speed: float, q_speed_int: float, r_track: float) -
 def follow_gain(params: LQRParams) -> np.ndarray:
     """LQR gain (2,) on (spacing error, relative speed) for following (a fresh copy)."""
     p = params
-    return _follow_gain(float(p.dt), float(p.q_gap), float(p.q_rel_speed),
+    return _solved_gain("follow", float(p.dt), float(p.q_gap), float(p.q_rel_speed),
                         float(p.r_follow)).copy()  # fmt: skip
 
 
 def track_gain(params: LQRParams) -> np.ndarray:
     """LQR gain (2,) on (speed error, integral of speed error) for speed tracking (a copy)."""
     p = params
-    return _track_gain(float(p.dt), float(p.q_speed), float(p.q_speed_int),
-                       float(p.r_track)).copy()  # fmt: skip
+    return _solved_gain("track", float(p.dt), float(p.q_speed), float(p.q_speed_int),
+                        float(p.r_track)).copy()  # fmt: skip
 
 
 def apply_actuator_limits(
