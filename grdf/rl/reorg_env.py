@@ -95,6 +95,37 @@ def reorg_observation(inp: ControlInput, kin: Kinematics, tracker: ReorgTracker,
     return np.vstack([base, row[None, :]])
 
 
+class UpperObserver:
+    """What the upper layer keeps between its decisions: the members' kinematics (finite
+    differences over the period) and the reorganisation state; the env's driver and
+    :class:`grdf.rl.reorg_policy.PolicySource` observe through it, so both see the same."""
+
+    def __init__(self, config: ReorgEnvConfig) -> None:
+        self.config = config
+        self.tracker = ReorgTracker()
+        self.kin: Kinematics | None = None
+
+    def reset(self, inp: ControlInput) -> None:
+        """New episode at ``inp``: fresh kinematics, one sub-platoon."""
+        self.kin = Kinematics(inp)
+        self.tracker.reset()
+
+    def advance(self, inp: ControlInput, steps: int) -> None:
+        """Move to ``inp``, ``steps`` simulation steps later: settle the reorganisation
+        (Eq. 20 on the road), then update the kinematics."""
+        self.tracker.settle(road_is_one_subplatoon(inp), float(inp.time))
+        self._kinematics().update(inp, steps)
+
+    def observe(self, inp: ControlInput, rng: np.random.Generator) -> np.ndarray:
+        """The observation at ``inp`` (:func:`reorg_observation`)."""
+        return reorg_observation(inp, self._kinematics(), self.tracker, self.config, rng)
+
+    def _kinematics(self) -> Kinematics:
+        if self.kin is None:
+            raise RuntimeError("call reset() first")
+        return self.kin
+
+
 class HeldConfiguration:
     """The configuration source of the env: the last action, held for the period."""
 
@@ -135,7 +166,8 @@ class ReorgDriver(PlatoonDriver):
         self.source = HeldConfiguration()
         self.reorganiser = reorganiser_for(config, sim_config, self.source)
         self.controller = self.reorganiser.execution
-        self.tracker = ReorgTracker()
+        self.upper = UpperObserver(config)
+        self.tracker = self.upper.tracker  # reset in place with the observer
         self.platoon_size = sim_config.platoon.size
         self.n_config = n_configurations(sim_config.platoon.size)
         self._step = (False, 0.0, 0.0)  # (triggered, tau0, mean speed) of the period
@@ -143,10 +175,10 @@ class ReorgDriver(PlatoonDriver):
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
         """Start an episode at ``inp`` (the lower and execution layers draw from ``rng``)."""
         self.reorganiser.reset(inp, rng)
-        self.tracker.reset()
+        self.upper.reset(inp)
         self.targets = inp.lane[inp.platoon].astype(np.int64)
         self.inp = inp
-        self.kin = Kinematics(inp)
+        self.kin = self.upper.kin
 
     def begin(self, action: Any) -> None:
         """Take the configuration of a decision period."""
@@ -167,15 +199,12 @@ class ReorgDriver(PlatoonDriver):
     def observe(self, inp: ControlInput, steps: int, rng: np.random.Generator) -> np.ndarray:
         """Move to ``inp``, settle the reorganisation's state, observe."""
         self.inp = inp
-        self.tracker.settle(road_is_one_subplatoon(inp), float(inp.time))
-        kin = self._kinematics()
-        kin.update(inp, steps)
-        return reorg_observation(inp, kin, self.tracker, self.config, rng)
+        self.upper.advance(inp, steps)
+        return self.upper.observe(inp, rng)
 
     def first_observation(self, rng: np.random.Generator) -> np.ndarray:
         """The observation at the start of the episode."""
-        return reorg_observation(self.current(), self._kinematics(), self.tracker, self.config,
-                                 rng)
+        return self.upper.observe(self.current(), rng)
 
     def score(self, collided: bool, ended: bool) -> tuple[float, bool, bool, dict[str, Any]]:
         """Eq. 9: ws Rs + we Re + wd Rd + wr Rr of the period just simulated."""

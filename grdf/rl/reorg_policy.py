@@ -3,7 +3,7 @@
 :class:`PolicySource` is a :class:`~grdf.control.reorganise.ConfigurationSource`: every
 decision period it builds the observation the policy was trained on (the env's
 :func:`~grdf.rl.reorg_env.reorg_observation`, with the same kinematics and reorganisation
-state, :class:`~grdf.rl.reorg_reward.ReorgTracker`) and runs the NumPy policy
+state, through the env's :class:`~grdf.rl.reorg_env.UpperObserver`) and runs the NumPy policy
 (:mod:`grdf.rl.policy`) on it.  :func:`policy_controller` puts it in front of the lower layer
 the policy was trained with, as the env does, so ``grdf evaluate --method grdf`` drives the
 platoon as training did.  The shipped policies live in ``grdf/rl/policies/<method>.npz`` +
@@ -19,10 +19,10 @@ import numpy as np
 
 from grdf.control.reorganise import ReorganisingController
 from grdf.errors import ConfigError
-from grdf.rl.observation import Kinematics, ObservationParams
+from grdf.rl.observation import ObservationParams
 from grdf.rl.policy import NumpyPolicy, load_policy, policy_paths
-from grdf.rl.reorg_env import ReorgEnvConfig, reorg_observation, reorganiser_for
-from grdf.rl.reorg_reward import ReorgRewardParams, ReorgTracker, road_is_one_subplatoon
+from grdf.rl.reorg_env import ReorgEnvConfig, UpperObserver, reorganiser_for
+from grdf.rl.reorg_reward import ReorgRewardParams
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
 
@@ -60,30 +60,24 @@ class PolicySource:
     def __init__(self, policy: NumpyPolicy, config: ReorgEnvConfig) -> None:
         self.policy = policy
         self.config = config
-        self.tracker = ReorgTracker()
-        self.kin: Kinematics | None = None
+        self.upper = UpperObserver(config)
         self.last_step = 0
         self.rng = np.random.default_rng(0)
 
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
         """New episode: kinematics from ``inp``, one sub-platoon; ``rng`` draws the noise."""
-        self.kin = Kinematics(inp)
-        self.tracker.reset()
+        self.upper.reset(inp)
         self.last_step = int(inp.step)
         self.rng = rng
 
     def configuration(self, inp: ControlInput) -> int:
         """Settle the reorganisation, observe as the env does, and take the policy's action."""
-        if self.kin is None:
-            raise RuntimeError("call reset() before configuration()")
         steps = int(inp.step) - self.last_step
         if steps > 0:
-            self.tracker.settle(road_is_one_subplatoon(inp), float(inp.time))
-            self.kin.update(inp, steps)
+            self.upper.advance(inp, steps)
             self.last_step = int(inp.step)
-        obs = reorg_observation(inp, self.kin, self.tracker, self.config, self.rng)
-        index = int(self.policy.predict(obs))
-        self.tracker.ask(index, float(inp.time))
+        index = int(self.policy.predict(self.upper.observe(inp, self.rng)))
+        self.upper.tracker.ask(index, float(inp.time))
         return index
 
 
