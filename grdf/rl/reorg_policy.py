@@ -61,6 +61,7 @@ class PolicySource:
         self.policy = policy
         self.config = config
         self.upper = UpperObserver(config)
+        self.last_observation: np.ndarray | None = None  # what the policy saw last
         self.last_step = 0
         self.rng = np.random.default_rng(0)
 
@@ -76,7 +77,8 @@ class PolicySource:
         if steps > 0:
             self.upper.advance(inp, steps)
             self.last_step = int(inp.step)
-        index = int(self.policy.predict(self.upper.observe(inp, self.rng)))
+        self.last_observation = self.upper.observe(inp, self.rng)
+        index = int(self.policy.predict(self.last_observation))
         self.upper.tracker.ask(index, float(inp.time))
         return index
 

@@ -112,6 +112,9 @@ def test_policy_source_sees_what_the_env_observes_and_picks_the_same_configurati
     for _ in range(15):
         action = int(policy.predict(obs))
         assert source.configuration(env.driver.current()) == action
+        # the very observation, not only the action
+        assert source.last_observation is not None
+        np.testing.assert_array_equal(source.last_observation, obs)
         picked.add(action)
         obs, _, term, trunc, _ = env.step(action)
         if term or trunc:

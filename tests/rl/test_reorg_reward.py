@@ -103,3 +103,27 @@ def test_leader_ttc_is_gap_over_closing_speed() -> None:
     inp = sim.control_input()
     assert v0 > 15.0
     assert leader_ttc(inp) == pytest.approx(25.0 / (v0 - 15.0), rel=1e-9)
+
+
+def test_rd_counts_only_pairs_inside_the_asked_sub_platoons() -> None:
+    # members at x = 200, 190, 176 (gaps 10 and 14 m between rear axles), the last one a
+    # lane (4 m) to the side: all pairs -> spacing |0| and |4| m, lateral 0 and 4 m; asked
+    # (0)(1,2) -> only the pair (1, 2); asked (0,1)(2) -> only (0, 1), a perfect pair
+    import dataclasses
+
+    import numpy as np
+
+    from grdf.rl.reward import formation_errors
+
+    sim = Simulator(scenario_config("free"))
+    sim.reset(0, scene=Scene(vehicles=()))
+    inp = sim.control_input()
+    pl = np.asarray(inp.platoon)
+    x, y, v = inp.x.copy(), inp.y.copy(), inp.speed.copy()
+    x[pl], v[pl] = [200.0, 190.0, 176.0], 25.0
+    y[pl] = [y[pl[0]], y[pl[0]], y[pl[0]] + 4.0]
+    inp = dataclasses.replace(inp, x=x, y=y, speed=v)
+    assert formation_errors(inp, 10.0) == pytest.approx((2.0, 2.0, 0.0))
+    assert formation_errors(inp, 10.0, ((0,), (1, 2))) == pytest.approx((4.0, 4.0, 0.0))
+    assert formation_errors(inp, 10.0, ((0, 1), (2,))) == pytest.approx((0.0, 0.0, 0.0))
+    assert formation_errors(inp, 10.0, ((0,), (1,), (2,))) == (0.0, 0.0, 0.0)
