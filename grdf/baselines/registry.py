@@ -52,6 +52,7 @@ def _trained(method: str) -> Callable[[SimConfig], PlatoonController]:
     """The paper's method ``method``: its shipped PPO policy over its lower layer."""
 
     def make(cfg: SimConfig) -> PlatoonController:
+        """The shipped policy of ``method`` over its lower layer, fitted to ``cfg``."""
         return policy_controller(method, cfg)
 
     return make

@@ -291,6 +291,8 @@ def _make_callback(run: Run, total: int, progress: bool,
     from tqdm import tqdm
 
     class Loop(BaseCallback):
+        """Progress bar and run bookkeeping at SB3's callback points."""
+
         def __init__(self) -> None:
             super().__init__()
             self.bar: Any = None  # the tqdm bar, opened when training starts
