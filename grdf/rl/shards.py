@@ -233,7 +233,8 @@ def replay(venv: VectorEnv, records: Sequence[EnvRecord]) -> np.ndarray:
 
     Env b needs L_b steps.  All replays end in the same vector step: env b is started
     from its start state (reset mask) after max L - L_b filler steps, whose actions and
-    outcome do not matter because the reset replaces that episode."""
+    outcome do not matter because the reset replaces that episode.  Every env is reset
+    once before the first step, so a filler step never meets an env that was never reset."""
     n = int(venv.num_envs)
     lengths = np.array([len(r.actions) for r in records])
     longest = int(lengths.max(initial=0))
@@ -241,7 +242,7 @@ def replay(venv: VectorEnv, records: Sequence[EnvRecord]) -> np.ndarray:
     states = [r.start_state for r in records]
     obs = np.zeros((n, *(venv.single_observation_space.shape or ())), dtype=np.float32)
     for t in range(longest + 1):
-        mask = (longest - lengths) == t
+        mask = ((longest - lengths) == t) | (t == 0)
         if mask.any():
             obs = venv.reset(options={"reset_mask": mask, "start_states": states})[0]
         if t == longest:

@@ -114,3 +114,27 @@ def test_bad_blocks() -> None:
     with pytest.raises(ConfigError, match="blocks"):
         EnvShard([EnvBlock(ENV_ID, 1, {"config": CONFIG}),
                   EnvBlock(ENV_ID, 1, {"config": PlatoonEnvConfig(action_type="continuous")})])
+
+
+@pytest.mark.parametrize("env_id", [ENV_ID, "grdf/PlatoonReorg-v0"])
+def test_records_of_unequal_lengths_replay_into_a_fresh_shard(env_id: str) -> None:
+    # Checkpoints hold every env mid-episode at a different step (episodes end at different
+    # times); a fresh shard must replay each to its own recorded observation, including the
+    # envs that wait on filler steps before their start (a resumed run, any worker count).
+    from grdf.rl.reorg_env import ReorgEnvConfig
+
+    config = (CONFIG if env_id == ENV_ID
+              else ReorgEnvConfig(scenario="hard-brake", duration=2.4))
+    shard = EnvShard([EnvBlock(env_id, 3, {"config": config})])
+    shard.reset([0, 1, 2])
+    space = shard.action_space
+    space.seed(3)
+    for _ in range(4):
+        shard.step(np.stack([space.sample() for _ in range(3)]))
+    full = shard.get_state()  # 4 steps each
+    again = EnvShard([EnvBlock(env_id, 3, {"config": config})])
+    shorter = EnvShard([EnvBlock(env_id, 3, {"config": config})])
+    shorter.reset([0, 1, 2])
+    shorter.step(np.stack([space.sample() for _ in range(3)]))
+    mixed = [full[0], shorter.get_state()[1], full[2]]  # lengths 4, 1, 4
+    np.testing.assert_array_equal(again.set_state(mixed), np.stack([r.last_obs for r in mixed]))
