@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from grdf.figures import png_writer
 from grdf.sim.config import RoadConfig
 from grdf.sim.episode import EpisodeLog
-from grdf.viz.snapshot import LEGEND, draw_frame
+from grdf.viz.snapshot import LEGEND, RoadView, draw_frame
 
 
 def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
@@ -25,6 +25,12 @@ def _save_gif(anim: FuncAnimation, path: str | Path, fps: int) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     anim.save(str(path), writer=PillowWriter(fps=fps))
     return path
+
+
+def _x_extent(log: EpisodeLog, window: tuple[float, float]) -> tuple[float, float]:
+    """[m] the stretch of road an animation following the leader ever shows."""
+    lead = log.arrays["x"][:, log.platoon[0]]
+    return float(lead.min()) + window[0] - 20.0, float(lead.max()) + window[1] + 20.0
 
 
 def keep_configurations(log: EpisodeLog, controller: object) -> EpisodeLog:
@@ -97,17 +103,15 @@ def animation_gif(
     ks = np.arange(0, log.time.size, stride)
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
     fig = Figure(figsize=(10, 0.45 * n_lanes + 1.0), dpi=90)
-    ax = fig.add_subplot(1, 1, 1)
+    view = RoadView(fig.add_subplot(1, 1, 1), road, _x_extent(log, window))
 
     def update(i: int) -> list:
-        ax.clear()
         k = int(ks[i])
         xc = float(log.arrays["x"][k, log.platoon[0]])
-        draw_frame(ax, road, _frame(log, k), log.platoon, aggressive,
-                   (xc + window[0], xc + window[1]))
+        view.show(_frame(log, k), log.platoon, aggressive, (xc + window[0], xc + window[1]))
         asked = configuration_at(log, float(log.time[k]))
-        ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}"
-                     + (f" — configuration {asked}" if asked else ""), fontsize=8)
+        view.ax.set_title(f"t = {log.time[k]:.1f} s — {log.controller}"
+                          + (f" — configuration {asked}" if asked else ""), fontsize=8)
         return []
 
     return _save_gif(FuncAnimation(fig, update, frames=ks.size, blit=False), path, fps)
@@ -129,18 +133,18 @@ def comparison_gif(
     t_end = max(float(log.time[-1]) for log in logs)
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
-    fig = Figure(figsize=(9, (0.3 * n_lanes + 0.35) * len(logs) + 0.4), dpi=dpi)
+    fig = Figure(figsize=(9, (0.12 * n_lanes + 0.25) * len(logs) + 0.4), dpi=dpi)
     axes = fig.subplots(len(logs), 1, squeeze=False)[:, 0]
+    views = [RoadView(ax, road, _x_extent(log, window)) for ax, log in zip(axes, logs)]
+    for ax, log in zip(axes, logs):
+        ax.set_ylabel(log.controller, rotation=0, ha="right", va="center", fontsize=7)
+        ax.set_xticks([])
 
     def update(i: int) -> list:
-        for ax, log, agg in zip(axes, logs, aggressive):
-            ax.clear()
+        for view, log, agg in zip(views, logs, aggressive):
             k = int(np.argmin(np.abs(log.time - times[i])))
             xc = float(log.arrays["x"][k, log.platoon[0]])
-            draw_frame(ax, road, _frame(log, k), log.platoon, agg,
-                       (xc + window[0], xc + window[1]))
-            ax.set_ylabel(log.controller, rotation=0, ha="right", va="center", fontsize=7)
-            ax.set_xticks([])
+            view.show(_frame(log, k), log.platoon, agg, (xc + window[0], xc + window[1]))
         axes[0].set_title(f"seed {logs[0].seed}, t = {times[i]:.1f} s", fontsize=8)
         return []
 

@@ -42,18 +42,6 @@ def draw_road(ax, road: RoadConfig, x_lo: float, x_hi: float) -> None:
                         color="#b08020", lw=2.5, zorder=2)
 
 
-def draw_vehicles(ax, x, y, heading, length, width, rear_overhang, colours, labels=None) -> None:
-    """Oriented body rectangles, one colour each."""
-    cx, cy = body_centres(x, y, heading, length, rear_overhang)
-    corners = rectangle_corners(cx, cy, heading, length, width)
-    for k in range(corners.shape[0]):
-        ax.add_patch(Polygon(corners[k], closed=True, facecolor=colours[k], edgecolor="k",
-                             lw=0.4, zorder=3))
-        if labels is not None and labels[k]:
-            ax.text(cx[k], cy[k], labels[k], ha="center", va="center", fontsize=5, color="w",
-                    zorder=4)
-
-
 def subplatoon_colours(arrays: dict[str, np.ndarray], platoon: np.ndarray,
                        lane_width: float = 4.0) -> list[str]:
     """Colour of each platoon member (platoon order) by its physical sub-platoon (Eq. 20)."""
@@ -69,6 +57,82 @@ def subplatoon_colours(arrays: dict[str, np.ndarray], platoon: np.ndarray,
     return out
 
 
+def frame_colours(arrays: dict[str, np.ndarray], sel: np.ndarray, platoon: np.ndarray,
+                  aggressive: np.ndarray | None, subplatoons: bool = True) -> np.ndarray:
+    """Colour of each selected vehicle slot: its sub-platoon (Eq. 20) or the platoon's colour,
+    HDV grey, aggressive HDV red, crashed black."""
+    is_pl = np.isin(sel, platoon)
+    colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
+    if subplatoons:
+        member_colour = subplatoon_colours(arrays, platoon)
+        colours[is_pl] = [member_colour[int(np.flatnonzero(platoon == i)[0])]
+                          for i in sel[is_pl]]
+    if aggressive is not None:
+        colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
+    act = np.asarray(arrays["active"], dtype=bool)
+    crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
+    return np.where(crashed, CRASH_COLOUR, colours)
+
+
+class RoadView:
+    """One Axes showing the road and, frame after frame, the vehicles on it.
+
+    The road is drawn once over ``x_extent``; :meth:`show` moves a pool of body polygons
+    and platoon labels to the vehicles of one time step and sets the window, so an
+    animation redraws no road and creates no artists after its first frames."""
+
+    def __init__(self, ax, road: RoadConfig, x_extent: tuple[float, float],
+                 rear_overhang: float = 1.0, subplatoons: bool = True) -> None:
+        self.ax, self.road = ax, road
+        self.rear_overhang, self.subplatoons = rear_overhang, subplatoons
+        self._bodies: list[Polygon] = []
+        self._labels: list = []
+        draw_road(ax, road, *x_extent)
+        n_lanes = road.lanes_count + (1 if road.ramp else 0)
+        ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
+        ax.set_aspect("equal")
+        ax.set_yticks([])
+
+    def _pool(self, n_bodies: int, n_labels: int) -> None:
+        """At least this many body polygons and labels on the Axes."""
+        while len(self._bodies) < n_bodies:
+            self._bodies.append(self.ax.add_patch(Polygon(np.zeros((4, 2)), closed=True,
+                                                          edgecolor="k", lw=0.4, zorder=3)))
+        while len(self._labels) < n_labels:
+            self._labels.append(self.ax.text(0.0, 0.0, "", ha="center", va="center",
+                                             fontsize=5, color="w", zorder=4))
+
+    def show(self, arrays: dict[str, np.ndarray], platoon: np.ndarray,
+             aggressive: np.ndarray | None, x_range: tuple[float, float]) -> None:
+        """The vehicles of one time step (arrays over vehicle slots) in window ``x_range``."""
+        act = np.asarray(arrays["active"], dtype=bool)
+        x = np.asarray(arrays["x"])
+        lo, hi = x_range
+        sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
+        colours = frame_colours(arrays, sel, platoon, aggressive, self.subplatoons)
+        length = np.asarray(arrays.get("length", np.full(act.shape, 5.0)))[sel]
+        width = np.asarray(arrays.get("width", np.full(act.shape, 2.0)))[sel]
+        heading = np.asarray(arrays["heading"])[sel]
+        cx, cy = body_centres(x[sel], np.asarray(arrays["y"])[sel], heading, length,
+                              np.full(sel.size, self.rear_overhang))
+        corners = rectangle_corners(cx, cy, heading, length, width)
+        members = [(k, int(np.flatnonzero(platoon == i)[0])) for k, i in enumerate(sel)
+                   if i in platoon]
+        self._pool(sel.size, len(members))
+        for k, body in enumerate(self._bodies):
+            body.set_visible(k < sel.size)
+            if k < sel.size:
+                body.set_xy(corners[k])
+                body.set_facecolor(colours[k])
+        for j, label in enumerate(self._labels):
+            label.set_visible(j < len(members))
+            if j < len(members):
+                k, member = members[j]
+                label.set_position((cx[k], cy[k]))
+                label.set_text(str(member))
+        self.ax.set_xlim(lo, hi)
+
+
 def draw_frame(
     ax,
     road: RoadConfig,
@@ -81,31 +145,8 @@ def draw_frame(
 ) -> None:
     """Road and vehicles of one time step (arrays over vehicle slots) on an Axes; with
     ``subplatoons`` each physical sub-platoon (Eq. 20) of the platoon has its own colour."""
-    act = np.asarray(arrays["active"], dtype=bool)
-    x = np.asarray(arrays["x"])
-    lo, hi = x_range
-    sel = np.flatnonzero(act & (x > lo - 10) & (x < hi + 10))
-    is_pl = np.isin(sel, platoon)
-    colours = np.where(is_pl, PLATOON_COLOUR, HDV_COLOUR).astype(object)
-    if subplatoons:
-        member_colour = subplatoon_colours(arrays, platoon)
-        colours[is_pl] = [member_colour[int(np.flatnonzero(platoon == i)[0])]
-                          for i in sel[is_pl]]
-    if aggressive is not None:
-        colours = np.where(~is_pl & aggressive[sel], AGGRESSIVE_COLOUR, colours)
-    crashed = np.asarray(arrays.get("crashed", np.zeros_like(act)), dtype=bool)[sel]
-    colours = np.where(crashed, CRASH_COLOUR, colours)
-    labels = [str(int(np.flatnonzero(platoon == i)[0])) if i in platoon else "" for i in sel]
-    n_lanes = road.lanes_count + (1 if road.ramp else 0)
-    draw_road(ax, road, lo, hi)
-    length = np.asarray(arrays.get("length", np.full(act.shape, 5.0)))[sel]
-    width = np.asarray(arrays.get("width", np.full(act.shape, 2.0)))[sel]
-    draw_vehicles(ax, x[sel], np.asarray(arrays["y"])[sel], np.asarray(arrays["heading"])[sel],
-                  length, width, np.full(sel.size, rear_overhang), colours, labels)
-    ax.set_xlim(lo, hi)
-    ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
-    ax.set_aspect("equal")
-    ax.set_yticks([])
+    view = RoadView(ax, road, x_range, rear_overhang, subplatoons)
+    view.show(arrays, platoon, aggressive, x_range)
 
 
 LEGEND = ("platoon (0 = leader; sub-platoons blue, green, purple, ...), HDVs (grey), "

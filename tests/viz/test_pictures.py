@@ -20,12 +20,13 @@ from grdf.sim.events import Event
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
-from grdf.viz.episode import animation_gif, scenario_slices_figure, slice_times
+from grdf.viz.episode import animation_gif, comparison_gif, scenario_slices_figure, slice_times
 from grdf.viz.snapshot import (
     AGGRESSIVE_COLOUR,
     CRASH_COLOUR,
     HDV_COLOUR,
     PLATOON_COLOUR,
+    RoadView,
     snapshot_figure,
     snapshot_png,
 )
@@ -101,6 +102,42 @@ def test_snapshot_draws_every_vehicle_in_the_window_in_its_colour(cut_in_log) ->
     img = np.asarray(fig.canvas.buffer_rgba())
     px, py = ax.transData.transform((x_lead, float(frame["y"][log.platoon[0]])))
     assert to_hex(img[int(img.shape[0] - py), int(px)] / 255.0) == PLATOON_COLOUR
+
+
+def test_a_road_view_reused_frame_after_frame_shows_only_the_current_vehicles(cut_in_log) -> None:
+    # Animations move one pool of polygons from frame to frame: after a crowded frame, a frame
+    # with fewer vehicles in the window must show exactly its own bodies, at their poses.
+    log, aggressive = cut_in_log
+    road = scenario_config("cut-in").road
+    fig = Figure()
+    view = RoadView(fig.add_subplot(1, 1, 1), road, (-500.0, 1500.0))
+    x_lead = float(log.arrays["x"][-1, log.platoon[0]])
+    wide, narrow = (x_lead - 150.0, x_lead + 250.0), (x_lead - 20.0, x_lead + 30.0)
+    frame = {name: arr[-1] for name, arr in log.arrays.items()}
+    view.show(frame, log.platoon, aggressive, wide)
+    view.show(frame, log.platoon, aggressive, narrow)
+    shown = [p for p in _polygons(fig) if p.get_visible()]
+    lo, hi = narrow
+    want = [i for i in np.flatnonzero(frame["active"])
+            if lo - 10.0 < frame["x"][i] < hi + 10.0]  # fmt: skip
+    assert 3 <= len(want) < sum(1 for p in _polygons(fig))  # the pool holds more than shown
+    assert len(shown) == len(want)
+    for i in want:
+        _drawn_body(shown, _corners(frame["x"][i], frame["y"][i], frame["heading"][i]))
+    labels = sorted(t.get_text() for t in fig.axes[0].texts if t.get_visible())
+    assert labels == [str(m) for m in range(len(log.platoon))]
+    assert fig.axes[0].get_xlim() == pytest.approx(narrow)
+
+
+def test_comparison_gif_runs_to_the_longest_episode(tmp_path: Path) -> None:
+    cfg = scenario_config("hard-brake", duration=3.0)
+    long_log = run_episode(Simulator(cfg), ReferenceController(), seed=1)
+    short_cfg = scenario_config("hard-brake", duration=1.0)
+    short_log = run_episode(Simulator(short_cfg), ReferenceController(), seed=1)
+    gif = comparison_gif(tmp_path / "c.gif", cfg.road, [short_log, long_log], fps=5)
+    with Image.open(gif) as im:  # frames at 0, 0.2, ..., 3.0 s, 200 ms each
+        assert im.format == "GIF" and im.n_frames == 16
+        assert im.info["duration"] == 200
 
 
 def test_slices_show_each_time_around_the_leader(tmp_path: Path) -> None:
