@@ -111,17 +111,18 @@ def real(low: float | None = None, high: float | None = None, *,
     return parse
 
 
-def names(choices: Sequence[str]) -> Callable[[str], tuple[str, ...]]:
-    """Argument type: a comma-separated list of distinct names out of ``choices``, at least
-    one."""
-    known = ", ".join(choices)
+def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
+          also: str = "") -> Callable[[str], tuple[str, ...]]:
+    """Argument type: a comma-separated list of distinct names out of ``choices`` (or that
+    ``accept`` accepts; ``also`` says which in the refusal), at least one."""
+    known = ", ".join(choices) + (f", or {also}" if also else "")
 
     def parse(text: str) -> tuple[str, ...]:
         items = [s.strip() for s in text.split(",")]
         if not any(items):
             _refuse(text, f"a comma-separated list of one or more of {known}")
         for item in items:
-            if item not in choices:
+            if item not in choices and not (accept is not None and accept(item)):
                 _refuse(text, f"{item!r} is not one of {known}" if item else "an empty name "
                         f"in the list; give one or more of {known}, separated by commas")
         dup = sorted({s for s in items if items.count(s) > 1})
@@ -130,6 +131,20 @@ def names(choices: Sequence[str]) -> Callable[[str], tuple[str, ...]]:
         return tuple(items)
 
     parse.__name__ = "names"
+    return parse
+
+
+def name(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
+         also: str = "") -> Callable[[str], str]:
+    """Argument type: one name out of ``choices`` (or that ``accept`` accepts)."""
+    known = ", ".join(choices) + (f", or {also}" if also else "")
+
+    def parse(text: str) -> str:
+        if text not in choices and not (accept is not None and accept(text)):
+            _refuse(text, f"one of {known}")
+        return text
+
+    parse.__name__ = "name"
     return parse
 
 

@@ -15,7 +15,8 @@ from grdf.control.platoon import ExecutionController, ExecutionParams
 from grdf.control.reorganise import ConfigurationSource, ReorganisingController
 from grdf.errors import ConfigError
 from grdf.game.lower_layer import make_lower_layer
-from grdf.rl.reorg_policy import policy_controller
+from grdf.rl.policy import policy_paths
+from grdf.rl.reorg_policy import METHODS, policy_controller
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import PlatoonController
 from grdf.sim.reference import ReferenceController, ReferenceParams
@@ -75,14 +76,42 @@ def _registry() -> dict[str, Callable[[SimConfig], PlatoonController]]:
             "grdf": _trained("grdf"), "grdf-gt": _trained("grdf-gt"), "rrl": _trained("rrl")}
 
 
+POLICY_SEP = "@"  # "grdf@runs/mine/policy": method grdf driven by the policy at that stem
+POLICY_HELP = (f"{'|'.join(METHODS)}{POLICY_SEP}<policy>: that method with your own policy "
+               "(the stem of a policy.npz + policy.json written by grdf train)")
+
+
 def method_names() -> tuple[str, ...]:
-    """All method names ``make_controller`` accepts."""
+    """All method names ``make_controller`` accepts (besides ``method@policy``)."""
     return tuple(_registry())
 
 
+def policy_method(name: str) -> tuple[str, str] | None:
+    """(method, policy stem) of a name ``method@policy`` naming one of the trained methods
+    and an existing policy (.npz + .json); None for any other name."""
+    method, sep, stem = name.partition(POLICY_SEP)
+    if not sep or method not in METHODS or not stem:
+        return None
+    if not all(p.is_file() for p in policy_paths(stem)):
+        return None
+    return method, stem
+
+
+def is_method(name: str) -> bool:
+    """Whether ``make_controller`` builds ``name``: a registry name or ``method@policy``."""
+    return name in _registry() or policy_method(name) is not None
+
+
 def make_controller(name: str, cfg: SimConfig) -> PlatoonController:
-    """A fresh controller for method ``name`` configured for ``cfg``."""
+    """A fresh controller for method ``name`` configured for ``cfg``; ``grdf@PATH`` (also
+    ``grdf-gt@PATH``, ``rrl@PATH``) drives that method with the policy at PATH instead of
+    the shipped one."""
     reg = _registry()
+    trained = policy_method(name)
+    if trained is not None:
+        controller = policy_controller(trained[0], cfg, trained[1])
+        controller.name = name
+        return controller
     if name not in reg:
-        raise ConfigError("method", name, f"one of {', '.join(reg)}")
+        raise ConfigError("method", name, f"one of {', '.join(reg)}, or {POLICY_HELP}")
     return reg[name](cfg)

@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 
-from grdf.baselines.registry import method_names
-from grdf.cliargs import distinct_outputs, out_file, prepare_out_file, real, seed
+from grdf.baselines.registry import POLICY_HELP, is_method, method_names
+from grdf.cliargs import distinct_outputs, name, out_file, prepare_out_file, real, seed
 from grdf.commands.evaluate import add_duration_option
 from grdf.errors import ConfigError
 from grdf.sim.config import SCENARIOS
@@ -23,8 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "print its summary and optionally draw it.")
     s.add_argument("--scenario", default="cut-in", choices=SCENARIOS,
                    help="the traffic scenario (cut-in: Case 1, hard-brake: Case 2)")
-    s.add_argument("--method", default="keep-lane", choices=method_names(),
-                   help="the method driving the platoon")
+    s.add_argument("--method", default="keep-lane",
+                   type=name(method_names(), is_method, POLICY_HELP),
+                   help=f"the method driving the platoon: {', '.join(method_names())}; or "
+                   f"{POLICY_HELP}")
     s.add_argument("--seed", type=seed, default=0, help="[-] the episode's seed")
     add_duration_option(s)
     s.add_argument("--png", type=out_file(".png"), default=None,

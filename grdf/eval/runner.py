@@ -27,7 +27,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from grdf.baselines.registry import make_controller, method_names
+from grdf.baselines.registry import POLICY_HELP, is_method, make_controller, method_names
 from grdf.errors import ConfigError, Interrupted
 from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
@@ -107,8 +107,8 @@ def check_methods(methods: list[str]) -> None:
     if not methods:
         raise ConfigError("method", "", f"one or more of {', '.join(known)}")
     for m in methods:
-        if m not in known:
-            raise ConfigError("method", m, f"one of {', '.join(known)}")
+        if not is_method(m):
+            raise ConfigError("method", m, f"one of {', '.join(known)}, or {POLICY_HELP}")
     if len(set(methods)) != len(methods):
         raise ConfigError("method", ",".join(methods), "each method once")
 
