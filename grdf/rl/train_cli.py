@@ -52,7 +52,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="env steps between checkpoints")
     t.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
-    t.set_defaults(func=run, run=run)
+    declared = vars(t.parse_args([]))  # every option's dest, before the defaults below
+    t.set_defaults(func=run, run=run, recorded=tuple(k for k in declared if k != "quiet"))
     return t
 
 
@@ -87,9 +88,8 @@ def config_from_args(args: argparse.Namespace) -> Any:
 def command_of(args: argparse.Namespace) -> str:
     """The ``grdf train`` command line that repeats this run, every option spelled out."""
     parts = ["grdf", "train"]
-    for key, value in sorted(vars(args).items()):
-        if key in ("func", "run", "command", "quiet"):
-            continue
+    for key in sorted(args.recorded):  # the options add_parser declared, but --quiet
+        value = getattr(args, key)
         flag = "--" + key.replace("_", "-")
         if isinstance(value, bool):
             parts += [flag] if value else []

@@ -212,3 +212,23 @@ def test_tensorboard_gets_each_update_at_its_own_env_step(tmp_path: Path) -> Non
     rows = _rows(tmp_path)
     assert [e.value for e in events.Scalars("train/loss")] == pytest.approx(
         [float(r["loss"]) for r in rows], rel=1e-5)
+
+
+def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
+    # The command written into a policy's provenance must parse back to the same options
+    # (every declared option, nothing internal such as the subcommand's handler, no --quiet).
+    import shlex
+
+    from grdf.cli import build_parser
+    from grdf.rl.train_cli import command_of
+
+    argv = ["train", "--method", "grdf", "--scenario", "cut-in,hard-brake", "--steps", "777",
+            "--normalize", "--lr", "0.001", "--quiet"]
+    args = build_parser().parse_args(argv)
+    words = shlex.split(command_of(args))
+    assert words[:2] == ["grdf", "train"] and "--quiet" not in words
+    assert not {"--func", "--run", "--command", "--recorded"} & set(words)
+    again = vars(build_parser().parse_args(words[1:]))
+    want = vars(args)
+    assert {k: again[k] for k in args.recorded} == {k: want[k] for k in args.recorded}
+    assert len(args.recorded) == 22 and "steps" in args.recorded and "quiet" not in args.recorded
