@@ -19,6 +19,8 @@ lane-change cost of the profits); continuing never pays, aborting pays the abort
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -55,6 +57,44 @@ def nearest_lane(y: NDArray[np.floating], lane_width: float, lanes_count: int) -
     return np.minimum(np.maximum(lane, 0), lanes_count - 1).astype(np.int64)
 
 
+def _discrete_state(y: list[float], t: list[int], lanes_count: int, lane_width: float,
+                    settle_tol: float) -> tuple[tuple[int, int, int], ...]:
+    """Per CAV (nearest lane c, communicated target t, settling side): 0 not settling, 1
+    across the line left of the centre of c, 2 right of it.  The same doubles as
+    :func:`nearest_lane` (floor(y / w + 0.5), clipped) and y - c w, in scalar arithmetic."""
+    out = []
+    for yi, ti in zip(y, t, strict=True):
+        c = min(max(math.floor(yi / lane_width + 0.5), 0), lanes_count - 1)
+        offset = yi - c * lane_width
+        side = 0 if ti != c or not abs(offset) > settle_tol else (1 if offset < 0.0 else 2)
+        out.append((c, ti, side))
+    return tuple(out)
+
+
+@lru_cache(maxsize=4096)
+def _action_table(state: tuple[tuple[int, int, int], ...], lanes_count: int) -> ActionSet:
+    """The (read-only) action set of a discrete state (:func:`_discrete_state`)."""
+    c = np.array([s[0] for s in state], dtype=np.int64)
+    t = np.array([s[1] for s in state], dtype=np.int64)
+    side = np.array([s[2] for s in state], dtype=np.int64)
+    target = c[:, None] + LANE_OFFSET[None, :]
+    before_line = t != c
+    settling = side > 0
+    changing = before_line | settling
+    # before the line: continue towards t (1 left, 2 right), abort = 0; settling: continue 0,
+    # abort back to the side it came from; not changing: -1
+    cont = np.where(before_line, np.where(t < c, 1, 2), np.where(settling, 0, -1))
+    abort = np.where(before_line, 0, np.where(settling, side, -1))
+    codes = _CODES
+    mid = changing[:, None] & (codes != cont[:, None]) & (codes != abort[:, None])
+    off = (target < 0) | (target >= lanes_count)
+    out = ActionSet(target, c, changing, cont.astype(np.int64), off, mid, target != t[:, None],
+                    changing[:, None] & (codes == abort[:, None]), target != c[:, None])  # fmt: skip
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def action_set(
     y: NDArray[np.floating],
     target_lane: NDArray[np.integer],
@@ -62,21 +102,12 @@ def action_set(
     lane_width: float,
     settle_tol: float,
 ) -> ActionSet:
-    """The action set of every CAV from its y [m] and communicated target lane (docstring)."""
-    y = np.asarray(y, dtype=np.float64)
-    t = np.asarray(target_lane, dtype=np.int64)
-    c = nearest_lane(y, lane_width, lanes_count)
-    target = c[:, None] + LANE_OFFSET[None, :]
-    before_line = t != c
-    offset = y - c * lane_width
-    settling = ~before_line & (np.abs(offset) > settle_tol)
-    changing = before_line | settling
-    # before the line: continue towards t (1 left, 2 right), abort = 0; settling: continue 0,
-    # abort back to the side it came from; not changing: -1
-    cont = np.where(before_line, np.where(t < c, 1, 2), np.where(settling, 0, -1))
-    abort = np.where(before_line, 0, np.where(settling, np.where(offset < 0.0, 1, 2), -1))
-    codes = _CODES
-    mid = changing[:, None] & (codes != cont[:, None]) & (codes != abort[:, None])
-    off = (target < 0) | (target >= lanes_count)
-    return ActionSet(target, c, changing, cont.astype(np.int64), off, mid, target != t[:, None],
-                     changing[:, None] & (codes == abort[:, None]), target != c[:, None])  # fmt: skip
+    """The action set of every CAV from its y [m] and communicated target lane (docstring).
+
+    The arrays are read-only: one table per discrete state (nearest lanes, targets, settling
+    sides), cached.
+    """
+    ys = np.asarray(y, dtype=np.float64).tolist()
+    ts = np.asarray(target_lane, dtype=np.int64).tolist()
+    state = _discrete_state(ys, ts, int(lanes_count), float(lane_width), float(settle_tol))
+    return _action_table(state, int(lanes_count))

@@ -124,11 +124,21 @@ def _distinct(n: int) -> NDArray[np.bool_]:
     return out
 
 
-@lru_cache(maxsize=16)
-def _pairs(n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Indices (i, j) of every pair of CAVs i < j."""
+@lru_cache(maxsize=1024)
+def _candidates(n: int, ok: bytes) -> tuple[NDArray[np.int8], NDArray[np.int64], int]:
+    """Joint actions whose every action is allowed by the per-vehicle rules (``ok``: the bytes
+    of the (n, 3) bool table), in joint-index order; the flat index into the (n, 3, n, 3)
+    same-space table of every pair i < j of every one of them (A, pairs); and how many
+    joint actions the per-vehicle rules removed.  Read-only, cached per table."""
+    allowed = np.frombuffer(ok, dtype=bool).reshape(n, 3)
+    codes = joint_actions(n)
+    members = np.arange(n)[None, :]
+    cand = codes[np.logical_and.reduce(allowed[members, codes], axis=1)]
     i, j = np.triu_indices(n, 1)
-    return i.astype(np.int64), j.astype(np.int64)
+    pair = (3 * i + cand[:, i]) * (3 * n) + 3 * j + cand[:, j]
+    cand.setflags(write=False)
+    pair.setflags(write=False)
+    return cand, pair.astype(np.int64), int(codes.shape[0] - cand.shape[0])
 
 
 def prune(
@@ -144,21 +154,17 @@ def prune(
     off, mid = acts.off_road, acts.mid_change & ~acts.off_road
     gap = unsafe_gaps(view, acts, lat_y, others, pred, params) & ~(off | mid)
     ok = ~(off | mid | gap)
-    codes = joint_actions(n)
-    members = np.arange(n)[None, :]
-    per_vehicle = np.logical_and.reduce(ok[members, codes], axis=1)
-    cand = codes[per_vehicle]
+    cand, pair, by_vehicle = _candidates(n, ok.tobytes())
     conflict = same_space(view, acts, lat_y, pred, params)
-    pi, pj = _pairs(n)  # every pair i < j, gathered for all rows at once
-    clash = np.logical_or.reduce(conflict[pi, cand[:, pi], pj, cand[:, pj]], axis=1)
+    clash = np.logical_or.reduce(conflict.reshape(-1).take(pair), axis=1)
     n_clash = int(np.count_nonzero(clash))
     counts = {
         "off_road": int(np.count_nonzero(off)),
         "mid_change": int(np.count_nonzero(mid)),
         "unsafe_gap": int(np.count_nonzero(gap)),
-        "joint_by_vehicle_rules": int(codes.shape[0] - cand.shape[0]),
+        "joint_by_vehicle_rules": by_vehicle,
         "same_space": n_clash,
-        "joint_total": int(codes.shape[0]),
+        "joint_total": 3**n,
         "joint_feasible": int(cand.shape[0] - n_clash),
     }
     return Pruning(cand[~clash], ok, counts)
