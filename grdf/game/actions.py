@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ActionSet", "LANE_OFFSET", "action_set", "nearest_lane"]
+__all__ = ["ActionSet", "LANE_OFFSET", "action_set", "flat_actions", "nearest_lane"]
 
 LANE_OFFSET = np.array([0, -1, 1], dtype=np.int64)  # keep, left, right
 _CODES = np.arange(3)[None, :]  # (1, 3) the action codes
@@ -111,3 +111,17 @@ def action_set(
     ts = np.asarray(target_lane, dtype=np.int64).tolist()
     state = _discrete_state(ys, ts, int(lanes_count), float(lane_width), float(settle_tol))
     return _action_table(state, int(lanes_count))
+
+
+@lru_cache(maxsize=16)
+def _offsets(n: int) -> NDArray[np.int64]:
+    """(n,) read-only 3 i."""
+    out = 3 * np.arange(n, dtype=np.int64)
+    out.setflags(write=False)
+    return out
+
+
+def flat_actions(codes: NDArray[np.integer]) -> NDArray[np.int64]:
+    """(A, n) flat index 3 i + a_i of every row's actions in a per-CAV (n, 3) table (so
+    ``table.reshape(-1).take(flat_actions(codes))`` gathers an action table per row)."""
+    return np.add(codes, _offsets(codes.shape[1]), dtype=np.int64)

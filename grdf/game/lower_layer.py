@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.errors import ConfigError, check_range
-from grdf.game.actions import ActionSet, action_set
+from grdf.game.actions import ActionSet, action_set, flat_actions
 from grdf.game.communication import ChannelParams
 from grdf.game.configurations import (
     Partition,
@@ -129,13 +129,13 @@ def game_table(view: GameView, configuration: int, params: GameParams) -> GameTa
     lat = lateral_paths(view, acts.target, pp)
     others = predict_others(view.others, view.lane_width, pp)
     pruned = prune(view, acts, lat[0], others, pp, params.pruning)
-    members = np.arange(n)[None, :]
     codes = pruned.codes
-    lanes = acts.target[members, codes]
-    new_change = acts.new_change[members, codes]
+    flat = flat_actions(codes)
+    lanes = acts.target.reshape(-1).take(flat)
+    new_change = acts.new_change.reshape(-1).take(flat)
     pred = predict_joint(view, codes, lanes, lat, others, pp)
     formation = "none" if phase == "split" else params.formation
-    table = profit_table(pred, others, view, lanes, new_change, acts.abort[members, codes],
+    table = profit_table(pred, others, view, lanes, new_change, acts.abort.reshape(-1).take(flat),
                          wanted, formation, params.profits)  # fmt: skip
     return GameTable(phase, wanted, physical, acts, pruned, lanes, new_change, table,
                      pred.reference)  # fmt: skip
@@ -154,7 +154,7 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     return LowerDecision(
         target_lane=chosen.astype(np.int64), reference=reference, phase=g.phase,
         configuration=int(configuration),
-        joint_action=tuple(int(a) for a in codes[sol.row]), continuing=g.actions.continuing,
+        joint_action=tuple(codes[sol.row].tolist()), continuing=g.actions.continuing,
         front=front, physical=index_from_configuration(g.physical), solver=sol.solver,
         flags=out_flags, joint_actions=codes, profits=profits,
         coalition_profits=coalition_sums(profits, g.wanted), chosen=sol.row,

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grdf.errors import check_range
+from grdf.game.actions import flat_actions
 from grdf.game.view import F_AY, F_VY, F_Y, GameView, Others
 
 __all__ = [
@@ -179,11 +180,9 @@ def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> 
     within ``follow_range``, -1 for none.  ``x`` (n,) current positions, ``lanes`` (A, n)."""
     dx = x[None, :] - x[:, None]  # (n, n): member j ahead of i by dx[i, j]
     ahead = (dx > 0.0) & (dx <= follow_range)
-    same = lanes[:, :, None] == lanes[:, None, :]  # (A, n, n)
-    d = np.where(same & ahead[None], dx[None], np.inf)
-    j = np.argmin(d, axis=2)
-    found = d[np.arange(d.shape[0])[:, None], np.arange(d.shape[1])[None, :], j] < np.inf
-    return np.where(found, j, -1)
+    cand = (lanes[:, :, None] == lanes[:, None, :]) & ahead  # (A, n, n)
+    j = np.where(cand, dx, np.inf).argmin(axis=2)
+    return np.where(np.logical_or.reduce(cand, axis=2), j, -1)
 
 
 class JointPrediction(NamedTuple):
@@ -201,21 +200,26 @@ class JointPrediction(NamedTuple):
 
 @lru_cache(maxsize=16)
 def _not_self(n: int) -> NDArray[np.bool_]:
-    """(1, n, 1, n, 1) read-only mask: False where a member would meet itself."""
-    out = ~np.eye(n, dtype=bool)[None, :, None, :, None]
+    """(1, 1, n, n) read-only mask: False where a member would meet itself."""
+    out = ~np.eye(n, dtype=bool)[None, None]
     out.setflags(write=False)
     return out
 
 
-def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
+def _rows_of(table: FloatArray, flat: NDArray[np.int64]) -> FloatArray:
+    """(K+1, A, n) per-action paths (n, 3, K+1) gathered per joint action (flat indices)."""
+    n3, steps = table.shape[0] * table.shape[1], table.shape[2]
+    return table.reshape(n3, steps).take(flat, axis=0).transpose(2, 0, 1)
+
+
+def _overlap_tables(view: GameView, ys: FloatArray, others: OthersPrediction,
                     widths: FloatArray, p: PredictionParams
                     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Lateral body overlaps per CAV and action: with every other vehicle (K+1, n, 3, M) and
-    with every other member and its action (K+1, n, 3, n, 3)."""
-    yc = lat_y.transpose(2, 0, 1)  # (K+1, n, 3)
+    """Lateral body overlaps of every CAV of every row ``ys`` (K+1, A, n): with every other
+    vehicle (K+1, A, n, M) and with every other member of the row (K+1, A, n, n)."""
     half = 0.5 * view.width
-    over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
-    over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
+    over_o = np.abs(ys[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
+    over_m = np.abs(ys[:, :, :, None] - ys[:, :, None, :]) < 2.0 * half + p.lat_margin
     over_m &= _not_self(view.x.size)
     return over_o, over_m
 
@@ -253,33 +257,28 @@ class _JointSetup(NamedTuple):
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
     ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
-    base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
-def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
-                 lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
-    """Overlaps and references of every row (per-action tables gathered per joint action)."""
-    a_rows, n = codes.shape
-    members = np.arange(n)[None, :]
+def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
+                 others: OthersPrediction, p: PredictionParams) -> _JointSetup:
+    """Overlaps and references of every row (``ys`` (K+1, A, n) the rows' lateral paths)."""
+    a_rows, n = lanes.shape
     widths = np.asarray(view.others.width, dtype=np.float64)
     if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
         far = np.full((p.steps + 1, 1), 1e9)
         others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
-    over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
-    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    over_o, over_m = _overlap_tables(view, ys, others, widths, p)
     x_over = np.where(over_o, others.x[:, None, None, :], np.inf)
-    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
-                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
     ref_col = np.where(has_ref, ref, 0)
-    cap_m = over_m & ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    cap_m = over_m & (ref[:, :, None] != np.arange(n))  # (ref = -1 is no member)
     steps = p.steps + 1
     any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
     return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
-                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
+                       has_ref.astype(np.float64))  # fmt: skip
 
 
 class _Constants(NamedTuple):
@@ -355,16 +354,23 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     return np.minimum(a, c.max_accel, out=a)
 
 
+@lru_cache(maxsize=64)
+def _row_starts(k1: int, a_rows: int, n: int) -> NDArray[np.int64]:
+    """(K+1, A, n) read-only flat index of [k, row, 0] in a (K+1, A, n) array."""
+    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
+    out = base - base % n
+    out.setflags(write=False)
+    return out
+
+
 def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
                      ) -> tuple[FloatArray, FloatArray]:
     """(K+1, A, n) rear-axle distance to, and speed of, the nearest member in the way ahead
     (inf and an arbitrary speed when none), all steps at once."""
-    k1, a_rows, n = xs.shape
     dx = xs[:, :, None, :] - xs[:, :, :, None]  # [k, row, i, j]: member j ahead of i
     g = np.where(over_m & (dx > 0.0), dx, np.inf)
     j = g.argmin(axis=3)
-    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
-    return g.reshape(-1).take(base * n + j), vs.reshape(-1).take(base - base % n + j)
+    return np.minimum.reduce(g, axis=3), vs.reshape(-1).take(_row_starts(*xs.shape) + j)
 
 
 def predict_joint(
@@ -377,11 +383,10 @@ def predict_joint(
 ) -> JointPrediction:
     """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
     p = params
-    rows_codes: NDArray[np.int64] = np.asarray(codes, dtype=np.int64)
-    a_rows, n = rows_codes.shape
-    members = np.arange(n)[None, :]
-    js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
-    xs = np.empty((p.steps + 1, a_rows, n))
+    flat = flat_actions(np.asarray(codes))
+    ys = _rows_of(lat[0], flat)  # (K+1, A, n)
+    js = _joint_setup(view, ys, lanes, others, p)
+    xs = np.empty(ys.shape)
     vs = np.empty_like(xs)
     # no other vehicle in the way: distance inf (its speed never enters: see _following)
     d_o_all, v_o_all = np.full_like(xs, np.inf), np.zeros_like(xs)
@@ -394,10 +399,9 @@ def predict_joint(
         if js.any_over_o[k]:  # (else: nobody in the way, d_o stays inf)
             dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
             g_o = np.where(dx_o > c.zero, dx_o, c.inf)
-            j_o = g_o.argmin(axis=2)
             # written in place; mode="clip" only spares take's buffering (the indices are valid)
-            other = (g_o.reshape(-1).take(js.base_o + j_o, out=d_o_all[k], mode="clip"),
-                     js.others.vx[k].take(j_o, out=v_o_all[k], mode="clip"))
+            other = (np.minimum.reduce(g_o, axis=2, out=d_o_all[k]),
+                     js.others.vx[k].take(g_o.argmin(axis=2), out=v_o_all[k], mode="clip"))
         if k == p.steps:
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
@@ -407,7 +411,5 @@ def predict_joint(
     d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
-    return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
-                           lat[1][members, rows_codes].transpose(2, 0, 1),
-                           np.minimum(d_m_all, d_o_all) - view.length, close,
-                           member_first & (d_m_all < np.inf), js.ref)  # fmt: skip
+    return JointPrediction(xs, ys, vs, _rows_of(lat[1], flat), np.minimum(d_m_all, d_o_all) - view.length,
+                           close, member_first & (d_m_all < np.inf), js.ref)  # fmt: skip
