@@ -24,6 +24,7 @@ time gap at 25 m/s, which is safe only with the CACC feed-forward members have).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -118,27 +119,26 @@ def choose_references(
     """
     n = lanes.size
     ref = references(view.x, lanes[None, :], follow_range)[0] if member_ref is None else member_ref
-    has = ref >= 0
-    col = np.where(has, ref, 0)
-    d_member = np.where(has, view.x[col] - view.x, np.inf)
     o = view.others
-    if o.x.size:
+    if o.x.size:  # nearest other vehicle ahead in (or indicating) each target lane, (n, M)
         centre = lanes[:, None] * view.lane_width
         in_lane = (np.abs(o.y[None, :] - centre) <= 0.5 * view.lane_width + ON_LANE) | (
             o.target_lane[None, :] == lanes[:, None])
         dx = o.x[None, :] - view.x[:, None]
         d = np.where(in_lane & (dx > 0.0), dx, np.inf)
-        j = np.argmin(d, axis=1)
-        d_other, other_slot = d[np.arange(n), j], o.slot[j]
+        d_other = np.minimum.reduce(d, axis=1).tolist()
+        other_slot = o.slot.take(d.argmin(axis=1)).tolist()
     else:
-        d_other, other_slot = np.full(n, np.inf), np.full(n, -1)
-    member_first = d_member <= d_other
-    slot_m = view.slot[col]
-    front = np.where(member_first & has, slot_m,
-                     np.where(np.isfinite(d_other), other_slot, -1))  # fmt: skip
-    reference = np.where(member_first, np.where(has, slot_m, -1),
-                         other_slot if follow_non_members else -1)  # fmt: skip
-    return reference.astype(np.int64), front.astype(np.int64)
+        d_other, other_slot = [math.inf] * n, [-1] * n
+    x, slot = view.x.tolist(), view.slot.tolist()
+    reference, front = [], []
+    for i, r in enumerate(ref.tolist()):  # per CAV in scalars: the n <= 8 members
+        member_first = (x[r] - x[i] if r >= 0 else math.inf) <= d_other[i]
+        front.append(slot[r] if member_first and r >= 0
+                     else (other_slot[i] if d_other[i] < math.inf else -1))  # fmt: skip
+        reference.append((slot[r] if r >= 0 else -1) if member_first
+                         else (other_slot[i] if follow_non_members else -1))  # fmt: skip
+    return np.array(reference, dtype=np.int64), np.array(front, dtype=np.int64)
 
 
 class InboxLayer:

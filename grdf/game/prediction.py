@@ -257,6 +257,7 @@ class _JointSetup(NamedTuple):
     ref: NDArray[np.int64]  # (A, n) reference member, -1 none
     ref_flat: NDArray[np.int64]  # (A, n) flat index of [row, i, reference] in (A, n, n)
     has_ref: FloatArray  # (A, n) 1.0 with a reference
+    base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
 def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
@@ -278,7 +279,7 @@ def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
     return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
-                       has_ref.astype(np.float64))  # fmt: skip
+                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
 
 
 class _Constants(NamedTuple):
@@ -355,11 +356,13 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
 
 
 @lru_cache(maxsize=64)
-def _row_starts(k1: int, a_rows: int, n: int) -> NDArray[np.int64]:
-    """(K+1, A, n) read-only flat index of [k, row, 0] in a (K+1, A, n) array."""
+def _row_starts(k1: int, a_rows: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(K+1, A, n) read-only flat indices of [k, row, i, 0] in a (K+1, A, n, n) array and of
+    [k, row, 0] in a (K+1, A, n) array."""
     base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
-    out = base - base % n
-    out.setflags(write=False)
+    out = (base * n, base - base % n)
+    for a in out:
+        a.setflags(write=False)
     return out
 
 
@@ -370,7 +373,8 @@ def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
     dx = xs[:, :, None, :] - xs[:, :, :, None]  # [k, row, i, j]: member j ahead of i
     g = np.where(over_m & (dx > 0.0), dx, np.inf)
     j = g.argmin(axis=3)
-    return np.minimum.reduce(g, axis=3), vs.reshape(-1).take(_row_starts(*xs.shape) + j)
+    pair_start, row_start = _row_starts(*xs.shape)
+    return g.reshape(-1).take(pair_start + j), vs.reshape(-1).take(row_start + j)
 
 
 def predict_joint(
@@ -400,8 +404,9 @@ def predict_joint(
             dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
             g_o = np.where(dx_o > c.zero, dx_o, c.inf)
             # written in place; mode="clip" only spares take's buffering (the indices are valid)
-            other = (np.minimum.reduce(g_o, axis=2, out=d_o_all[k]),
-                     js.others.vx[k].take(g_o.argmin(axis=2), out=v_o_all[k], mode="clip"))
+            j_o = g_o.argmin(axis=2)  # (argmin and take: cheaper than a reduction)
+            other = (g_o.reshape(-1).take(js.base_o + j_o, out=d_o_all[k], mode="clip"),
+                     js.others.vx[k].take(j_o, out=v_o_all[k], mode="clip"))
         if k == p.steps:
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
