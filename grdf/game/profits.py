@@ -145,18 +145,28 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     # the members (last n) of each row, (4, M+n, K, A, 1): x (body centre), y, vx, vy
     obj = np.empty((4, m + n, kk, a_rows, 1))
     if m:
-        obj[0, :m] = (others.x[k1] + (0.5 * view.others.length - view.rear_overhang)).T[..., None, None]
-        for f, col in enumerate((others.y, others.vx, others.vy), start=1):
-            obj[f, :m] = col[k1].T[..., None, None]
-    for f, col in enumerate((xc, y, vx, vy)):
-        obj[f, m:, :, :, 0] = col.transpose(2, 0, 1)
+        ox = others.x[k1] + (0.5 * view.others.length - view.rear_overhang)
+        obj[:, :m] = np.stack((ox, others.y[k1], others.vx[k1], others.vy[k1])
+                              ).transpose(0, 2, 1)[..., None, None]  # fmt: skip
+    obj[:, m:, :, :, 0] = np.stack((xc, y, vx, vy)).transpose(0, 3, 1, 2)
     rx = xc[None] - obj[0]  # from object to ego, (M+n, K, A, n)
     rx[m:] += _self_shift(n)  # a CAV is no risk to itself: put itself far away
     ry = y[None] - obj[1]
     dist = np.hypot(rx, ry)
     dot = (obj[2] - vx[None]) * rx + (obj[3] - vy[None]) * ry
     e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
-    return np.minimum(np.maximum.reduce(e, axis=0, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
+    return np.minimum(np.maximum.reduce(e, axis=0, initial=0.0) * _inv_normaliser(prm), 1.0)
+
+
+@lru_cache(maxsize=16)
+def _inv_normaliser(prm: RiskFieldParams) -> float:
+    """1 / the Eq. 12 normaliser (:func:`grdf.risk.field.field_normaliser`)."""
+    return 1.0 / field_normaliser(prm)
+
+
+def _times(w: float, a: FloatArray) -> FloatArray:
+    """w a, without the product for a unit weight (1.0 * a is a, bit for bit)."""
+    return a if w == 1.0 else w * a
 
 
 def _mean_steps(a: FloatArray) -> FloatArray:
@@ -174,7 +184,7 @@ def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
     d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
     d_part = np.minimum(np.maximum(gap / np.maximum(d_safe, 1e-6), 0.0), 1.0)
     risk = _risk(pred, others, view, p.risk)
-    return _mean_steps(-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part)
+    return _mean_steps(-p.w_ris * risk + _times(p.k_tau, ttc_part) + _times(p.k_d, d_part))
 
 
 def efficiency(pred: JointPrediction, p: ProfitParams) -> FloatArray:
@@ -214,6 +224,16 @@ def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_c
     p = (one_hot @ member) / size  # (A, L, C) share of each coalition per lane
     h = -np.add.reduce(p * np.log(np.maximum(p, 1e-300)), axis=1)  # (A, C); p = 0 adds 0 * finite
     return -(h @ member.T)
+
+
+@lru_cache(maxsize=1024)
+def _integrity_of(lanes: bytes, shape: tuple[int, int], groups: tuple[tuple[int, ...], ...],
+                  lanes_count: int) -> FloatArray:
+    """:func:`integrity` of the (A, n) int64 target lanes given by their bytes (read-only,
+    cached: it depends on the lanes of the rows only)."""
+    out = integrity(np.frombuffer(lanes, dtype=np.int64).reshape(shape), groups, lanes_count)
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=256)
@@ -289,16 +309,18 @@ def profit_table(
     """J of every CAV in every row: J_sp (formation ``"none"``) or J_mg (Eq. 22)."""
     if formation not in FORMATIONS:
         raise ConfigError("formation", formation, f"one of {', '.join(FORMATIONS)}")
+    g = _as_groups(groups)
+    lanes = np.asarray(lanes, dtype=np.int64)
     terms = {
-        "safety": p.w_s * safety(pred, others, view, p),
-        "efficiency": p.w_e * efficiency(pred, p),
-        "integrity": p.w_it * integrity(lanes, groups, view.lanes_count),
+        "safety": _times(p.w_s, safety(pred, others, view, p)),
+        "efficiency": _times(p.w_e, efficiency(pred, p)),
+        "integrity": p.w_it * _integrity_of(lanes.tobytes(), lanes.shape, g, view.lanes_count),
         "lane_change": -np.where(abort, p.w_abort, np.where(new_change, p.w_lc, 0.0)),
     }
     if formation == "tracking":
-        terms["formation"] = p.w_er * tracking(pred, groups, p)
+        terms["formation"] = p.w_er * tracking(pred, g, p)
     elif formation == "pdi":
-        terms["formation"] = p.w_pdi * pdi_formation(pred, others, groups, view, p)
+        terms["formation"] = p.w_pdi * pdi_formation(pred, others, g, view, p)
     else:
         terms["formation"] = np.zeros_like(terms["safety"])
     return ProfitTable(sum(terms.values()), terms)  # type: ignore[arg-type]
