@@ -46,8 +46,8 @@ from numpy.typing import NDArray
 from grdf.errors import ConfigError, check_range
 from grdf.game.prediction import JointPrediction, OthersPrediction
 from grdf.game.view import GameView
-from grdf.pdi.graph import PDIParams, build_pdi_graph
-from grdf.pdi.solve import pdi_dijkstra
+from grdf.pdi.batch import pdi_rows
+from grdf.pdi.graph import PDIParams
 from grdf.risk.field import RiskFieldParams, field_normaliser, kinetic_field
 
 __all__ = [
@@ -276,22 +276,23 @@ def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitPa
 
 def pdi_formation(pred: JointPrediction, others: OthersPrediction, groups: Sequence[Sequence[int]],
                   view: GameView, p: ProfitParams) -> FloatArray:
-    """(A, n) -PDI(S) / n_S of every CAV's coalition in the predicted end layout (GRDF-GT)."""
+    """(A, n) -PDI(S) / n_S of every CAV's coalition in the predicted end layout (GRDF-GT):
+    the PDI graphs of all rows of a coalition in one pass (:func:`grdf.pdi.batch.pdi_rows`;
+    the other vehicles and the members outside S are obstacles)."""
     a_rows, n = pred.x.shape[1:]
     out = np.zeros((a_rows, n))
-    xo, yo = others.x[-1], others.y[-1]
+    x, y = pred.x[-1], pred.y[-1]  # (A, n)
+    xo = np.broadcast_to(others.x[-1], (a_rows, others.x.shape[1]))
+    yo = np.broadcast_to(others.y[-1], (a_rows, others.y.shape[1]))
     for grp in groups:
         if len(grp) < 2:
             continue  # a lone CAV's PDI is 0
         g = list(grp)
         rest = [i for i in range(n) if i not in grp]
-        for r in range(a_rows):
-            x, y = pred.x[-1, r], pred.y[-1, r]
-            graph = build_pdi_graph(x[g], y[g], np.concatenate([xo, x[rest]]),
-                                    np.concatenate([yo, y[rest]]), view.lanes_count,
-                                    view.lane_width, p.pdi)  # fmt: skip
-            value = min(pdi_dijkstra(graph).value, p.pdi_cap)
-            out[r, g] = -value / len(grp)
+        value = pdi_rows(x[:, g], y[:, g], np.concatenate([xo, x[:, rest]], axis=1),
+                         np.concatenate([yo, y[:, rest]], axis=1), view.lanes_count,
+                         view.lane_width, p.pdi)  # fmt: skip
+        out[:, g] = (-np.minimum(value, p.pdi_cap) / len(grp))[:, None]
     return out
 
 

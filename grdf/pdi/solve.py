@@ -85,35 +85,37 @@ def _dijkstra_scipy(graph: PDIGraph) -> PDIResult:
 
 
 def _heap_leg(
-    indptr: list[int], indices: list[int], weights: list[float], n: int, a: int, b: int
+    indptr: list[int], indices: list[int], weights: list[float], n: int, a: int, b: int,
+    base: int = 0,
 ) -> tuple[float, list[int]]:
-    """Binary-heap Dijkstra a -> b, stopping when b is settled; (inf, []) if unreachable."""
+    """Binary-heap Dijkstra a -> b, stopping when b is settled; (inf, []) if unreachable.
+    The search stays within nodes ``base .. base + n - 1`` (one graph among several)."""
     inf = float("inf")
     dist = [inf] * n
     pred = [-1] * n
     done = [False] * n
-    dist[a] = 0.0
+    dist[a - base] = 0.0
     heap = [(0.0, a)]
     while heap:
         d, u = heapq.heappop(heap)
-        if done[u]:
+        if done[u - base]:
             continue
-        done[u] = True
+        done[u - base] = True
         if u == b:
             break
         for k in range(indptr[u], indptr[u + 1]):
             v = indices[k]
             nd = d + weights[k]
-            if nd < dist[v]:
-                dist[v] = nd
-                pred[v] = u
+            if nd < dist[v - base]:
+                dist[v - base] = nd
+                pred[v - base] = u
                 heapq.heappush(heap, (nd, v))
-    if not done[b]:
+    if not done[b - base]:
         return inf, []
     path = [b]
     while path[-1] != a:
-        path.append(pred[path[-1]])
-    return dist[b], path[::-1]
+        path.append(pred[path[-1] - base])
+    return dist[b - base], path[::-1]
 
 
 def _dijkstra_heap(graph: PDIGraph) -> PDIResult:
