@@ -61,6 +61,7 @@ __all__ = [
 N_ACTIONS = 3  # keep, left, right
 TOL = 1e-7  # [profit] a deviation must gain more than this to count (HiGHS feasibility tol.)
 MAX_PLAYERS = 8  # 3^8 = 6561 joint actions
+SMALL_TABLE = 16  # [rows] up to this many, the enumeration runs on Python scalars
 
 
 class GameSolution(NamedTuple):
@@ -217,6 +218,36 @@ def _tie_key(tie_key: NDArray[np.floating] | None, a: int) -> NDArray[np.float64
     return k
 
 
+def _stable_small(codes: NDArray[np.int64], sums: NDArray[np.float64],
+                  groups: tuple[tuple[int, ...], ...], tol: float) -> list[bool]:
+    """:func:`equilibrium_mask` in Python scalars for a small table (the same comparisons:
+    a coalition's best response to the others' profile of a row is the max of its sum over
+    the rows with that profile, Eq. 19)."""
+    rows, s = codes.tolist(), sums.tolist()
+    n = codes.shape[1]
+    stable = [True] * len(rows)
+    for k, grp in enumerate(groups):
+        outside = [i for i in range(n) if i not in grp]
+        profile = [tuple(r[i] for i in outside) for r in rows]
+        best: dict[tuple[int, ...], float] = {}
+        for key, sr in zip(profile, s, strict=True):
+            if key not in best or sr[k] > best[key]:
+                best[key] = sr[k]
+        for r, key in enumerate(profile):
+            if not s[r][k] >= best[key] - tol:
+                stable[r] = False
+    return stable
+
+
+def _pick_small(candidates: list[bool], total: list[float], tie_key: list[float], tol: float) -> int:
+    """:func:`_pick` in Python scalars (same comparisons, same first row)."""
+    rows = [r for r, ok in enumerate(candidates) if ok]
+    t_max = max(total[r] for r in rows)
+    top = [r for r in rows if total[r] >= t_max - tol]
+    k_min = min(tie_key[r] for r in top)
+    return next(r for r in top if tie_key[r] == k_min)
+
+
 def solve_enumeration(
     codes: NDArray[np.integer],
     profits: NDArray[np.floating],
@@ -225,11 +256,21 @@ def solve_enumeration(
     tol: float = TOL,
     check: bool = True,
 ) -> GameSolution:
-    """Best coalition-level equilibrium by enumerating the table (module docstring)."""
-    stable = equilibrium_mask(codes, profits, groups, tol, check)
+    """Best coalition-level equilibrium by enumerating the table (module docstring); tables
+    of at most ``SMALL_TABLE`` rows are checked in Python scalars (same answer, faster)."""
+    if check:
+        codes, profits, groups = _check_table(codes, profits, groups)
     u = np.asarray(profits, dtype=np.float64)
     total = np.add.reduce(u, axis=1)
     key = _tie_key(tie_key, u.shape[0])
+    if u.shape[0] <= SMALL_TABLE:
+        g = _hashable(groups)
+        small = _stable_small(np.asarray(codes, dtype=np.int64), coalition_sums(u, g), g, tol)
+        count = sum(small)
+        row = _pick_small(small if count else [True] * len(small), total.tolist(), key.tolist(),
+                          tol)  # fmt: skip
+        return GameSolution(row, count > 0, count, float(total[row]), "enumeration")
+    stable = equilibrium_mask(codes, profits, groups, tol, check=False)
     count = int(np.count_nonzero(stable))
     found = count > 0
     row = _pick(stable if found else np.ones_like(stable), total, key, tol)

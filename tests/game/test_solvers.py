@@ -112,3 +112,24 @@ def test_bad_tables_are_rejected() -> None:
         solve_enumeration(np.vstack([codes, codes[:1]]), np.zeros((10, 2)), ((0, 1),))
     with pytest.raises(ConfigError, match="n="):
         joint_actions(9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 5), cfg=st.integers(0, 15),
+       density=st.sampled_from([0.05, 0.2, 0.5, 1.0]), grid=st.booleans(), keyed=st.booleans())
+def test_scalar_and_array_enumeration_are_the_same(seed, n, cfg, density, grid, keyed) -> None:
+    """Small tables go through Python scalars, large ones through arrays: same solution."""
+    import grdf.game.solvers as solvers
+
+    groups = configuration_from_index(n, cfg % n_configurations(n))
+    codes, profits = random_table(seed, n, density, grid)
+    key = np.random.default_rng(seed).integers(0, 3, codes.shape[0]).astype(float) if keyed else None
+    old = solvers.SMALL_TABLE
+    try:
+        solvers.SMALL_TABLE = 10**6
+        small = solve_enumeration(codes, profits, groups, key)
+        solvers.SMALL_TABLE = 0
+        large = solve_enumeration(codes, profits, groups, key)
+    finally:
+        solvers.SMALL_TABLE = old
+    assert small == large
