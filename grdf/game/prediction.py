@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from grdf.errors import check_range
 from grdf.game.actions import flat_actions
+from grdf.game.communication import N_FIELDS
 from grdf.game.view import F_AY, F_VY, F_Y, GameView, Others
 
 __all__ = [
@@ -115,32 +116,59 @@ def _grid(steps: int, dt: float) -> FloatArray:
     return t
 
 
+def _const(v: float) -> FloatArray:
+    """A read-only 0-d float64 array: a ufunc takes it faster than a Python float (same double)."""
+    out = np.array(v, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+_HALF, _ZERO = _const(0.5), _const(0.0)
+_Q3, _Q4, _Q5, _Q6, _Q7, _Q10, _QM15 = (_const(v) for v in (3.0, 4.0, 5.0, 6.0, 7.0, 10.0, -15.0))
+
+
 def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
              t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
     T2, T3, T4 = T**2, T**3, T**4
-    h = d1 - d0 - v0 * T - 0.5 * a0 * T2
+    h = d1 - d0 - v0 * T - _HALF * a0 * T2
     dv = -v0 - a0 * T
     da = -a0
-    c3 = 10.0 * h / T3 - 4.0 * dv / T2 + 0.5 * da / T
-    c4 = -15.0 * h / T4 + 7.0 * dv / T3 - da / T2
-    c5 = 6.0 * h / T**5 - 3.0 * dv / T4 + 0.5 * da / T3
+    c3 = _Q10 * h / T3 - _Q4 * dv / T2 + _HALF * da / T
+    c4 = _QM15 * h / T4 + _Q7 * dv / T3 - da / T2
+    c5 = _Q6 * h / T**5 - _Q3 * dv / T4 + _HALF * da / T3
     tau = np.minimum(t, T)
-    pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
-    vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
-    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, 0.0), dtype=np.float64)
+    pos = d0 + tau * (v0 + tau * (_HALF * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
+    vel = v0 + tau * (a0 + tau * (_Q3 * c3 + tau * (_Q4 * c4 + tau * _Q5 * c5)))
+    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, _ZERO), dtype=np.float64)
+
+
+@lru_cache(maxsize=64)
+def _lateral_layout(n: int, steps: int, dt: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                                            FloatArray]:
+    """Read-only (n, 3, K+1) layouts of :func:`lateral_paths`: flat indices of CAV i's y, vy
+    and ay in the (n, 7) states (3, n, 3, K+1), of action (i, k) in an (n, 3) table, and the
+    times.  Every operand of the quintic then has the full shape (a broadcasting ufunc costs
+    several times a same-shape one on these small arrays)."""
+    shape = (n, 3, steps + 1)
+    field_idx = np.array([F_Y, F_VY, F_AY])[:, None, None, None]
+    state = np.broadcast_to(np.arange(n)[:, None, None] * N_FIELDS + field_idx, (3, *shape)).copy()
+    action = np.broadcast_to(np.arange(3 * n).reshape(n, 3, 1), shape).copy()
+    times = np.broadcast_to(_grid(steps, dt), shape).copy()
+    for a in (state, action, times):
+        a.setflags(write=False)
+    return state, action, times
 
 
 def lateral_paths(view: GameView, target: NDArray[np.int64],
                   params: PredictionParams) -> tuple[FloatArray, FloatArray]:
     """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
-    s = view.states[:, :, None, None]
-    d0, v0, a0 = s[:, F_Y], s[:, F_VY], s[:, F_AY]  # (n, 1, 1)
-    d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
+    state, action, t = _lateral_layout(target.shape[0], params.steps, float(params.dt))
+    d0, v0, a0 = np.ascontiguousarray(view.states).reshape(-1).take(state)
+    d1 = (target * view.lane_width).reshape(-1).take(action)
     frac = np.abs(d1 - d0) / view.lane_width
     T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
                    params.lane_change_time)
-    t = params.times[None, None, :]
     return _quintic(d0, v0, a0, d1, T, t)
 
 
