@@ -165,7 +165,7 @@ def lateral_paths(view: GameView, target: NDArray[np.int64],
     """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
     state, action, t = _lateral_layout(target.shape[0], params.steps, float(params.dt))
     d0, v0, a0 = np.ascontiguousarray(view.states).reshape(-1).take(state)
-    d1: FloatArray = (target * view.lane_width).reshape(-1).take(action)
+    d1 = np.multiply(target, view.lane_width, dtype=np.float64).reshape(-1).take(action)
     frac = np.abs(d1 - d0) / view.lane_width
     T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
                    params.lane_change_time)
