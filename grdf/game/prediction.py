@@ -356,31 +356,48 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     None when no CAV of any row overlaps another vehicle laterally at this step (then IDM's
     interaction term is a = idm_accel for all, as it is for an inf distance)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
-    # smallest over the other members in the way caps it
+    # smallest over the other members in the way caps it.  In-place steps where the operands
+    # commute (a + b and a b are b + a and b a, bit for bit): no temporary arrays
     spacing = dx_m - c.d_target
     if p.k_gap != 1.0:  # (1.0 * e is e, bit for bit: the default LQR gain skips a product)
-        spacing = c.k_gap * spacing
-    cacc = spacing + c.k_rel * (v[:, None, :] - v[:, :, None])
+        spacing *= c.k_gap
+    cacc = v[:, None, :] - v[:, :, None]
+    cacc *= c.k_rel
+    cacc += spacing
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
         r = v * c.inv_cruise
         r *= r
-        free = c.idm_accel * (c.one - r * r)
+        free = r * r
+        np.subtract(c.one, free, free)
+        free *= c.idm_accel
     else:
         free = free_accel(v, p)
-    goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
+    goal = cacc.reshape(-1).take(js.ref_flat)  # free + has_ref (CACC at the reference - free)
+    goal -= free
+    goal *= js.has_ref
+    goal += free
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
         cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
-        goal = np.minimum(goal, cap)
+        np.minimum(goal, cap, goal)
     if other is None:  # d_o = inf for every CAV, s* / inf = 0: the term is idm_accel
-        a = np.minimum(goal, c.idm_accel)
+        np.minimum(goal, c.idm_accel, goal)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
         d_o, v_o = other
-        s_star = c.idm_jam + np.maximum(v * (c.idm_time_gap + (v - v_o) * c.c_int), c.zero)
-        q = s_star / np.maximum(d_o - c.length, c.min_gap)
+        q = v - v_o  # s* = jam + max(v (T + (v - v_o) / (2 sqrt(a b))), 0)
+        q *= c.c_int
+        q += c.idm_time_gap
+        q *= v
+        np.maximum(q, c.zero, q)
+        q += c.idm_jam
+        gap = d_o - c.length
+        np.maximum(gap, c.min_gap, gap)
+        q /= gap  # s* / s
         q *= q
-        a = np.minimum(goal, c.idm_accel * (c.one - q))
-    np.maximum(a, c.neg_max_decel, out=a)
-    return np.minimum(a, c.max_accel, out=a)
+        np.subtract(c.one, q, q)
+        q *= c.idm_accel
+        np.minimum(goal, q, goal)
+    np.maximum(goal, c.neg_max_decel, goal)
+    return np.minimum(goal, c.max_accel, goal)
 
 
 @lru_cache(maxsize=64)
@@ -438,9 +455,12 @@ def predict_joint(
         if k == p.steps:
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
-        v_new = np.maximum(v + a * c.dt, c.zero, out=vs[k + 1])
+        a *= c.dt
+        v_new = np.maximum(np.add(v, a, vs[k + 1]), c.zero, vs[k + 1])
         # exact for constant a (a stop within dt: trapezoid)
-        np.add(x, c.half_dt * (v + v_new), out=xs[k + 1])
+        a = np.add(v, v_new, a)
+        a *= c.half_dt
+        np.add(x, a, xs[k + 1])
     d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
