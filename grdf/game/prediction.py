@@ -378,26 +378,26 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     goal += free
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
         cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
-        np.minimum(goal, cap, goal)
+        np.minimum(goal, cap, out=goal)
     if other is None:  # d_o = inf for every CAV, s* / inf = 0: the term is idm_accel
-        np.minimum(goal, c.idm_accel, goal)
+        np.minimum(goal, c.idm_accel, out=goal)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
         d_o, v_o = other
         q = v - v_o  # s* = jam + max(v (T + (v - v_o) / (2 sqrt(a b))), 0)
         q *= c.c_int
         q += c.idm_time_gap
         q *= v
-        np.maximum(q, c.zero, q)
+        np.maximum(q, c.zero, out=q)
         q += c.idm_jam
         gap = d_o - c.length
-        np.maximum(gap, c.min_gap, gap)
+        np.maximum(gap, c.min_gap, out=gap)
         q /= gap  # s* / s
         q *= q
         np.subtract(c.one, q, q)
         q *= c.idm_accel
-        np.minimum(goal, q, goal)
-    np.maximum(goal, c.neg_max_decel, goal)
-    return np.minimum(goal, c.max_accel, goal)
+        np.minimum(goal, q, out=goal)
+    np.maximum(goal, c.neg_max_decel, out=goal)
+    return np.minimum(goal, c.max_accel, out=goal)
 
 
 @lru_cache(maxsize=64)
@@ -456,7 +456,7 @@ def predict_joint(
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
         a *= c.dt
-        v_new = np.maximum(np.add(v, a, vs[k + 1]), c.zero, vs[k + 1])
+        v_new = np.maximum(np.add(v, a, vs[k + 1]), c.zero, out=vs[k + 1])
         # exact for constant a (a stop within dt: trapezoid)
         a = np.add(v, v_new, a)
         a *= c.half_dt
