@@ -181,26 +181,43 @@ class OthersPrediction(NamedTuple):
     vy: FloatArray
 
 
+@lru_cache(maxsize=256)
+def _over_steps(fields: int, steps: int, dt: float, m: int) -> tuple[NDArray[np.int64], FloatArray]:
+    """Read-only (fields, K+1, m) flat indices repeating each row of a (fields, m) array over
+    the steps, and the (K+1, m) times: same-shape operands for :func:`predict_others`."""
+    idx = np.broadcast_to(np.arange(fields * m).reshape(fields, 1, m), (fields, steps + 1, m)).copy()
+    t = np.broadcast_to(_grid(steps, dt)[:, None], (steps + 1, m)).copy()
+    idx.setflags(write=False)
+    t.setflags(write=False)
+    return idx, t
+
+
 def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
     """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
     indicated lane's centre (module docstring)."""
-    if others.x.size == 0:  # nobody sensed: (K+1, 0) tables
+    m = others.x.size
+    if m == 0:  # nobody sensed: (K+1, 0) tables
         empty = np.zeros((params.steps + 1, 0))
         return OthersPrediction(empty, empty.copy(), empty.copy(), empty.copy())
-    t = params.times[:, None]
-    b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
-    v0 = np.maximum(others.vx, 0.0)[None, :]
-    t_stop = np.where(b < 0.0, v0 / np.where(b < 0.0, -b, 1.0), np.inf)
+    b = np.minimum(others.ax, 0.0)  # only braking persists
+    v0 = np.maximum(others.vx, 0.0)
+    brake = b < 0.0
+    t_stop = np.where(brake, v0 / np.where(brake, -b, 1.0), np.inf)
+    centre = others.target_lane * lane_width
+    y0, vy0 = others.y, others.vy
+    idx, t = _over_steps(9, params.steps, float(params.dt), m)
+    x0, v0, b, t_stop, y0, vy0, lo, hi, centre = np.stack(
+        (others.x, v0, b, t_stop, y0, vy0, np.minimum(y0, centre), np.maximum(y0, centre),
+         centre)).take(idx)  # (K+1, M) each  # fmt: skip
     tau = np.minimum(t, t_stop)
-    x = others.x[None, :] + v0 * tau + 0.5 * b * tau**2
-    vx = v0 + b * tau
-    centre = (others.target_lane * lane_width)[None, :]
-    y0 = others.y[None, :]
-    y = np.minimum(np.maximum(y0 + others.vy[None, :] * t, np.minimum(y0, centre)),
-                   np.maximum(y0, centre))
+    x = v0 * tau
+    x += x0  # (x0 + v0 tau: operands commute)
+    x += 0.5 * b * tau**2
+    vx = b * tau
+    vx += v0
+    y = np.minimum(np.maximum(y0 + vy0 * t, lo), hi)
     moving = (y != y0) & (np.abs(y - centre) > 1e-9)
-    vy = np.where(moving, others.vy[None, :], 0.0)
-    return OthersPrediction(x, y, vx, vy)
+    return OthersPrediction(x, y, vx, np.where(moving, vy0, 0.0))
 
 
 def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> NDArray[np.int64]:
