@@ -153,9 +153,15 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     rx[m:] += _self_shift(n)  # a CAV is no risk to itself: put itself far away
     ry = y[None] - obj[1]
     dist = np.hypot(rx, ry)
-    dot = (obj[2] - vx[None]) * rx + (obj[3] - vy[None]) * ry
-    e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
-    return np.minimum(np.maximum.reduce(e, axis=0, initial=0.0) * _inv_normaliser(prm), 1.0)
+    # closing speed (v_o - v) . r / |r| (on top of it: dot = 0), in place (operands commute)
+    dot = obj[2] - vx[None]
+    dot *= rx
+    ry *= obj[3] - vy[None]
+    dot += ry
+    dot /= np.maximum(dist, 1e-9)
+    e = np.maximum.reduce(kinetic_field(dist, dot, prm), axis=0, initial=0.0)
+    e *= _inv_normaliser(prm)
+    return np.minimum(e, 1.0, out=e)
 
 
 @lru_cache(maxsize=16)
@@ -180,11 +186,17 @@ def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
     gap, closing = pred.gap[1:], pred.closing[1:]
     closes = closing > 1e-9  # a finite gap over a positive speed: no division warning
     ttc = np.where(closes, np.maximum(gap, 0.0) / np.where(closes, closing, 1.0), np.inf)
-    ttc_part = np.minimum(ttc, p.ttc_cap) / p.ttc_cap
+    ttc_part = np.minimum(ttc, p.ttc_cap, out=ttc)
+    ttc_part /= p.ttc_cap
     d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
-    d_part = np.minimum(np.maximum(gap / np.maximum(d_safe, 1e-6), 0.0), 1.0)
-    risk = _risk(pred, others, view, p.risk)
-    return _mean_steps(-p.w_ris * risk + _times(p.k_tau, ttc_part) + _times(p.k_d, d_part))
+    d_part = gap / np.maximum(d_safe, 1e-6, out=d_safe)
+    np.maximum(d_part, 0.0, out=d_part)
+    np.minimum(d_part, 1.0, out=d_part)
+    total = _risk(pred, others, view, p.risk)
+    total *= -p.w_ris  # then + the TTC and distance parts, in place (operands commute)
+    total += _times(p.k_tau, ttc_part)
+    total += _times(p.k_d, d_part)
+    return _mean_steps(total)
 
 
 def efficiency(pred: JointPrediction, p: ProfitParams) -> FloatArray:
