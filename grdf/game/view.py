@@ -144,12 +144,14 @@ def _read_members(
         raise ConfigError("messages", messages.shape, f"shape ({n}, {n}, {N_FIELDS})")
     heard = np.logical_and.reduce(np.isfinite(messages), axis=2)  # [receiver, sender]
     first = np.argmax(heard, axis=0)  # receiver 0 first, else the lowest relaying index
-    got: NDArray[np.bool_] = heard[first, np.arange(n)]
-    states: NDArray[np.float64] = messages[first, np.arange(n)]
+    flat = first * n + np.arange(n)  # [first[j], j] in the (n, n) inbox, gathered by take
+    got: NDArray[np.bool_] = heard.reshape(-1).take(flat)
+    states: NDArray[np.float64] = messages.reshape(n * n, N_FIELDS).take(flat, axis=0)
     own = eq2_states(inp, plat)
     missing: NDArray[np.bool_] = np.logical_not(got)
     missing[0] = False
-    states[missing] = own[missing]
+    if np.count_nonzero(missing):
+        states[missing] = own[missing]
     states[0] = own[0]  # the leader knows itself
     age = np.where(got, delay, 0).astype(np.int64)
     age[0] = 0
