@@ -317,8 +317,8 @@ def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
     x_over = np.where(over_o, others.x[:, None, None, :], np.inf)
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
-    ref_col = np.where(has_ref, ref, 0)
-    cap_m = over_m & (ref[:, :, None] != np.arange(n))  # (ref = -1 is no member)
+    ref_col = np.maximum(ref, 0)  # (ref = -1 is no member)
+    cap_m = over_m & (ref[:, :, None] != np.arange(n))
     steps = p.steps + 1
     any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
