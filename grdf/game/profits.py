@@ -248,6 +248,18 @@ def _integrity_of(lanes: bytes, shape: tuple[int, int], groups: tuple[tuple[int,
     return out
 
 
+@lru_cache(maxsize=1024)
+def _lane_change_of(abort: bytes, new_change: bytes, shape: tuple[int, int], w_abort: float,
+                    w_lc: float) -> FloatArray:
+    """(A, n) read-only -J_lc of the rows' (A, n) bool abort / new-change tables given by
+    their bytes: -w_abort for an abort, else -w_lc for a new lane change (cached)."""
+    ab = np.frombuffer(abort, dtype=bool).reshape(shape)
+    nc = np.frombuffer(new_change, dtype=bool).reshape(shape)
+    out = -np.where(ab, w_abort, np.where(nc, w_lc, 0.0))
+    out.setflags(write=False)
+    return out
+
+
 @lru_cache(maxsize=256)
 def _predecessors_of(groups: tuple[tuple[int, ...], ...], n: int) -> NDArray[np.int64]:
     """(n,) read-only: the member ahead of each CAV in its coalition (-1 for leaders)."""
@@ -279,10 +291,22 @@ def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
 def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitParams) -> FloatArray:
     """(A, n) J_tr (Eq. 26): minus the end-of-horizon errors to the coalition predecessor."""
     has, q = _predecessor_columns(_as_groups(groups), pred.x.shape[2])
-    x, y, v = pred.x[-1], pred.y[-1], pred.vx[-1]
-    err = (np.abs(x[:, q] - x - p.d_target) / p.spacing_scale
-           + p.k_y * np.abs(y[:, q] - y) / p.lateral_scale
-           + p.k_v * np.abs(v[:, q] - v) / p.speed_error_scale)  # fmt: skip
+    # |x_p - x_i - d_target| / spacing_scale + k_y |y_p - y_i| / lateral_scale + k_v |v_p - v_i|
+    # / speed_error_scale, summed left to right in place
+    parts = []
+    for a, d, w, scale in ((pred.x[-1], p.d_target, 1.0, p.spacing_scale),
+                           (pred.y[-1], 0.0, p.k_y, p.lateral_scale),
+                           (pred.vx[-1], 0.0, p.k_v, p.speed_error_scale)):  # fmt: skip
+        e = a.take(q, axis=1)
+        e -= a
+        if d:  # (x - 0.0 is x)
+            e -= d
+        e = _times(w, np.abs(e, out=e))
+        e /= scale
+        parts.append(e)
+    err = parts[0]
+    err += parts[1]
+    err += parts[2]
     return np.where(has[None, :], -err, 0.0)
 
 
@@ -328,7 +352,9 @@ def profit_table(
         "safety": _times(p.w_s, safety(pred, others, view, p)),
         "efficiency": _times(p.w_e, efficiency(pred, p)),
         "integrity": p.w_it * _integrity_of(lanes.tobytes(), lanes.shape, g, view.lanes_count),
-        "lane_change": -np.where(abort, p.w_abort, np.where(new_change, p.w_lc, 0.0)),
+        "lane_change": _lane_change_of(np.asarray(abort, dtype=bool).tobytes(),
+                                       np.asarray(new_change, dtype=bool).tobytes(), lanes.shape,
+                                       p.w_abort, p.w_lc).copy(),
     }
     if formation == "tracking":
         terms["formation"] = p.w_er * tracking(pred, g, p)
