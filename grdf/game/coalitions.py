@@ -17,8 +17,6 @@ Lanes: if lane arrays are not given they are derived from y by ``grdf.sim.road.l
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -84,37 +82,24 @@ def same_subplatoon_links(
     return _eq20_links(px, py, pl, ox, ol, x_lim, y_lim)
 
 
-@lru_cache(maxsize=16)
-def _not_pair(n: int) -> NDArray[np.bool_]:
-    """(n-1, n) read-only: False where member j is one of the pair (k, k+1) itself."""
-    k = np.arange(n - 1)[:, None]
-    member = np.arange(n)[None, :]
-    out = ~((member == k) | (member == k + 1))
-    out.setflags(write=False)
-    return out
-
-
 def _eq20_links(px: NDArray[np.float64], py: NDArray[np.float64], pl: NDArray[np.int64],
                 ox: NDArray[np.float64], ol: NDArray[np.int64], x_lim: float, y_lim: float
                 ) -> NDArray[np.bool_]:
-    """Eq. 20 on consecutive pairs (k, k+1) of validated arrays (see same_subplatoon_links)."""
-    n = px.shape[0]
-    if n == 1:
-        return np.zeros(0, dtype=bool)
-    same_lane = pl[:-1] == pl[1:]
-    close_x = np.abs(px[:-1] - px[1:]) < x_lim
-    close_y = np.abs(py[:-1] - py[1:]) < y_lim
-    lo = np.minimum(px[:-1], px[1:])[:, None]  # (n-1, 1)
-    hi = np.maximum(px[:-1], px[1:])[:, None]
-    lane_k = pl[:-1][:, None]
-
+    """Eq. 20 on consecutive pairs (k, k+1) of validated arrays (see same_subplatoon_links),
+    in Python scalars (n <= 8 pairs, a few tens of blockers; the same comparisons)."""
+    x, y, lane = px.tolist(), py.tolist(), np.asarray(pl).tolist()
     # blockers: background vehicles, plus platoon members other than the pair itself
-    bx = np.concatenate([ox, px])
-    bl = np.concatenate([ol, pl])
-    inside = (bx[None, :] > lo) & (bx[None, :] < hi) & (bl[None, :] == lane_k)  # (n-1, M+n)
-    inside[:, ox.shape[0] :] &= _not_pair(n)
-    blocked = np.logical_or.reduce(inside, axis=1)
-    return same_lane & close_x & close_y & ~blocked
+    bx, bl = ox.tolist() + x, np.asarray(ol).tolist() + lane
+    m = ox.shape[0]
+    links = []
+    for k in range(len(x) - 1):
+        ok = lane[k] == lane[k + 1] and abs(x[k] - x[k + 1]) < x_lim and abs(y[k] - y[k + 1]) < y_lim
+        if ok:
+            lo, hi = min(x[k], x[k + 1]), max(x[k], x[k + 1])
+            ok = not any(b_lane == lane[k] and lo < b_x < hi and j - m not in (k, k + 1)
+                         for j, (b_x, b_lane) in enumerate(zip(bx, bl, strict=True)))  # fmt: skip
+        links.append(ok)
+    return np.array(links, dtype=bool)
 
 
 def partition_of_links(links: NDArray[np.bool_]) -> Partition:
