@@ -96,11 +96,11 @@ class GameParams:
 
 
 def _solve(codes: np.ndarray, profits: np.ndarray, groups: tuple[tuple[int, ...], ...],
-           n_changes: np.ndarray, params: GameParams) -> GameSolution:
-    """Run the configured solver on the profit table."""
+           n_changes: np.ndarray, params: GameParams, sums: np.ndarray) -> GameSolution:
+    """Run the configured solver on the profit table (``sums``: its coalition sums)."""
     if params.solver == "milp":
         return solve_milp(codes, profits, groups, params.tol, params.milp_time_limit)
-    return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False)
+    return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False, sums=sums)
 
 
 class GameTable(NamedTuple):
@@ -146,7 +146,8 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     """One decision of the coalition game on the leader's view (module docstring)."""
     g = game_table(view, configuration, params)
     codes, profits = g.pruning.codes, g.table.profits
-    sol = _solve(codes, profits, g.wanted, np.add.reduce(g.new_change, axis=1), params)
+    sums = coalition_sums(profits, g.wanted)
+    sol = _solve(codes, profits, g.wanted, np.add.reduce(g.new_change, axis=1), params, sums)
     chosen = g.lanes[sol.row]
     reference, front = choose_references(view, chosen, params.prediction.follow_range,
                                          params.follow_non_members, g.reference[sol.row])
@@ -157,7 +158,7 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
         joint_action=tuple(codes[sol.row].tolist()), continuing=g.actions.continuing,
         front=front, physical=index_from_configuration(g.physical), solver=sol.solver,
         flags=out_flags, joint_actions=codes, profits=profits,
-        coalition_profits=coalition_sums(profits, g.wanted), chosen=sol.row,
+        coalition_profits=sums, chosen=sol.row,
         n_equilibria=sol.n_equilibria, pruning=g.pruning.counts, terms=g.table.terms,
         states=view.states, state_age=view.age,
     )  # fmt: skip

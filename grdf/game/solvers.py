@@ -255,9 +255,11 @@ def solve_enumeration(
     tie_key: NDArray[np.floating] | None = None,
     tol: float = TOL,
     check: bool = True,
+    sums: NDArray[np.float64] | None = None,
 ) -> GameSolution:
     """Best coalition-level equilibrium by enumerating the table (module docstring); tables
-    of at most ``SMALL_TABLE`` rows are checked in Python scalars (same answer, faster)."""
+    of at most ``SMALL_TABLE`` rows are checked in Python scalars (same answer, faster).
+    ``sums``: the table's :func:`coalition_sums` if the caller has them already."""
     if check:
         codes, profits, groups = _check_table(codes, profits, groups)
     u = np.asarray(profits, dtype=np.float64)
@@ -265,7 +267,9 @@ def solve_enumeration(
     key = _tie_key(tie_key, u.shape[0])
     if u.shape[0] <= SMALL_TABLE:
         g = _hashable(groups)
-        small = _stable_small(np.asarray(codes, dtype=np.int64), coalition_sums(u, g), g, tol)
+        if sums is None:
+            sums = coalition_sums(u, g)
+        small = _stable_small(np.asarray(codes, dtype=np.int64), sums, g, tol)
         count = sum(small)
         row = _pick_small(small if count else [True] * len(small), total.tolist(), key.tolist(),
                           tol)  # fmt: skip
