@@ -322,9 +322,19 @@ def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
     steps = p.steps + 1
     any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
+    pair_base, other_base = _row_bases(a_rows, n, others.x.shape[1])
+    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, pair_base + ref_col,
+                       has_ref.astype(np.float64), other_base)  # fmt: skip
+
+
+@lru_cache(maxsize=256)
+def _row_bases(a_rows: int, n: int, m: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(A, n) read-only flat indices of [row, i, 0] in (A, n, n) and in (A, n, M) arrays."""
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
-    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
-                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
+    out = (base * n, base * m)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 class _Constants(NamedTuple):

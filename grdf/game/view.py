@@ -169,13 +169,16 @@ def _sense_others(
     mask[plat] = False
     i = mask.nonzero()[0]
     h = inp.heading[i]
-    cols = np.array([inp.x[i], inp.y[i], inp.speed[i] * np.cos(h), inp.speed[i] * np.sin(h)])
+    cos_h, speed = np.cos(h), inp.speed[i]
+    cols = np.array([inp.x[i], inp.y[i], speed * cos_h, speed * np.sin(h)])
     if rng is not None and i.size and any(s > 0.0 for s in params.noise_std):
         std = np.asarray(params.noise_std, dtype=np.float64)
         cols = cols + rng.standard_normal(cols.shape) * std[:, None]
-    return Others(cols[0], cols[1], cols[2], cols[3], inp.accel[i] * np.cos(h),
-                  inp.target_lane[i].astype(np.int64), inp.length[i].astype(np.float64),
-                  inp.width[i].astype(np.float64), i)  # fmt: skip
+    # (the gathers are fresh arrays: no copies for the dtype)
+    return Others(cols[0], cols[1], cols[2], cols[3], inp.accel[i] * cos_h,
+                  np.asarray(inp.target_lane[i], dtype=np.int64),
+                  np.asarray(inp.length[i], dtype=np.float64),
+                  np.asarray(inp.width[i], dtype=np.float64), i)  # fmt: skip
 
 
 def build_view(
