@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.errors import ConfigError, check_range
-from grdf.game.actions import ActionSet, action_set
+from grdf.game.actions import ActionSet, action_set, flat_actions
 from grdf.game.communication import ChannelParams
 from grdf.game.configurations import (
     Partition,
@@ -96,11 +96,11 @@ class GameParams:
 
 
 def _solve(codes: np.ndarray, profits: np.ndarray, groups: tuple[tuple[int, ...], ...],
-           n_changes: np.ndarray, params: GameParams) -> GameSolution:
-    """Run the configured solver on the profit table."""
+           n_changes: np.ndarray, params: GameParams, sums: np.ndarray) -> GameSolution:
+    """Run the configured solver on the profit table (``sums``: its coalition sums)."""
     if params.solver == "milp":
         return solve_milp(codes, profits, groups, params.tol, params.milp_time_limit)
-    return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False)
+    return solve_enumeration(codes, profits, groups, n_changes, params.tol, check=False, sums=sums)
 
 
 class GameTable(NamedTuple):
@@ -129,13 +129,13 @@ def game_table(view: GameView, configuration: int, params: GameParams) -> GameTa
     lat = lateral_paths(view, acts.target, pp)
     others = predict_others(view.others, view.lane_width, pp)
     pruned = prune(view, acts, lat[0], others, pp, params.pruning)
-    members = np.arange(n)[None, :]
     codes = pruned.codes
-    lanes = acts.target[members, codes]
-    new_change = acts.new_change[members, codes]
+    flat = flat_actions(codes)
+    lanes = acts.target.reshape(-1).take(flat)
+    new_change = acts.new_change.reshape(-1).take(flat)
     pred = predict_joint(view, codes, lanes, lat, others, pp)
     formation = "none" if phase == "split" else params.formation
-    table = profit_table(pred, others, view, lanes, new_change, acts.abort[members, codes],
+    table = profit_table(pred, others, view, lanes, new_change, acts.abort.reshape(-1).take(flat),
                          wanted, formation, params.profits)  # fmt: skip
     return GameTable(phase, wanted, physical, acts, pruned, lanes, new_change, table,
                      pred.reference)  # fmt: skip
@@ -146,7 +146,8 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     """One decision of the coalition game on the leader's view (module docstring)."""
     g = game_table(view, configuration, params)
     codes, profits = g.pruning.codes, g.table.profits
-    sol = _solve(codes, profits, g.wanted, np.add.reduce(g.new_change, axis=1), params)
+    sums = coalition_sums(profits, g.wanted)
+    sol = _solve(codes, profits, g.wanted, np.add.reduce(g.new_change, axis=1), params, sums)
     chosen = g.lanes[sol.row]
     reference, front = choose_references(view, chosen, params.prediction.follow_range,
                                          params.follow_non_members, g.reference[sol.row])
@@ -154,10 +155,10 @@ def game_decision(view: GameView, configuration: int, params: GameParams,
     return LowerDecision(
         target_lane=chosen.astype(np.int64), reference=reference, phase=g.phase,
         configuration=int(configuration),
-        joint_action=tuple(int(a) for a in codes[sol.row]), continuing=g.actions.continuing,
+        joint_action=tuple(codes[sol.row].tolist()), continuing=g.actions.continuing,
         front=front, physical=index_from_configuration(g.physical), solver=sol.solver,
         flags=out_flags, joint_actions=codes, profits=profits,
-        coalition_profits=coalition_sums(profits, g.wanted), chosen=sol.row,
+        coalition_profits=sums, chosen=sol.row,
         n_equilibria=sol.n_equilibria, pruning=g.pruning.counts, terms=g.table.terms,
         states=view.states, state_age=view.age,
     )  # fmt: skip

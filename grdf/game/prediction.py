@@ -32,6 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grdf.errors import check_range
+from grdf.game.actions import flat_actions
+from grdf.game.communication import N_FIELDS
 from grdf.game.view import F_AY, F_VY, F_Y, GameView, Others
 
 __all__ = [
@@ -114,32 +116,59 @@ def _grid(steps: int, dt: float) -> FloatArray:
     return t
 
 
+def _const(v: float) -> FloatArray:
+    """A read-only 0-d float64 array: a ufunc takes it faster than a Python float (same double)."""
+    out = np.array(v, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+_HALF, _ZERO = _const(0.5), _const(0.0)
+_Q3, _Q4, _Q5, _Q6, _Q7, _Q10, _QM15 = (_const(v) for v in (3.0, 4.0, 5.0, 6.0, 7.0, 10.0, -15.0))
+
+
 def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
              t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
     T2, T3, T4 = T**2, T**3, T**4
-    h = d1 - d0 - v0 * T - 0.5 * a0 * T2
+    h = d1 - d0 - v0 * T - _HALF * a0 * T2
     dv = -v0 - a0 * T
     da = -a0
-    c3 = 10.0 * h / T3 - 4.0 * dv / T2 + 0.5 * da / T
-    c4 = -15.0 * h / T4 + 7.0 * dv / T3 - da / T2
-    c5 = 6.0 * h / T**5 - 3.0 * dv / T4 + 0.5 * da / T3
+    c3 = _Q10 * h / T3 - _Q4 * dv / T2 + _HALF * da / T
+    c4 = _QM15 * h / T4 + _Q7 * dv / T3 - da / T2
+    c5 = _Q6 * h / T**5 - _Q3 * dv / T4 + _HALF * da / T3
     tau = np.minimum(t, T)
-    pos = d0 + tau * (v0 + tau * (0.5 * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
-    vel = v0 + tau * (a0 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
-    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, 0.0), dtype=np.float64)
+    pos = d0 + tau * (v0 + tau * (_HALF * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
+    vel = v0 + tau * (a0 + tau * (_Q3 * c3 + tau * (_Q4 * c4 + tau * _Q5 * c5)))
+    return np.asarray(pos, dtype=np.float64), np.asarray(np.where(t < T, vel, _ZERO), dtype=np.float64)
+
+
+@lru_cache(maxsize=64)
+def _lateral_layout(n: int, steps: int, dt: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                                            FloatArray]:
+    """Read-only (n, 3, K+1) layouts of :func:`lateral_paths`: flat indices of CAV i's y, vy
+    and ay in the (n, 7) states (3, n, 3, K+1), of action (i, k) in an (n, 3) table, and the
+    times.  Every operand of the quintic then has the full shape (a broadcasting ufunc costs
+    several times a same-shape one on these small arrays)."""
+    shape = (n, 3, steps + 1)
+    field_idx = np.array([F_Y, F_VY, F_AY])[:, None, None, None]
+    state = np.broadcast_to(np.arange(n)[:, None, None] * N_FIELDS + field_idx, (3, *shape)).copy()
+    action = np.broadcast_to(np.arange(3 * n).reshape(n, 3, 1), shape).copy()
+    times = np.broadcast_to(_grid(steps, dt), shape).copy()
+    for a in (state, action, times):
+        a.setflags(write=False)
+    return state, action, times
 
 
 def lateral_paths(view: GameView, target: NDArray[np.int64],
                   params: PredictionParams) -> tuple[FloatArray, FloatArray]:
     """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
-    s = view.states[:, :, None, None]
-    d0, v0, a0 = s[:, F_Y], s[:, F_VY], s[:, F_AY]  # (n, 1, 1)
-    d1 = (target * view.lane_width)[:, :, None].astype(np.float64)
+    state, action, t = _lateral_layout(target.shape[0], params.steps, float(params.dt))
+    d0, v0, a0 = np.ascontiguousarray(view.states).reshape(-1).take(state)
+    d1 = np.multiply(target, view.lane_width, dtype=np.float64).reshape(-1).take(action)
     frac = np.abs(d1 - d0) / view.lane_width
     T = np.minimum(np.maximum(params.lane_change_time * frac, params.min_change_time),
                    params.lane_change_time)
-    t = params.times[None, None, :]
     return _quintic(d0, v0, a0, d1, T, t)
 
 
@@ -152,26 +181,43 @@ class OthersPrediction(NamedTuple):
     vy: FloatArray
 
 
+@lru_cache(maxsize=256)
+def _over_steps(fields: int, steps: int, dt: float, m: int) -> tuple[NDArray[np.int64], FloatArray]:
+    """Read-only (fields, K+1, m) flat indices repeating each row of a (fields, m) array over
+    the steps, and the (K+1, m) times: same-shape operands for :func:`predict_others`."""
+    idx = np.broadcast_to(np.arange(fields * m).reshape(fields, 1, m), (fields, steps + 1, m)).copy()
+    t = np.broadcast_to(_grid(steps, dt)[:, None], (steps + 1, m)).copy()
+    idx.setflags(write=False)
+    t.setflags(write=False)
+    return idx, t
+
+
 def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
     """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
     indicated lane's centre (module docstring)."""
-    if others.x.size == 0:  # nobody sensed: (K+1, 0) tables
+    m = others.x.size
+    if m == 0:  # nobody sensed: (K+1, 0) tables
         empty = np.zeros((params.steps + 1, 0))
         return OthersPrediction(empty, empty.copy(), empty.copy(), empty.copy())
-    t = params.times[:, None]
-    b = np.minimum(others.ax, 0.0)[None, :]  # only braking persists
-    v0 = np.maximum(others.vx, 0.0)[None, :]
-    t_stop = np.where(b < 0.0, v0 / np.where(b < 0.0, -b, 1.0), np.inf)
+    b = np.minimum(others.ax, 0.0)  # only braking persists
+    v0 = np.maximum(others.vx, 0.0)
+    brake = b < 0.0
+    t_stop = np.where(brake, v0 / np.where(brake, -b, 1.0), np.inf)
+    centre = others.target_lane * lane_width
+    y0, vy0 = others.y, others.vy
+    idx, t = _over_steps(9, params.steps, float(params.dt), m)
+    x0, v0, b, t_stop, y0, vy0, lo, hi, centre = np.stack(
+        (others.x, v0, b, t_stop, y0, vy0, np.minimum(y0, centre), np.maximum(y0, centre),
+         centre)).take(idx)  # (K+1, M) each  # fmt: skip
     tau = np.minimum(t, t_stop)
-    x = others.x[None, :] + v0 * tau + 0.5 * b * tau**2
-    vx = v0 + b * tau
-    centre = (others.target_lane * lane_width)[None, :]
-    y0 = others.y[None, :]
-    y = np.minimum(np.maximum(y0 + others.vy[None, :] * t, np.minimum(y0, centre)),
-                   np.maximum(y0, centre))
+    x = v0 * tau
+    x += x0  # (x0 + v0 tau: operands commute)
+    x += 0.5 * b * tau**2
+    vx = b * tau
+    vx += v0
+    y = np.minimum(np.maximum(y0 + vy0 * t, lo), hi)
     moving = (y != y0) & (np.abs(y - centre) > 1e-9)
-    vy = np.where(moving, others.vy[None, :], 0.0)
-    return OthersPrediction(x, y, vx, vy)
+    return OthersPrediction(x, y, vx, np.where(moving, vy0, 0.0))
 
 
 def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> NDArray[np.int64]:
@@ -179,11 +225,9 @@ def references(x: FloatArray, lanes: NDArray[np.int64], follow_range: float) -> 
     within ``follow_range``, -1 for none.  ``x`` (n,) current positions, ``lanes`` (A, n)."""
     dx = x[None, :] - x[:, None]  # (n, n): member j ahead of i by dx[i, j]
     ahead = (dx > 0.0) & (dx <= follow_range)
-    same = lanes[:, :, None] == lanes[:, None, :]  # (A, n, n)
-    d = np.where(same & ahead[None], dx[None], np.inf)
-    j = np.argmin(d, axis=2)
-    found = d[np.arange(d.shape[0])[:, None], np.arange(d.shape[1])[None, :], j] < np.inf
-    return np.where(found, j, -1)
+    cand = (lanes[:, :, None] == lanes[:, None, :]) & ahead  # (A, n, n)
+    j = np.where(cand, dx, np.inf).argmin(axis=2)
+    return np.where(np.logical_or.reduce(cand, axis=2), j, -1)
 
 
 class JointPrediction(NamedTuple):
@@ -201,21 +245,26 @@ class JointPrediction(NamedTuple):
 
 @lru_cache(maxsize=16)
 def _not_self(n: int) -> NDArray[np.bool_]:
-    """(1, n, 1, n, 1) read-only mask: False where a member would meet itself."""
-    out = ~np.eye(n, dtype=bool)[None, :, None, :, None]
+    """(1, 1, n, n) read-only mask: False where a member would meet itself."""
+    out = ~np.eye(n, dtype=bool)[None, None]
     out.setflags(write=False)
     return out
 
 
-def _overlap_tables(view: GameView, lat_y: FloatArray, others: OthersPrediction,
+def _rows_of(table: FloatArray, flat: NDArray[np.int64]) -> FloatArray:
+    """(K+1, A, n) per-action paths (n, 3, K+1) gathered per joint action (flat indices)."""
+    n3, steps = table.shape[0] * table.shape[1], table.shape[2]
+    return table.reshape(n3, steps).take(flat, axis=0).transpose(2, 0, 1)
+
+
+def _overlap_tables(view: GameView, ys: FloatArray, others: OthersPrediction,
                     widths: FloatArray, p: PredictionParams
                     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Lateral body overlaps per CAV and action: with every other vehicle (K+1, n, 3, M) and
-    with every other member and its action (K+1, n, 3, n, 3)."""
-    yc = lat_y.transpose(2, 0, 1)  # (K+1, n, 3)
+    """Lateral body overlaps of every CAV of every row ``ys`` (K+1, A, n): with every other
+    vehicle (K+1, A, n, M) and with every other member of the row (K+1, A, n, n)."""
     half = 0.5 * view.width
-    over_o = np.abs(yc[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
-    over_m = np.abs(yc[:, :, :, None, None] - yc[:, None, None, :, :]) < 2.0 * half + p.lat_margin
+    over_o = np.abs(ys[..., None] - others.y[:, None, None, :]) < half + 0.5 * widths + p.lat_margin
+    over_m = np.abs(ys[:, :, :, None] - ys[:, :, None, :]) < 2.0 * half + p.lat_margin
     over_m &= _not_self(view.x.size)
     return over_o, over_m
 
@@ -256,30 +305,36 @@ class _JointSetup(NamedTuple):
     base_o: NDArray[np.int64]  # (A, n) flat index of [row, i, 0] in (A, n, M)
 
 
-def _joint_setup(view: GameView, codes: NDArray[np.int64], lanes: NDArray[np.int64],
-                 lat_y: FloatArray, others: OthersPrediction, p: PredictionParams) -> _JointSetup:
-    """Overlaps and references of every row (per-action tables gathered per joint action)."""
-    a_rows, n = codes.shape
-    members = np.arange(n)[None, :]
+def _joint_setup(view: GameView, ys: FloatArray, lanes: NDArray[np.int64],
+                 others: OthersPrediction, p: PredictionParams) -> _JointSetup:
+    """Overlaps and references of every row (``ys`` (K+1, A, n) the rows' lateral paths)."""
+    a_rows, n = lanes.shape
     widths = np.asarray(view.others.width, dtype=np.float64)
     if others.x.shape[1] == 0:  # no other vehicle: one far ahead that never overlaps
         far = np.full((p.steps + 1, 1), 1e9)
         others, widths = OthersPrediction(far, far, far * 0.0, far * 0.0), np.zeros(1)
-    over_o_tab, over_m_tab = _overlap_tables(view, lat_y, others, widths, p)
-    over_o = over_o_tab[:, members, codes]  # (K+1, A, n, M)
+    over_o, over_m = _overlap_tables(view, ys, others, widths, p)
     x_over = np.where(over_o, others.x[:, None, None, :], np.inf)
-    over_m = over_m_tab[:, members[:, :, None], codes[:, :, None], members[:, None, :],
-                        codes[:, None, :]]  # (K+1, A, n, n)  # fmt: skip
     ref = references(view.x, lanes, p.follow_range)
     has_ref = ref >= 0
-    ref_col = np.where(has_ref, ref, 0)
-    cap_m = over_m & ~((ref_col[:, :, None] == members[None]) & has_ref[:, :, None])
+    ref_col = np.maximum(ref, 0)  # (ref = -1 is no member)
+    cap_m = over_m & (ref[:, :, None] != np.arange(n))
     steps = p.steps + 1
     any_o = np.logical_or.reduce(over_o.reshape(steps, -1), axis=1).tolist()
     any_cap = np.logical_or.reduce(cap_m.reshape(steps, -1), axis=1).tolist()
+    pair_base, other_base = _row_bases(a_rows, n, others.x.shape[1])
+    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, pair_base + ref_col,
+                       has_ref.astype(np.float64), other_base)  # fmt: skip
+
+
+@lru_cache(maxsize=256)
+def _row_bases(a_rows: int, n: int, m: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(A, n) read-only flat indices of [row, i, 0] in (A, n, n) and in (A, n, M) arrays."""
     base = np.arange(a_rows * n, dtype=np.int64).reshape(a_rows, n)
-    return _JointSetup(others, x_over, over_m, cap_m, any_o, any_cap, ref, base * n + ref_col,
-                       has_ref.astype(np.float64), base * others.x.shape[1])  # fmt: skip
+    out = (base * n, base * m)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 class _Constants(NamedTuple):
@@ -328,43 +383,70 @@ def _following(v: FloatArray, dx_m: FloatArray, k: int,
     None when no CAV of any row overlaps another vehicle laterally at this step (then IDM's
     interaction term is a = idm_accel for all, as it is for an inf distance)."""
     # CACC (the LQR's law) to every member: its value at the reference is the goal, its
-    # smallest over the other members in the way caps it
+    # smallest over the other members in the way caps it.  In-place steps where the operands
+    # commute (a + b and a b are b + a and b a, bit for bit): no temporary arrays
     spacing = dx_m - c.d_target
     if p.k_gap != 1.0:  # (1.0 * e is e, bit for bit: the default LQR gain skips a product)
-        spacing = c.k_gap * spacing
-    cacc = spacing + c.k_rel * (v[:, None, :] - v[:, :, None])
+        spacing *= c.k_gap
+    cacc = v[:, None, :] - v[:, :, None]
+    cacc *= c.k_rel
+    cacc += spacing
     if p.idm_delta == 4.0:  # IDM's free-road term with delta = 4, without a power
         r = v * c.inv_cruise
         r *= r
-        free = c.idm_accel * (c.one - r * r)
+        free = r * r
+        np.subtract(c.one, free, free)
+        free *= c.idm_accel
     else:
         free = free_accel(v, p)
-    goal = free + js.has_ref * (cacc.reshape(-1).take(js.ref_flat) - free)  # CACC with a reference
+    goal = cacc.reshape(-1).take(js.ref_flat)  # free + has_ref (CACC at the reference - free)
+    goal -= free
+    goal *= js.has_ref
+    goal += free
     if js.any_cap[k]:  # (without caps the cap is inf, which leaves the goal as it is)
         cap = np.minimum.reduce(cacc, axis=2, initial=np.inf, where=js.cap_m[k] & (dx_m > c.zero))
-        goal = np.minimum(goal, cap)
+        np.minimum(goal, cap, out=goal)
     if other is None:  # d_o = inf for every CAV, s* / inf = 0: the term is idm_accel
-        a = np.minimum(goal, c.idm_accel)
+        np.minimum(goal, c.idm_accel, out=goal)
     else:  # IDM interaction behind the nearest other vehicle in the way (none: idm_accel)
         d_o, v_o = other
-        s_star = c.idm_jam + np.maximum(v * (c.idm_time_gap + (v - v_o) * c.c_int), c.zero)
-        q = s_star / np.maximum(d_o - c.length, c.min_gap)
+        q = v - v_o  # s* = jam + max(v (T + (v - v_o) / (2 sqrt(a b))), 0)
+        q *= c.c_int
+        q += c.idm_time_gap
+        q *= v
+        np.maximum(q, c.zero, out=q)
+        q += c.idm_jam
+        gap = d_o - c.length
+        np.maximum(gap, c.min_gap, out=gap)
+        q /= gap  # s* / s
         q *= q
-        a = np.minimum(goal, c.idm_accel * (c.one - q))
-    np.maximum(a, c.neg_max_decel, out=a)
-    return np.minimum(a, c.max_accel, out=a)
+        np.subtract(c.one, q, q)
+        q *= c.idm_accel
+        np.minimum(goal, q, out=goal)
+    np.maximum(goal, c.neg_max_decel, out=goal)
+    return np.minimum(goal, c.max_accel, out=goal)
+
+
+@lru_cache(maxsize=64)
+def _row_starts(k1: int, a_rows: int, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(K+1, A, n) read-only flat indices of [k, row, i, 0] in a (K+1, A, n, n) array and of
+    [k, row, 0] in a (K+1, A, n) array."""
+    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
+    out = (base * n, base - base % n)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _nearest_members(xs: FloatArray, vs: FloatArray, over_m: NDArray[np.bool_]
                      ) -> tuple[FloatArray, FloatArray]:
     """(K+1, A, n) rear-axle distance to, and speed of, the nearest member in the way ahead
     (inf and an arbitrary speed when none), all steps at once."""
-    k1, a_rows, n = xs.shape
     dx = xs[:, :, None, :] - xs[:, :, :, None]  # [k, row, i, j]: member j ahead of i
     g = np.where(over_m & (dx > 0.0), dx, np.inf)
     j = g.argmin(axis=3)
-    base = np.arange(k1 * a_rows * n, dtype=np.int64).reshape(k1, a_rows, n)
-    return g.reshape(-1).take(base * n + j), vs.reshape(-1).take(base - base % n + j)
+    pair_start, row_start = _row_starts(*xs.shape)
+    return g.reshape(-1).take(pair_start + j), vs.reshape(-1).take(row_start + j)
 
 
 def predict_joint(
@@ -377,11 +459,10 @@ def predict_joint(
 ) -> JointPrediction:
     """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
     p = params
-    rows_codes: NDArray[np.int64] = np.asarray(codes, dtype=np.int64)
-    a_rows, n = rows_codes.shape
-    members = np.arange(n)[None, :]
-    js = _joint_setup(view, rows_codes, lanes, lat[0], others, p)
-    xs = np.empty((p.steps + 1, a_rows, n))
+    flat = flat_actions(np.asarray(codes))
+    ys = _rows_of(lat[0], flat)  # (K+1, A, n)
+    js = _joint_setup(view, ys, lanes, others, p)
+    xs = np.empty(ys.shape)
     vs = np.empty_like(xs)
     # no other vehicle in the way: distance inf (its speed never enters: see _following)
     d_o_all, v_o_all = np.full_like(xs, np.inf), np.zeros_like(xs)
@@ -394,20 +475,21 @@ def predict_joint(
         if js.any_over_o[k]:  # (else: nobody in the way, d_o stays inf)
             dx_o = js.x_over[k] - x3  # (A, n, M) rear axles ahead (inf: no lateral overlap)
             g_o = np.where(dx_o > c.zero, dx_o, c.inf)
-            j_o = g_o.argmin(axis=2)
             # written in place; mode="clip" only spares take's buffering (the indices are valid)
+            j_o = g_o.argmin(axis=2)  # (argmin and take: cheaper than a reduction)
             other = (g_o.reshape(-1).take(js.base_o + j_o, out=d_o_all[k], mode="clip"),
                      js.others.vx[k].take(j_o, out=v_o_all[k], mode="clip"))
         if k == p.steps:
             break
         a = _following(v, x[:, None, :] - x3, k, other, js, p, c)
-        v_new = np.maximum(v + a * c.dt, c.zero, out=vs[k + 1])
+        a *= c.dt
+        v_new = np.maximum(np.add(v, a, vs[k + 1]), c.zero, out=vs[k + 1])
         # exact for constant a (a stop within dt: trapezoid)
-        np.add(x, c.half_dt * (v + v_new), out=xs[k + 1])
+        a = np.add(v, v_new, a)
+        a *= c.half_dt
+        np.add(x, a, xs[k + 1])
     d_m_all, v_m_all = _nearest_members(xs, vs, js.over_m)
     member_first = d_m_all <= d_o_all  # the nearest vehicle in the way is a member
     close = vs - np.where(member_first, v_m_all, v_o_all)
-    return JointPrediction(xs, lat[0][members, rows_codes].transpose(2, 0, 1), vs,
-                           lat[1][members, rows_codes].transpose(2, 0, 1),
-                           np.minimum(d_m_all, d_o_all) - view.length, close,
-                           member_first & (d_m_all < np.inf), js.ref)  # fmt: skip
+    return JointPrediction(xs, ys, vs, _rows_of(lat[1], flat), np.minimum(d_m_all, d_o_all) - view.length,
+                           close, member_first & (d_m_all < np.inf), js.ref)  # fmt: skip

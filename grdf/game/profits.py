@@ -46,8 +46,8 @@ from numpy.typing import NDArray
 from grdf.errors import ConfigError, check_range
 from grdf.game.prediction import JointPrediction, OthersPrediction
 from grdf.game.view import GameView
-from grdf.pdi.graph import PDIParams, build_pdi_graph
-from grdf.pdi.solve import pdi_dijkstra
+from grdf.pdi.batch import pdi_rows
+from grdf.pdi.graph import PDIParams
 from grdf.risk.field import RiskFieldParams, field_normaliser, kinetic_field
 
 __all__ = [
@@ -145,18 +145,34 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     # the members (last n) of each row, (4, M+n, K, A, 1): x (body centre), y, vx, vy
     obj = np.empty((4, m + n, kk, a_rows, 1))
     if m:
-        obj[0, :m] = (others.x[k1] + (0.5 * view.others.length - view.rear_overhang)).T[..., None, None]
-        for f, col in enumerate((others.y, others.vx, others.vy), start=1):
-            obj[f, :m] = col[k1].T[..., None, None]
-    for f, col in enumerate((xc, y, vx, vy)):
-        obj[f, m:, :, :, 0] = col.transpose(2, 0, 1)
+        ox = others.x[k1] + (0.5 * view.others.length - view.rear_overhang)
+        obj[:, :m] = np.stack((ox, others.y[k1], others.vx[k1], others.vy[k1])
+                              ).transpose(0, 2, 1)[..., None, None]  # fmt: skip
+    obj[:, m:, :, :, 0] = np.stack((xc, y, vx, vy)).transpose(0, 3, 1, 2)
     rx = xc[None] - obj[0]  # from object to ego, (M+n, K, A, n)
     rx[m:] += _self_shift(n)  # a CAV is no risk to itself: put itself far away
     ry = y[None] - obj[1]
     dist = np.hypot(rx, ry)
-    dot = (obj[2] - vx[None]) * rx + (obj[3] - vy[None]) * ry
-    e = kinetic_field(dist, dot / np.maximum(dist, 1e-9), prm)  # on top of it: dot = 0
-    return np.minimum(np.maximum.reduce(e, axis=0, initial=0.0) * (1.0 / field_normaliser(prm)), 1.0)
+    # closing speed (v_o - v) . r / |r| (on top of it: dot = 0), in place (operands commute)
+    dot = obj[2] - vx[None]
+    dot *= rx
+    ry *= obj[3] - vy[None]
+    dot += ry
+    dot /= np.maximum(dist, 1e-9)
+    e = np.maximum.reduce(kinetic_field(dist, dot, prm), axis=0, initial=0.0)
+    e *= _inv_normaliser(prm)
+    return np.minimum(e, 1.0, out=e)
+
+
+@lru_cache(maxsize=16)
+def _inv_normaliser(prm: RiskFieldParams) -> float:
+    """1 / the Eq. 12 normaliser (:func:`grdf.risk.field.field_normaliser`)."""
+    return 1.0 / field_normaliser(prm)
+
+
+def _times(w: float, a: FloatArray) -> FloatArray:
+    """w a, without the product for a unit weight (1.0 * a is a, bit for bit)."""
+    return a if w == 1.0 else w * a
 
 
 def _mean_steps(a: FloatArray) -> FloatArray:
@@ -170,11 +186,17 @@ def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
     gap, closing = pred.gap[1:], pred.closing[1:]
     closes = closing > 1e-9  # a finite gap over a positive speed: no division warning
     ttc = np.where(closes, np.maximum(gap, 0.0) / np.where(closes, closing, 1.0), np.inf)
-    ttc_part = np.minimum(ttc, p.ttc_cap) / p.ttc_cap
+    ttc_part = np.minimum(ttc, p.ttc_cap, out=ttc)
+    ttc_part /= p.ttc_cap
     d_safe = np.where(pred.front_member[1:], p.member_gap, p.gap_jam + p.gap_time * pred.vx[1:])
-    d_part = np.minimum(np.maximum(gap / np.maximum(d_safe, 1e-6), 0.0), 1.0)
-    risk = _risk(pred, others, view, p.risk)
-    return _mean_steps(-p.w_ris * risk + p.k_tau * ttc_part + p.k_d * d_part)
+    d_part = gap / np.maximum(d_safe, 1e-6, out=d_safe)
+    np.maximum(d_part, 0.0, out=d_part)
+    np.minimum(d_part, 1.0, out=d_part)
+    total = _risk(pred, others, view, p.risk)
+    total *= -p.w_ris  # then + the TTC and distance parts, in place (operands commute)
+    total += _times(p.k_tau, ttc_part)
+    total += _times(p.k_d, d_part)
+    return _mean_steps(total)
 
 
 def efficiency(pred: JointPrediction, p: ProfitParams) -> FloatArray:
@@ -216,6 +238,28 @@ def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_c
     return -(h @ member.T)
 
 
+@lru_cache(maxsize=1024)
+def _integrity_of(lanes: bytes, shape: tuple[int, int], groups: tuple[tuple[int, ...], ...],
+                  lanes_count: int) -> FloatArray:
+    """:func:`integrity` of the (A, n) int64 target lanes given by their bytes (read-only,
+    cached: it depends on the lanes of the rows only)."""
+    out = integrity(np.frombuffer(lanes, dtype=np.int64).reshape(shape), groups, lanes_count)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=1024)
+def _lane_change_of(abort: bytes, new_change: bytes, shape: tuple[int, int], w_abort: float,
+                    w_lc: float) -> FloatArray:
+    """(A, n) read-only -J_lc of the rows' (A, n) bool abort / new-change tables given by
+    their bytes: -w_abort for an abort, else -w_lc for a new lane change (cached)."""
+    ab = np.frombuffer(abort, dtype=bool).reshape(shape)
+    nc = np.frombuffer(new_change, dtype=bool).reshape(shape)
+    out = -np.where(ab, w_abort, np.where(nc, w_lc, 0.0))
+    out.setflags(write=False)
+    return out
+
+
 @lru_cache(maxsize=256)
 def _predecessors_of(groups: tuple[tuple[int, ...], ...], n: int) -> NDArray[np.int64]:
     """(n,) read-only: the member ahead of each CAV in its coalition (-1 for leaders)."""
@@ -247,31 +291,44 @@ def _predecessors(groups: Sequence[Sequence[int]], n: int) -> NDArray[np.int64]:
 def tracking(pred: JointPrediction, groups: Sequence[Sequence[int]], p: ProfitParams) -> FloatArray:
     """(A, n) J_tr (Eq. 26): minus the end-of-horizon errors to the coalition predecessor."""
     has, q = _predecessor_columns(_as_groups(groups), pred.x.shape[2])
-    x, y, v = pred.x[-1], pred.y[-1], pred.vx[-1]
-    err = (np.abs(x[:, q] - x - p.d_target) / p.spacing_scale
-           + p.k_y * np.abs(y[:, q] - y) / p.lateral_scale
-           + p.k_v * np.abs(v[:, q] - v) / p.speed_error_scale)  # fmt: skip
+    # |x_p - x_i - d_target| / spacing_scale + k_y |y_p - y_i| / lateral_scale + k_v |v_p - v_i|
+    # / speed_error_scale, summed left to right in place
+    parts = []
+    for a, d, w, scale in ((pred.x[-1], p.d_target, 1.0, p.spacing_scale),
+                           (pred.y[-1], 0.0, p.k_y, p.lateral_scale),
+                           (pred.vx[-1], 0.0, p.k_v, p.speed_error_scale)):  # fmt: skip
+        e = a.take(q, axis=1)
+        e -= a
+        if d:  # (x - 0.0 is x)
+            e -= d
+        e = _times(w, np.abs(e, out=e))
+        e /= scale
+        parts.append(e)
+    err = parts[0]
+    err += parts[1]
+    err += parts[2]
     return np.where(has[None, :], -err, 0.0)
 
 
 def pdi_formation(pred: JointPrediction, others: OthersPrediction, groups: Sequence[Sequence[int]],
                   view: GameView, p: ProfitParams) -> FloatArray:
-    """(A, n) -PDI(S) / n_S of every CAV's coalition in the predicted end layout (GRDF-GT)."""
+    """(A, n) -PDI(S) / n_S of every CAV's coalition in the predicted end layout (GRDF-GT):
+    the PDI graphs of all rows of a coalition in one pass (:func:`grdf.pdi.batch.pdi_rows`;
+    the other vehicles and the members outside S are obstacles)."""
     a_rows, n = pred.x.shape[1:]
     out = np.zeros((a_rows, n))
-    xo, yo = others.x[-1], others.y[-1]
+    x, y = pred.x[-1], pred.y[-1]  # (A, n)
+    xo = np.broadcast_to(others.x[-1], (a_rows, others.x.shape[1]))
+    yo = np.broadcast_to(others.y[-1], (a_rows, others.y.shape[1]))
     for grp in groups:
         if len(grp) < 2:
             continue  # a lone CAV's PDI is 0
         g = list(grp)
         rest = [i for i in range(n) if i not in grp]
-        for r in range(a_rows):
-            x, y = pred.x[-1, r], pred.y[-1, r]
-            graph = build_pdi_graph(x[g], y[g], np.concatenate([xo, x[rest]]),
-                                    np.concatenate([yo, y[rest]]), view.lanes_count,
-                                    view.lane_width, p.pdi)  # fmt: skip
-            value = min(pdi_dijkstra(graph).value, p.pdi_cap)
-            out[r, g] = -value / len(grp)
+        value = pdi_rows(x[:, g], y[:, g], np.concatenate([xo, x[:, rest]], axis=1),
+                         np.concatenate([yo, y[:, rest]], axis=1), view.lanes_count,
+                         view.lane_width, p.pdi)  # fmt: skip
+        out[:, g] = (-np.minimum(value, p.pdi_cap) / len(grp))[:, None]
     return out
 
 
@@ -289,16 +346,20 @@ def profit_table(
     """J of every CAV in every row: J_sp (formation ``"none"``) or J_mg (Eq. 22)."""
     if formation not in FORMATIONS:
         raise ConfigError("formation", formation, f"one of {', '.join(FORMATIONS)}")
+    g = _as_groups(groups)
+    lanes = np.asarray(lanes, dtype=np.int64)
     terms = {
-        "safety": p.w_s * safety(pred, others, view, p),
-        "efficiency": p.w_e * efficiency(pred, p),
-        "integrity": p.w_it * integrity(lanes, groups, view.lanes_count),
-        "lane_change": -np.where(abort, p.w_abort, np.where(new_change, p.w_lc, 0.0)),
+        "safety": _times(p.w_s, safety(pred, others, view, p)),
+        "efficiency": _times(p.w_e, efficiency(pred, p)),
+        "integrity": p.w_it * _integrity_of(lanes.tobytes(), lanes.shape, g, view.lanes_count),
+        "lane_change": _lane_change_of(np.asarray(abort, dtype=bool).tobytes(),
+                                       np.asarray(new_change, dtype=bool).tobytes(), lanes.shape,
+                                       p.w_abort, p.w_lc).copy(),
     }
     if formation == "tracking":
-        terms["formation"] = p.w_er * tracking(pred, groups, p)
+        terms["formation"] = p.w_er * tracking(pred, g, p)
     elif formation == "pdi":
-        terms["formation"] = p.w_pdi * pdi_formation(pred, others, groups, view, p)
+        terms["formation"] = p.w_pdi * pdi_formation(pred, others, g, view, p)
     else:
         terms["formation"] = np.zeros_like(terms["safety"])
     return ProfitTable(sum(terms.values()), terms)  # type: ignore[arg-type]
