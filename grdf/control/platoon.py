@@ -29,6 +29,7 @@ keeps its current lane and follows its platoon predecessor; the leader keeps
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -45,7 +46,7 @@ from grdf.control.lqr import (
 )
 from grdf.control.pid import PIDParams, pid_steering
 from grdf.errors import ConfigError, check_range
-from grdf.planning.batch import plan_batch
+from grdf.planning.batch import Request, plan_batch
 from grdf.planning.types import (
     Decision,
     FollowTarget,
@@ -257,6 +258,11 @@ class ExecutionController:
 
     def _replan(self, inp: ControlInput) -> None:
         """Run the lattice planner for every CAV (one :func:`plan_batch` call)."""
+        self.take_plans(inp, plan_batch(self.requests(inp), self.lattice))
+
+    def requests(self, inp: ControlInput) -> list[Request]:
+        """The planner's request (start state, decision, surroundings) of every CAV at
+        ``inp``: what :meth:`act` hands :func:`plan_batch` when it replans."""
         plat = np.asarray(inp.platoon, dtype=int)
         states = frenet_states(inp, plat)
         if self._plans and len(self._plans) == plat.size:
@@ -267,13 +273,32 @@ class ExecutionController:
                 np.abs(lat_prev[:, 1] - states[:, 4]) <= self.params.lateral_speed_reset
             )
             states[close, 3:] = lat_prev[close]
-        requests = [
+        return [
             (FrenetState(*(float(v) for v in states[i])), self._decision(inp, i, vid),
              surroundings(inp, vid, self.params.perception_range))
             for i, vid in enumerate(plat.tolist())
         ]  # fmt: skip
-        # all CAVs at once: bit for bit one plan() per CAV, in fewer NumPy calls
-        self._plans = plan_batch(requests, self.lattice)
+
+    def plan_requests(self, inp: ControlInput) -> list[Request] | None:
+        """Phase 1 of :meth:`act`: the requests when the CAVs replan at ``inp`` (see
+        :meth:`needs_plan`), else None.  Hand their :func:`plan_batch` results to
+        :meth:`take_plans`, then call :meth:`track`."""
+        return self.requests(inp) if self.needs_plan(inp) else None
+
+    def needs_plan(self, inp: ControlInput) -> bool:
+        """Whether the CAVs replan at ``inp``: decisions changed, no plans yet or
+        ``plan_every`` steps since the last (resets first if the platoon changed size)."""
+        plat = np.asarray(inp.platoon, dtype=int)
+        if plat.size == 0:
+            return False
+        if plat.size != self._n:
+            self.reset(inp, np.random.default_rng(0))
+        return (self._dirty or not self._plans
+                or inp.step - self._plan_step >= self.params.plan_every)
+
+    def take_plans(self, inp: ControlInput, plans: Sequence[PlanResult]) -> None:
+        """Phase 2 of :meth:`act`: adopt the plans of :meth:`plan_requests`' requests."""
+        self._plans = list(plans)
         self._plan_t = self._plans[0].t
         names = ("s_d", "s_dd", "d", "d_d", "d_dd")
         self._plan_arr = {k: np.stack([getattr(p, k) for p in self._plans]) for k in names}
@@ -320,14 +345,18 @@ class ExecutionController:
         return accel
 
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
-        """Acceleration [m/s^2] and steering [rad] for each platoon CAV."""
+        """Acceleration [m/s^2] and steering [rad] for each platoon CAV: the phases
+        :meth:`plan_requests` -> :func:`plan_batch` -> :meth:`take_plans` -> :meth:`track`
+        (a vector env runs them for many controllers with one planner call)."""
+        if self.needs_plan(inp):
+            self._replan(inp)
+        return self.track(inp)
+
+    def track(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """Phase 3 of :meth:`act`: LQR and PID commands along the current plans."""
         plat = np.asarray(inp.platoon, dtype=int)
         if plat.size == 0:
             return np.zeros(0), np.zeros(0)
-        if plat.size != self._n:
-            self.reset(inp, np.random.default_rng(0))
-        if self._dirty or not self._plans or inp.step - self._plan_step >= self.params.plan_every:
-            self._replan(inp)
         tau = (inp.step - self._plan_step) * float(inp.dt)
         pa, t = self._plan_arr, self._plan_t
         v_plan = _interp(pa["s_d"], t, tau)
@@ -374,3 +403,23 @@ class ExecutionController:
         )  # fmt: skip
         self._pid_int = cmd.integral
         return accel, cmd.steering
+
+
+def plan_together(jobs: Sequence[tuple[Sequence[Request], LatticeParams]]
+                  ) -> list[list[PlanResult]]:  # fmt: skip
+    """The plans of several controllers' requests, each job (its requests, its planner's
+    parameters) as :func:`plan_batch` would plan it alone, bit for bit, but in one
+    :func:`plan_batch` call per distinct parameter set (rows of different scenes never
+    meet in it: each request is planned against its own surroundings)."""
+    out: list[list[PlanResult]] = [[] for _ in jobs]
+    groups: dict[LatticeParams, list[int]] = {}
+    for j, (reqs, params) in enumerate(jobs):
+        if reqs:
+            groups.setdefault(params, []).append(j)
+    for params, members in groups.items():
+        plans = plan_batch([r for j in members for r in jobs[j][0]], params)
+        k = 0
+        for j in members:
+            n = len(jobs[j][0])
+            out[j], k = plans[k : k + n], k + n
+    return out

@@ -29,6 +29,7 @@ from grdf.control.platoon import ExecutionController
 from grdf.errors import ConfigError
 from grdf.game.configurations import configuration_from_index, configuration_name
 from grdf.game.decision import LowerDecision, LowerLayer
+from grdf.planning.batch import Request
 from grdf.sim.interface import ControlInput
 
 __all__ = ["ConfigurationSource", "DecisionRecord", "ReorganisingController", "ReorganisingParams"]
@@ -133,11 +134,31 @@ class ReorganisingController:
 
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """Observe, configure and decide at their periods, then let the execution layer drive."""
-        if np.asarray(inp.platoon).size == 0:
+        if not self.prepare(inp):
             return np.zeros(0), np.zeros(0)
+        return self.execution.act(inp)
+
+    def prepare(self, inp: ControlInput) -> bool:
+        """The decision part of :meth:`act`: observe, configure and decide at their periods;
+        False (and nothing done) for an empty platoon."""
+        if np.asarray(inp.platoon).size == 0:
+            return False
         self.lower.observe(inp)
         if inp.step % self.params.configure_every == 0:
             self.configuration = int(self.source.configuration(inp))
         if inp.step % self.params.decide_every == 0:
             self._decide(inp)
-        return self.execution.act(inp)
+        return True
+
+    def plan_requests(self, inp: ControlInput) -> list[Request] | None:
+        """Phase 1 of :meth:`act` in parts: :meth:`prepare`, then the execution layer's
+        planner requests (None when it does not replan at ``inp``); hand their plans to
+        ``execution.take_plans``, then call :meth:`track` (a vector env plans many
+        controllers' requests in one :func:`grdf.planning.batch.plan_batch` call)."""
+        if not self.prepare(inp):
+            return None
+        return self.execution.plan_requests(inp)
+
+    def track(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """The execution layer's commands along its current plans (last phase of :meth:`act`)."""
+        return self.execution.track(inp)

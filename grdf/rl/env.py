@@ -19,6 +19,7 @@ the traffic and the observation noise, so a seed fixes the episode bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,8 +27,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.control.platoon import ExecutionController
+from grdf.control.platoon import ExecutionController, plan_together
 from grdf.errors import ConfigError, check_range
+from grdf.planning.batch import Request
+from grdf.planning.types import PlanResult
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
 from grdf.sim.config import SimConfig
@@ -125,9 +128,25 @@ class PlatoonDriver:
             self._held = (accel, a[:, 1] * p.max_steering)
 
     def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Acceleration, steering and target lane of every CAV for the next simulation step."""
+        """Acceleration, steering and target lane of every CAV for the next simulation step
+        (:func:`driver_commands` of this driver alone)."""
+        return driver_commands([self])[0]
+
+    def plan_requests(self) -> list[Request] | None:
+        """Phase 1 of :meth:`commands`: the planner requests of this step (None when the
+        execution layer does not replan, or in "continuous" mode)."""
         if self.config.action_type == "lanes":
-            accel, steer = self.controller.act(self.current())
+            return self.controller.plan_requests(self.current())
+        return None
+
+    def take_plans(self, plans: Sequence[PlanResult]) -> None:
+        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests."""
+        self.controller.take_plans(self.current(), plans)
+
+    def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Phase 3 of :meth:`commands`: the commands along the current plans."""
+        if self.config.action_type == "lanes":
+            accel, steer = self.controller.track(self.current())
             return accel, steer, self.targets
         return self._held[0], self._held[1], None
 
@@ -170,6 +189,20 @@ class PlatoonDriver:
         if self.kin is None:
             raise RuntimeError("call reset() before step()")
         return self.kin
+
+
+def driver_commands(drivers: Sequence[PlatoonDriver]
+                    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:  # fmt: skip
+    """Every driver's commands for the next simulation step, the planner requests of all
+    of them solved in one :func:`grdf.control.platoon.plan_together` call: bit for bit
+    each driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
+    reqs = [d.plan_requests() for d in drivers]
+    jobs = [(r, d.controller.lattice) for d, r in zip(drivers, reqs) if r is not None]
+    plans = iter(plan_together(jobs))
+    for d, r in zip(drivers, reqs):
+        if r is not None:
+            d.take_plans(next(plans))
+    return [d.track_commands() for d in drivers]
 
 
 class PlatoonEnv(gymnasium.Env):

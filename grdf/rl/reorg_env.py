@@ -21,6 +21,7 @@ results as lone envs (tests/rl/test_reorg_env.py).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,6 +33,8 @@ from grdf.control.reorganise import ReorganisingController, ReorganisingParams
 from grdf.errors import ConfigError, check_range
 from grdf.game.configurations import configuration_from_index, n_configurations
 from grdf.game.lower_layer import KINDS, make_lower_layer
+from grdf.planning.batch import Request
+from grdf.planning.types import PlanResult
 from grdf.rl.env import PlatoonDriver, PlatoonEnv, PlatoonEnvConfig
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reorg_reward import (
@@ -190,9 +193,19 @@ class ReorgDriver(PlatoonDriver):
         triggered = self.tracker.ask(self.source.index, float(inp.time))
         self._step = (triggered, leader_ttc(inp), float(np.mean(inp.speed[inp.platoon])))
 
-    def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Acceleration, steering and target lane of every CAV for the next simulation step."""
-        accel, steer = self.reorganiser.act(self.current())
+    def plan_requests(self) -> list[Request] | None:
+        """Phase 1 of :meth:`commands`: the lower layer observes and decides at its periods,
+        then the execution layer's planner requests (None when it does not replan)."""
+        return self.reorganiser.plan_requests(self.current())
+
+    def take_plans(self, plans: Sequence[PlanResult]) -> None:
+        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests."""
+        self.controller.take_plans(self.current(), plans)
+
+    def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Phase 3 of :meth:`commands`: acceleration, steering and target lane of every
+        CAV along the current plans."""
+        accel, steer = self.reorganiser.track(self.current())
         self.targets = self.reorganiser.target_lanes
         return accel, steer, self.targets
 

@@ -28,7 +28,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from grdf.errors import ConfigError
-from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig
+from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands
 from grdf.sim.batch import SimulatorBatch
 
 
@@ -123,8 +123,12 @@ class PlatoonVectorEnv(VectorEnv):
         for _ in range(period):
             if not running.any():
                 break
-            infos = self.batch.step_driven(
-                [d.commands() if live_b else None for d, live_b in zip(self.drivers, running)])
+            idx = np.flatnonzero(running).tolist()
+            cmds: list[Any] = [None] * n
+            # every running env's planner requests in one planner call (bit for bit each alone)
+            for k, c in zip(idx, driver_commands([self.drivers[k] for k in idx])):
+                cmds[k] = c
+            infos = self.batch.step_driven(cmds)
             inputs = self.batch.control_inputs()
             for k in np.flatnonzero(running).tolist():
                 self.drivers[k].inp = inputs[k]

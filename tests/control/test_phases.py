@@ -1,0 +1,94 @@
+"""The execution layer's phases (requests -> one planner call for many controllers -> plans
+-> tracking) against each controller's own ``act``, and ``plan_together`` against ``plan``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grdf.control import ExecutionController
+from grdf.control.platoon import plan_together
+from grdf.planning import LatticeParams, PlanResult, plan
+from grdf.sim.batch import SimulatorBatch
+from grdf.sim.scenarios import scenario_config
+
+STEPS = 24  # [steps] 8 replans (every 3 steps) and two decision changes
+
+
+def _assert_identical(got: PlanResult, want: PlanResult) -> None:
+    """Every field equal, arrays with the same dtype, shape and bits."""
+    for name, a, b in zip(want._fields, got, want):
+        if isinstance(b, np.ndarray):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        else:
+            assert type(a) is type(b) and a == b, name
+
+
+def _decide(ctrls: list[ExecutionController], step: int, lanes: int) -> None:
+    """At step 4 the leaders aim one lane left (where there is one), at 13 back: the
+    controllers replan off their period (decisions changed)."""
+    if step not in (4, 13):
+        return
+    for c in ctrls:
+        n = c._targets.size
+        shift = -1 if step == 4 else 1
+        lanes_now = np.clip(c._targets + shift * (np.arange(n) == 0), 0, lanes - 1)
+        c.set_decisions(lanes_now, c._reference)
+
+
+def _run(scenario: str, phased: bool) -> tuple[list[np.ndarray], int]:
+    """Three episodes of one batch driven STEPS steps; each controller by its ``act`` or
+    all by the phases with one ``plan_together`` per step.  Returns the commands of every
+    step and how many planner calls held requests of more than one controller."""
+    cfg = scenario_config(scenario, duration=10.0)
+    batch = SimulatorBatch(cfg, 3)
+    inputs = batch.reset([11, 12, 13])
+    ctrls = [ExecutionController() for _ in inputs]
+    for c, inp in zip(ctrls, inputs):
+        c.reset(inp, np.random.default_rng(0))
+    out, shared = [], 0
+    for step in range(STEPS):
+        _decide(ctrls, step, cfg.road.lanes_count)
+        if phased:
+            reqs = [c.plan_requests(inp) for c, inp in zip(ctrls, inputs)]
+            jobs = [(r, c.lattice) for c, r in zip(ctrls, reqs) if r is not None]
+            shared += len(jobs) > 1
+            plans = iter(plan_together(jobs))
+            for c, inp, r in zip(ctrls, inputs, reqs):
+                if r is not None:
+                    c.take_plans(inp, next(plans))
+            cmds = [c.track(inp) for c, inp in zip(ctrls, inputs)]
+        else:
+            cmds = [c.act(inp) for c, inp in zip(ctrls, inputs)]
+        out.extend(np.concatenate(c) for c in cmds)
+        batch.step_driven([(a, s, None) for a, s in cmds])
+        inputs = batch.control_inputs()
+    return out, shared
+
+
+def test_phases_over_several_controllers_equal_each_act_bit_for_bit() -> None:
+    for scenario in ("cut-in", "hard-brake"):
+        alone, _ = _run(scenario, phased=False)
+        together, shared = _run(scenario, phased=True)
+        assert shared >= STEPS // 3  # the planner calls really held several scenes
+        assert len(alone) == len(together) == 3 * STEPS
+        for a, b in zip(alone, together):
+            assert a.tobytes() == b.tobytes()
+
+
+def test_plan_together_equals_plan_per_request_and_groups_by_parameters() -> None:
+    # the CAVs' requests of four cut-in scenes, planned with two parameter sets
+    cfg = scenario_config("cut-in")
+    inputs = SimulatorBatch(cfg, 4).reset([0, 1, 2, 3])
+    ctrl = ExecutionController()
+    p1, p2 = LatticeParams(), LatticeParams(lateral_offsets=(-0.5, 0.0, 0.5), w_headway=0.0)
+    jobs = []
+    for inp, p in zip(inputs, (p1, p2, p1, p1)):
+        ctrl.reset(inp, np.random.default_rng(0))
+        jobs.append((ctrl.requests(inp), p))
+    jobs.insert(2, ([], p2))
+    got = plan_together(jobs)
+    assert [len(g) for g in got] == [3, 3, 0, 3, 3]
+    for (reqs, p), plans in zip(jobs, got):
+        for req, res in zip(reqs, plans):
+            _assert_identical(res, plan(*req, p))
+    assert plan_together([]) == []
