@@ -18,6 +18,7 @@ def _assert_identical(got: PlanResult, want: PlanResult) -> None:
     """Every field equal, arrays with the same dtype, shape and bits."""
     for name, a, b in zip(want._fields, got, want):
         if isinstance(b, np.ndarray):
+            assert isinstance(a, np.ndarray), name
             assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
         else:
             assert type(a) is type(b) and a == b, name
@@ -45,7 +46,8 @@ def _run(scenario: str, phased: bool) -> tuple[list[np.ndarray], int]:
     ctrls = [ExecutionController() for _ in inputs]
     for c, inp in zip(ctrls, inputs):
         c.reset(inp, np.random.default_rng(0))
-    out, shared = [], 0
+    out: list[np.ndarray] = []
+    shared = 0
     for step in range(STEPS):
         _decide(ctrls, step, cfg.road.lanes_count)
         if phased:
