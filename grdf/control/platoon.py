@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -308,42 +309,6 @@ class ExecutionController:
         self._dirty = False
 
     # ------------------------------------------------------------------ control
-    def _longitudinal(
-        self,
-        plat: np.ndarray,
-        r: np.ndarray,
-        valid: np.ndarray,
-        gap_err: np.ndarray,
-        rel_v: np.ndarray,
-        a_ff: np.ndarray,
-        a_track: np.ndarray,
-        cap: np.ndarray,
-        inp: ControlInput,
-    ) -> np.ndarray:
-        """LQR accelerations, capped and limited; front to back for command feed-forward."""
-        a_prev = inp.accel[plat]
-        # a CAV whose plan is an emergency stop, or whose reference vehicle brakes beyond the
-        # ordinary limit (the string must hold), may brake as hard as the car can
-        hard_lim = -self.lqr.max_decel - 1e-9
-        if self.params.feedforward == "measured":
-            a_lqr = np.where(valid, follow_accel_unlimited(gap_err, rel_v, a_ff, self._k_follow),
-                             a_track)  # fmt: skip
-            full = self._emergency | (valid & (a_ff < hard_lim))
-            cmd = np.minimum(a_lqr, cap)
-            return np.where(full, apply_actuator_limits(cmd, a_prev, self._lqr_hard),
-                            apply_actuator_limits(cmd, a_prev, self.lqr))  # fmt: skip
-        pos = {int(v): i for i, v in enumerate(plat.tolist())}
-        accel = np.zeros(plat.size)
-        for i in range(plat.size):  # loop over the (few) CAVs, front to back
-            j = pos.get(int(r[i]), -1)
-            ff = accel[j] if (valid[i] and 0 <= j < i) else a_ff[i]
-            a_i = follow_accel_unlimited(gap_err[i], rel_v[i], ff, self._k_follow)
-            a_i = a_i if valid[i] else a_track[i]
-            hard = bool(self._emergency[i]) or (bool(valid[i]) and ff < hard_lim)
-            lim = self._lqr_hard if hard else self.lqr
-            accel[i] = apply_actuator_limits(np.minimum(a_i, cap[i]), a_prev[i], lim)
-        return accel
-
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """Acceleration [m/s^2] and steering [rad] for each platoon CAV: the phases
         :meth:`plan_requests` -> :func:`plan_batch` -> :meth:`take_plans` -> :meth:`track`
@@ -353,56 +318,9 @@ class ExecutionController:
         return self.track(inp)
 
     def track(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
-        """Phase 3 of :meth:`act`: LQR and PID commands along the current plans."""
-        plat = np.asarray(inp.platoon, dtype=int)
-        if plat.size == 0:
-            return np.zeros(0), np.zeros(0)
-        tau = (inp.step - self._plan_step) * float(inp.dt)
-        pa, t = self._plan_arr, self._plan_t
-        v_plan = _interp(pa["s_d"], t, tau)
-        # the command holds over [tau, tau + dt]: the planned acceleration of that interval
-        # is the one at its middle (at tau itself, the first step of a new plan would
-        # apply the current acceleration again and react one step late)
-        a_plan = _interp(pa["s_dd"], t, tau + 0.5 * float(inp.dt))
-
-        # longitudinal: LQR following or speed tracking, capped by the plan
-        psi, speed = inp.heading[plat], inp.speed[plat]
-        vx = speed * np.cos(psi)
-        ref = self._reference
-        valid = (ref >= 0) & (ref < inp.x.size) & (ref != plat)
-        r = np.where(valid, ref, plat)
-        valid &= inp.active[r]
-        c_r = np.cos(inp.heading[r])
-        gap_err = inp.x[r] - inp.x[plat] - self.params.d_target
-        rel_v = inp.speed[r] * c_r - vx
-        a_ff = inp.accel[r] * c_r
-        v_err = v_plan - vx
-        a_track = track_speed_unlimited(v_err, self._speed_int, a_plan, self._k_track)
-        # standstill hold: when the plan stops within this step, brake the remaining crawl
-        # away (the tracking law alone lets the speed decay exponentially, never to 0)
-        hold = (_interp(pa["s_d"], t, tau + float(inp.dt)) <= 1e-3) & (vx < self.params.hold_speed)
-        a_track = np.where(hold, np.minimum(a_track, -vx / float(inp.dt)), a_track)
-        # the plan caps the command when it is an emergency stop, when the CAV tracks it
-        # (no reference), or when following the reference is not among its feasible
-        # candidates (e.g. a vehicle cut in between): it then brakes for what the planner saw
-        capped = ~(valid & self._follow_ok)
-        cap = np.where(self._emergency, a_plan, a_plan + self.params.planner_accel_margin)
-        cap = np.where(capped | self._emergency, cap, np.inf)
-        accel = self._longitudinal(plat, r, valid, gap_err, rel_v, a_ff, a_track, cap, inp)
-        self._speed_int = np.where(
-            valid, 0.0, update_speed_integral(self._speed_int, v_err, accel != a_track, self.lqr)
-        )
-
-        # lateral: PID onto the planned path at the look-ahead point
-        tau_la = tau + self.pid.lookahead_time
-        d_la = _interp(pa["d"], t, tau_la)
-        heading_ref = np.arctan2(_interp(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
-        cmd = pid_steering(
-            inp.y[plat], psi, speed, inp.accel[plat], inp.steering[plat], d_la, heading_ref,
-            _interp(pa["d_dd"], t, tau), self._pid_int, self.pid,
-        )  # fmt: skip
-        self._pid_int = cmd.integral
-        return accel, cmd.steering
+        """Phase 3 of :meth:`act`: LQR and PID commands along the current plans
+        (:func:`track_together` of this controller alone)."""
+        return track_together([self], [inp])[0]
 
 
 def plan_together(jobs: Sequence[tuple[Sequence[Request], LatticeParams]]
@@ -423,3 +341,157 @@ def plan_together(jobs: Sequence[tuple[Sequence[Request], LatticeParams]]
             n = len(jobs[j][0])
             out[j], k = plans[k : k + n], k + n
     return out
+
+
+def _interp_rows(values: np.ndarray, t: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Row r of ``values`` (R, K), sampled at t (K,), linearly interpolated at ``tau[r]``
+    (held at the ends): :func:`_interp` per row, the same IEEE operations."""
+    if t.size == 1:
+        return values[:, 0]
+    dt = t[1] - t[0]
+    u = np.minimum(np.maximum(tau / dt, 0.0), t.size - 1.0)
+    k0 = np.minimum(u.astype(np.int64), t.size - 2)
+    w = u - k0
+    rows = np.arange(values.shape[0])
+    return values[rows, k0] * (1.0 - w) + values[rows, k0 + 1] * w
+
+
+def track_together(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlInput]
+                   ) -> list[tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """Acceleration and steering of every controller's CAVs along its current plans
+    (:meth:`ExecutionController.track` of each, bit for bit), computed in one set of
+    array operations for the controllers that share platoon size, parameters and plan
+    grid (every operation is elementwise per CAV, or runs front to back within a
+    platoon).  Each controller must have plans (:meth:`~ExecutionController.act`, or
+    :meth:`~ExecutionController.take_plans`)."""
+    out: list[tuple[np.ndarray, np.ndarray]] = [(np.zeros(0), np.zeros(0)) for _ in ctrls]
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for j, (c, inp) in enumerate(zip(ctrls, inputs)):
+        n = int(np.asarray(inp.platoon).size)
+        if n:
+            key = (n, c.params, c.lqr, c.pid, id(c._plan_t), float(inp.dt))
+            groups.setdefault(key, []).append(j)
+    for members in groups.values():
+        cs, ins = [ctrls[j] for j in members], [inputs[j] for j in members]
+        for j, res in zip(members, _track_group(cs, ins)):
+            out[j] = res
+    return out
+
+
+class _Tracked(NamedTuple):
+    """A group's CAVs as rows (controller-major), with global vehicle indices."""
+
+    plat: np.ndarray  # (R,) the CAV's index in the concatenated inputs
+    r: np.ndarray  # (R,) its reference's (itself without one)
+    valid: np.ndarray  # (R,) following a valid, active reference
+    tau: np.ndarray  # [s] (R,) time since its controller's plans were made
+    cat: dict[str, np.ndarray]  # the inputs' vehicle arrays, concatenated
+
+
+def _gather(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlInput]) -> _Tracked:
+    """The rows of :func:`_track_group` (as :meth:`ExecutionController.track` indexes
+    one input)."""
+    n = int(np.asarray(inputs[0].platoon).size)
+    sizes = np.array([inp.x.size for inp in inputs])
+    off = np.repeat(np.concatenate([[0], np.cumsum(sizes)[:-1]]), n)
+    plat = np.concatenate([np.asarray(inp.platoon, dtype=int) for inp in inputs])
+    ref = np.concatenate([c._reference for c in ctrls])
+    valid = (ref >= 0) & (ref < np.repeat(sizes, n)) & (ref != plat)
+    r = np.where(valid, ref, plat) + off
+    names = ("x", "y", "heading", "speed", "accel", "steering", "active")
+    cat = {k: np.concatenate([getattr(inp, k) for inp in inputs]) for k in names}
+    valid &= cat["active"][r]
+    dt = float(inputs[0].dt)
+    tau = np.array([(inp.step - c._plan_step) * dt for c, inp in zip(ctrls, inputs)])
+    return _Tracked(plat + off, r, valid, np.repeat(tau, n), cat)
+
+
+def _track_group(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlInput]
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`track_together` of controllers that share platoon size, parameters and
+    plan grid: the formulas of :meth:`ExecutionController.track`, row per CAV."""
+    c0, dt = ctrls[0], float(inputs[0].dt)
+    prm, g = c0.params, _gather(ctrls, inputs)
+    pa = {k: np.concatenate([c._plan_arr[k] for c in ctrls])
+          for k in ("s_d", "s_dd", "d", "d_d", "d_dd")}  # fmt: skip
+    t, tau, v = c0._plan_t, g.tau, g.cat
+    emergency = np.concatenate([c._emergency for c in ctrls])
+    speed_int = np.concatenate([c._speed_int for c in ctrls])
+    v_plan = _interp_rows(pa["s_d"], t, tau)
+    # the command holds over [tau, tau + dt]: the planned acceleration of that interval
+    # is the one at its middle (at tau itself, the first step of a new plan would
+    # apply the current acceleration again and react one step late)
+    a_plan = _interp_rows(pa["s_dd"], t, tau + 0.5 * dt)
+    # longitudinal: LQR following or speed tracking, capped by the plan
+    psi, speed = v["heading"][g.plat], v["speed"][g.plat]
+    vx = speed * np.cos(psi)
+    c_r = np.cos(v["heading"][g.r])
+    gap_err = v["x"][g.r] - v["x"][g.plat] - prm.d_target
+    rel_v = v["speed"][g.r] * c_r - vx
+    a_ff = v["accel"][g.r] * c_r
+    v_err = v_plan - vx
+    a_track = track_speed_unlimited(v_err, speed_int, a_plan, c0._k_track)
+    # standstill hold: when the plan stops within this step, brake the remaining crawl
+    # away (the tracking law alone lets the speed decay exponentially, never to 0)
+    hold = (_interp_rows(pa["s_d"], t, tau + dt) <= 1e-3) & (vx < prm.hold_speed)
+    a_track = np.where(hold, np.minimum(a_track, -vx / dt), a_track)
+    # the plan caps the command when it is an emergency stop, when the CAV tracks it
+    # (no reference), or when following the reference is not among its feasible
+    # candidates (e.g. a vehicle cut in between): it then brakes for what the planner saw
+    capped = ~(g.valid & np.concatenate([c._follow_ok for c in ctrls]))
+    cap = np.where(emergency, a_plan, a_plan + prm.planner_accel_margin)
+    cap = np.where(capped | emergency, cap, np.inf)
+    accel = _longitudinal_rows(c0, g, emergency, (gap_err, rel_v, a_ff, a_track, cap))
+    speed_int = np.where(g.valid, 0.0,
+                         update_speed_integral(speed_int, v_err, accel != a_track, c0.lqr))
+    # lateral: PID onto the planned path at the look-ahead point
+    d_la = _interp_rows(pa["d"], t, tau + c0.pid.lookahead_time)
+    heading_ref = np.arctan2(_interp_rows(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
+    pid_int = np.concatenate([c._pid_int for c in ctrls])
+    cmd = pid_steering(
+        v["y"][g.plat], psi, speed, v["accel"][g.plat], v["steering"][g.plat], d_la,
+        heading_ref, _interp_rows(pa["d_dd"], t, tau), pid_int, c0.pid,
+    )  # fmt: skip
+    n = int(np.asarray(inputs[0].platoon).size)
+    out = []
+    for b, c in enumerate(ctrls):
+        c._speed_int, c._pid_int = speed_int[b * n : (b + 1) * n], cmd.integral[b * n : (b + 1) * n]
+        out.append((accel[b * n : (b + 1) * n], cmd.steering[b * n : (b + 1) * n]))
+    return out
+
+
+def _longitudinal_rows(c0: ExecutionController, g: _Tracked, emergency: np.ndarray,
+                       terms: tuple[np.ndarray, ...]) -> np.ndarray:  # fmt: skip
+    """LQR accelerations of the rows, capped and limited; each platoon front to back for
+    command feed-forward (all platoons of the group at once)."""
+    gap_err, rel_v, a_ff, a_track, cap = terms
+    a_prev = g.cat["accel"][g.plat]
+    # a CAV whose plan is an emergency stop, or whose reference vehicle brakes beyond the
+    # ordinary limit (the string must hold), may brake as hard as the car can
+    hard_lim = -c0.lqr.max_decel - 1e-9
+    k_follow, valid = c0._k_follow, g.valid
+    if c0.params.feedforward == "measured":
+        a_lqr = np.where(valid, follow_accel_unlimited(gap_err, rel_v, a_ff, k_follow), a_track)
+        full = emergency | (valid & (a_ff < hard_lim))
+        cmd = np.minimum(a_lqr, cap)
+        return np.where(full, apply_actuator_limits(cmd, a_prev, c0._lqr_hard),
+                        apply_actuator_limits(cmd, a_prev, c0.lqr))  # fmt: skip
+    n = c0._n
+    plat, r = g.plat.reshape(-1, n), g.r.reshape(-1, n)
+    same = r[:, :, None] == plat[:, None, :]  # (B, n, n): CAV i's reference is CAV k
+    pos = np.where(same.any(axis=2), same.argmax(axis=2), -1)  # (B, n)
+    accel = np.zeros(plat.shape)
+    rows = np.arange(plat.shape[0])
+    shaped = [a.reshape(-1, n) for a in (valid, gap_err, rel_v, a_ff, a_track, cap, a_prev,
+                                         emergency)]  # fmt: skip
+    ok, gap, rel, aff, atr, cp, prev, emg = shaped
+    for i in range(n):  # loop over the (few) CAVs, front to back
+        j = pos[:, i]
+        ff = np.where(ok[:, i] & (j >= 0) & (j < i), accel[rows, j], aff[:, i])
+        a_i = np.where(ok[:, i], follow_accel_unlimited(gap[:, i], rel[:, i], ff, k_follow),
+                       atr[:, i])  # fmt: skip
+        hard = emg[:, i] | (ok[:, i] & (ff < hard_lim))
+        lim_cmd = np.minimum(a_i, cp[:, i])
+        accel[:, i] = np.where(hard, apply_actuator_limits(lim_cmd, prev[:, i], c0._lqr_hard),
+                               apply_actuator_limits(lim_cmd, prev[:, i], c0.lqr))  # fmt: skip
+    return accel.reshape(-1)

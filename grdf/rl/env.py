@@ -27,7 +27,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.control.platoon import ExecutionController, plan_together
+from grdf.control.platoon import ExecutionController, plan_together, track_together
 from grdf.errors import ConfigError, check_range
 from grdf.planning.batch import Request
 from grdf.planning.types import PlanResult
@@ -145,10 +145,19 @@ class PlatoonDriver:
 
     def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Phase 3 of :meth:`commands`: the commands along the current plans."""
-        if self.config.action_type == "lanes":
-            accel, steer = self.controller.track(self.current())
-            return accel, steer, self.targets
+        if self.tracks():
+            return self.commands_from(*self.controller.track(self.current()))
         return self._held[0], self._held[1], None
+
+    def tracks(self) -> bool:
+        """Whether the execution layer drives (its :meth:`ExecutionController.track` gives
+        the commands of phase 3): in "lanes" mode."""
+        return self.config.action_type == "lanes"
+
+    def commands_from(self, accel: np.ndarray, steer: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:  # fmt: skip
+        """The step's commands given the execution layer's accelerations and steering."""
+        return accel, steer, self.targets
 
     def observe(self, inp: ControlInput, steps: int, rng: np.random.Generator) -> np.ndarray:
         """Move to ``inp`` (``steps`` simulation steps later) and observe it."""
@@ -194,15 +203,20 @@ class PlatoonDriver:
 def driver_commands(drivers: Sequence[PlatoonDriver]
                     ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:  # fmt: skip
     """Every driver's commands for the next simulation step, the planner requests of all
-    of them solved in one :func:`grdf.control.platoon.plan_together` call: bit for bit
-    each driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
+    of them solved in one :func:`grdf.control.platoon.plan_together` call and their
+    tracking in one :func:`grdf.control.platoon.track_together` call: bit for bit each
+    driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
     reqs = [d.plan_requests() for d in drivers]
     jobs = [(r, d.controller.lattice) for d, r in zip(drivers, reqs) if r is not None]
     plans = iter(plan_together(jobs))
     for d, r in zip(drivers, reqs):
         if r is not None:
             d.take_plans(next(plans))
-    return [d.track_commands() for d in drivers]
+    tracking = [d for d in drivers if d.tracks()]
+    tracked = iter(track_together([d.controller for d in tracking],
+                                  [d.current() for d in tracking]))
+    return [d.commands_from(*next(tracked)) if d.tracks() else d.track_commands()
+            for d in drivers]
 
 
 class PlatoonEnv(gymnasium.Env):

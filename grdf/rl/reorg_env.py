@@ -202,10 +202,13 @@ class ReorgDriver(PlatoonDriver):
         """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests."""
         self.controller.take_plans(self.current(), plans)
 
-    def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Phase 3 of :meth:`commands`: acceleration, steering and target lane of every
-        CAV along the current plans."""
-        accel, steer = self.reorganiser.track(self.current())
+    def tracks(self) -> bool:
+        """The execution layer always drives (phase 3 is its ``track``)."""
+        return True
+
+    def commands_from(self, accel: np.ndarray, steer: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:  # fmt: skip
+        """The step's commands: the execution layer's, and the lower layer's target lanes."""
         self.targets = self.reorganiser.target_lanes
         return accel, steer, self.targets
 

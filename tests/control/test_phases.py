@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from grdf.control import ExecutionController
-from grdf.control.platoon import plan_together
+from grdf.control.platoon import plan_together, track_together
 from grdf.planning import LatticeParams, PlanResult, plan
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.scenarios import scenario_config
@@ -94,3 +94,35 @@ def test_plan_together_equals_plan_per_request_and_groups_by_parameters() -> Non
         for req, res in zip(reqs, plans):
             _assert_identical(res, plan(*req, p))
     assert plan_together([]) == []
+
+
+def test_track_together_equals_each_track_and_keeps_each_state() -> None:
+    # after a common start, the controllers' plans are of different ages (one replanned
+    # off period) and one follows nobody: each controller's track alone is the reference
+    cfg = scenario_config("hard-brake", duration=10.0)
+    batch = SimulatorBatch(cfg, 3)
+    inputs = batch.reset([3, 4, 5])
+    pairs = []
+    for inp in inputs:
+        a, b = ExecutionController(), ExecutionController()
+        for c in (a, b):
+            c.reset(inp, np.random.default_rng(0))
+            c.act(inp)
+        pairs.append((a, b))
+    for step in range(1, 10):
+        inputs = batch.control_inputs()
+        if step == 5:  # (inp.step 4: off the 3-step period)
+            for c in pairs[1]:
+                c.set_decisions(c._targets, [-1] * c._targets.size)
+        for (a, b), inp in zip(pairs, inputs):
+            for c in (a, b):
+                if c.needs_plan(inp):
+                    c._replan(inp)
+        # (pairs[k][0] is driven alone, pairs[k][1] together with the others)
+        got = track_together([b for _, b in pairs], inputs)
+        want = [a.track(inp) for (a, _), inp in zip(pairs, inputs)]
+        for (ga, gs), (wa, ws), (a, b) in zip(got, want, pairs):
+            assert ga.tobytes() == wa.tobytes() and gs.tobytes() == ws.tobytes()
+            assert b._speed_int.tobytes() == a._speed_int.tobytes()
+            assert b._pid_int.tobytes() == a._pid_int.tobytes()
+        batch.step_driven([(wa, ws, None) for wa, ws in want])
