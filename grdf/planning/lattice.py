@@ -576,10 +576,13 @@ def _check_paths(
     size, best_total = p.check_batch, np.inf
     while batch.size:
         checked[batch] = True
-        col, risk, headway = collision_terms(
-            tuple(e[batch] for e in ext), csd[batch],  # type: ignore[arg-type]
-            None if in_lane is None else in_lane[batch], pr, p,
-        )  # fmt: skip
+        if batch.size == n_c:  # all of them (often: few candidates): no copies
+            col, risk, headway = collision_terms(ext, csd, in_lane, pr, p)
+        else:
+            col, risk, headway = collision_terms(
+                tuple(e[batch] for e in ext), csd[batch],  # type: ignore[arg-type]
+                None if in_lane is None else in_lane[batch], pr, p,
+            )  # fmt: skip
         total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
                                 + p.w_headway * headway)  # fmt: skip
         best_total = min(best_total, float(total[batch].min()))

@@ -88,13 +88,15 @@ def state_row(tracker: ReorgTracker, n_config: int, time: float, tau0: float,
 
 
 def reorg_observation(inp: ControlInput, kin: Kinematics, tracker: ReorgTracker,
-                      config: ReorgEnvConfig, rng: np.random.Generator) -> np.ndarray:
+                      config: ReorgEnvConfig, rng: np.random.Generator,
+                      tau0: float | None = None) -> np.ndarray:
     """Eq. 8 (members and the K nearest others, :func:`grdf.rl.observation.observe`) with the
-    upper layer's state row below; shape (n + K + 1, len(FEATURES))."""
+    upper layer's state row below; shape (n + K + 1, len(FEATURES)).  ``tau0``: the
+    leader's TTC at ``inp`` if known (:func:`leader_ttc`, computed otherwise)."""
     base = observe(inp, kin, config.observation, rng)
     m = n_configurations(int(np.asarray(inp.platoon).size))
-    row = state_row(tracker, m, float(inp.time), leader_ttc(inp), config.observation,
-                    config.reorg)
+    tau0 = leader_ttc(inp) if tau0 is None else tau0
+    row = state_row(tracker, m, float(inp.time), tau0, config.observation, config.reorg)
     return np.vstack([base, row[None, :]])
 
 
@@ -107,6 +109,7 @@ class UpperObserver:
         self.config = config
         self.tracker = ReorgTracker()
         self.kin: Kinematics | None = None
+        self._ttc: tuple[ControlInput, float] | None = None  # (input, its leader's TTC)
 
     def reset(self, inp: ControlInput) -> None:
         """New episode at ``inp``: fresh kinematics, one sub-platoon."""
@@ -121,7 +124,15 @@ class UpperObserver:
 
     def observe(self, inp: ControlInput, rng: np.random.Generator) -> np.ndarray:
         """The observation at ``inp`` (:func:`reorg_observation`)."""
-        return reorg_observation(inp, self._kinematics(), self.tracker, self.config, rng)
+        return reorg_observation(inp, self._kinematics(), self.tracker, self.config, rng,
+                                 self.leader_ttc(inp))
+
+    def leader_ttc(self, inp: ControlInput) -> float:
+        """:func:`leader_ttc` at ``inp``, kept for the input last asked about (the env
+        asks again at the next decision, on the input it observed)."""
+        if self._ttc is None or self._ttc[0] is not inp:
+            self._ttc = (inp, leader_ttc(inp))
+        return self._ttc[1]
 
     def _kinematics(self) -> Kinematics:
         if self.kin is None:
@@ -191,7 +202,8 @@ class ReorgDriver(PlatoonDriver):
         inp = self.current()
         self.source.index = int(a[0])
         triggered = self.tracker.ask(self.source.index, float(inp.time))
-        self._step = (triggered, leader_ttc(inp), float(np.mean(inp.speed[inp.platoon])))
+        self._step = (triggered, self.upper.leader_ttc(inp),
+                      float(np.mean(inp.speed[inp.platoon])))
 
     def plan_requests(self) -> list[Request] | None:
         """Phase 1 of :meth:`commands`: the lower layer observes and decides at its periods,

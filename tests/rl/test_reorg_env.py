@@ -143,3 +143,26 @@ def test_bad_actions_and_configs_name_the_field() -> None:
         ReorgEnvConfig(lower="nope")
     with pytest.raises(ConfigError, match="decide_every"):
         ReorgEnvConfig(decide_every=0)
+
+
+def test_upper_observer_keeps_the_leaders_ttc_of_the_input_it_was_asked_about() -> None:
+    from grdf.rl.reorg_env import UpperObserver
+    from grdf.rl.reorg_reward import leader_ttc
+    from grdf.sim.simulator import Simulator
+
+    sim = Simulator(SHORT.sim_config())
+    first = sim.reset(3)
+    upper = UpperObserver(SHORT)
+    upper.reset(first)
+    assert upper.leader_ttc(first) == leader_ttc(first)
+    n = SHORT.sim_config().platoon.size
+    for _ in range(30):  # the gap to the car ahead changes
+        sim.step(np.full(n, 2.0), np.zeros(n))
+    later = sim.control_input()
+    assert leader_ttc(later) != leader_ttc(first)
+    assert upper.leader_ttc(later) == leader_ttc(later)
+    # the observation's state row holds it (tau0 / ttc_cap, capped at 1)
+    upper.advance(later, 30)
+    obs = upper.observe(later, np.random.default_rng(0))
+    cap = SHORT.observation.ttc_cap
+    assert obs[-1, -1] == np.float32(min(leader_ttc(later), cap) / cap)
