@@ -121,6 +121,23 @@ def surroundings(inp: ControlInput, ego: int, perception_range: float) -> Surrou
     )  # fmt: skip
 
 
+def surroundings_of(inp: ControlInput, egos: np.ndarray, perception_range: float
+                    ) -> list[Surroundings]:  # fmt: skip
+    """:func:`surroundings` of each vehicle of ``egos``, the per-vehicle terms computed
+    once for the whole road (elementwise: the same numbers)."""
+    x = inp.x
+    near = inp.active & (np.abs(x[None, :] - x[egos][:, None]) <= perception_range)
+    near[np.arange(egos.size), egos] = False
+    c, s = np.cos(inp.heading), np.sin(inp.heading)
+    cols = (x, inp.y, inp.speed * c, inp.speed * s, inp.accel * c, inp.length, inp.width,
+            inp.heading)  # fmt: skip
+    out = []
+    for row in near:
+        i = row.nonzero()[0]
+        out.append(Surroundings(*(a[i] for a in cols)))
+    return out
+
+
 def _interp(values: np.ndarray, t: np.ndarray, tau: float) -> np.ndarray:
     """Linear interpolation of rows (n, K) sampled at t (K,) at time tau (held at the ends)."""
     dt = t[1] - t[0] if t.size > 1 else 1.0
@@ -274,9 +291,9 @@ class ExecutionController:
                 np.abs(lat_prev[:, 1] - states[:, 4]) <= self.params.lateral_speed_reset
             )
             states[close, 3:] = lat_prev[close]
+        others = surroundings_of(inp, plat, self.params.perception_range)
         return [
-            (FrenetState(*(float(v) for v in states[i])), self._decision(inp, i, vid),
-             surroundings(inp, vid, self.params.perception_range))
+            (FrenetState(*states[i].tolist()), self._decision(inp, i, vid), others[i])
             for i, vid in enumerate(plat.tolist())
         ]  # fmt: skip
 

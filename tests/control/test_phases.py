@@ -126,3 +126,18 @@ def test_track_together_equals_each_track_and_keeps_each_state() -> None:
             assert b._speed_int.tobytes() == a._speed_int.tobytes()
             assert b._pid_int.tobytes() == a._pid_int.tobytes()
         batch.step_driven([(wa, ws, None) for wa, ws in want])
+
+
+def test_surroundings_of_equals_surroundings_per_vehicle() -> None:
+    from grdf.control import surroundings
+    from grdf.control.platoon import surroundings_of
+
+    inp = SimulatorBatch(scenario_config("cut-in"), 1).reset([7])[0]
+    egos = np.concatenate([inp.platoon, np.flatnonzero(inp.active)[:5]])
+    for rng_m in (40.0, 120.0):
+        for ego, got in zip(egos.tolist(), surroundings_of(inp, egos, rng_m)):
+            want = surroundings(inp, ego, rng_m)
+            assert got.x.size == want.x.size > 0
+            for a, b in zip(got, want):
+                assert a is not None and b is not None
+                assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
