@@ -121,6 +121,14 @@ def surroundings(inp: ControlInput, ego: int, perception_range: float) -> Surrou
     )  # fmt: skip
 
 
+PLAN_PROFILES = ("s_d", "s_dd", "d", "d_d", "d_dd")  # the profiles the tracking reads
+
+
+def plan_arrays(plans: Sequence[PlanResult]) -> dict[str, np.ndarray]:
+    """The tracked profiles of ``plans`` stacked, (len(plans), K) each."""
+    return {k: np.stack([getattr(p, k) for p in plans]) for k in PLAN_PROFILES}
+
+
 def surroundings_of(inp: ControlInput, egos: np.ndarray, perception_range: float
                     ) -> list[Surroundings]:  # fmt: skip
     """:func:`surroundings` of each vehicle of ``egos``, the per-vehicle terms computed
@@ -314,12 +322,13 @@ class ExecutionController:
         return (self._dirty or not self._plans
                 or inp.step - self._plan_step >= self.params.plan_every)
 
-    def take_plans(self, inp: ControlInput, plans: Sequence[PlanResult]) -> None:
-        """Phase 2 of :meth:`act`: adopt the plans of :meth:`plan_requests`' requests."""
+    def take_plans(self, inp: ControlInput, plans: Sequence[PlanResult],
+                   arrays: dict[str, np.ndarray] | None = None) -> None:
+        """Phase 2 of :meth:`act`: adopt the plans of :meth:`plan_requests`' requests;
+        ``arrays`` (optional) are their profiles already stacked (:func:`plan_arrays`)."""
         self._plans = list(plans)
         self._plan_t = self._plans[0].t
-        names = ("s_d", "s_dd", "d", "d_d", "d_dd")
-        self._plan_arr = {k: np.stack([getattr(p, k) for p in self._plans]) for k in names}
+        self._plan_arr = arrays if arrays is not None else plan_arrays(self._plans)
         self._emergency = np.array([p.emergency for p in self._plans])
         self._follow_ok = np.array([p.follow_feasible for p in self._plans])
         self._plan_step = int(inp.step)
@@ -430,7 +439,7 @@ def _track_group(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlI
     c0, dt = ctrls[0], float(inputs[0].dt)
     prm, g = c0.params, _gather(ctrls, inputs)
     pa = {k: np.concatenate([c._plan_arr[k] for c in ctrls])
-          for k in ("s_d", "s_dd", "d", "d_d", "d_dd")}  # fmt: skip
+          for k in PLAN_PROFILES}  # fmt: skip
     t, tau, v = c0._plan_t, g.tau, g.cat
     emergency = np.concatenate([c._emergency for c in ctrls])
     speed_int = np.concatenate([c._speed_int for c in ctrls])

@@ -27,7 +27,12 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.control.platoon import ExecutionController, plan_together, track_together
+from grdf.control.platoon import (
+    ExecutionController,
+    plan_arrays,
+    plan_together,
+    track_together,
+)
 from grdf.errors import ConfigError, check_range
 from grdf.planning.batch import Request
 from grdf.planning.types import PlanResult
@@ -139,9 +144,11 @@ class PlatoonDriver:
             return self.controller.plan_requests(self.current())
         return None
 
-    def take_plans(self, plans: Sequence[PlanResult]) -> None:
-        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests."""
-        self.controller.take_plans(self.current(), plans)
+    def take_plans(self, plans: Sequence[PlanResult],
+                   arrays: dict[str, np.ndarray] | None = None) -> None:
+        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests
+        (``arrays``: their profiles stacked, see :meth:`ExecutionController.take_plans`)."""
+        self.controller.take_plans(self.current(), plans, arrays)
 
     def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Phase 3 of :meth:`commands`: the commands along the current plans."""
@@ -208,10 +215,15 @@ def driver_commands(drivers: Sequence[PlatoonDriver]
     driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
     reqs = [d.plan_requests() for d in drivers]
     jobs = [(r, d.controller.lattice) for d, r in zip(drivers, reqs) if r is not None]
-    plans = iter(plan_together(jobs))
+    planned = plan_together(jobs)
+    flat = [q for plans in planned for q in plans]
+    stacked = plan_arrays(flat) if flat else {}  # all drivers' profiles in one stack each
+    k = 0
     for d, r in zip(drivers, reqs):
         if r is not None:
-            d.take_plans(next(plans))
+            n = len(r)
+            d.take_plans(planned.pop(0), {key: a[k : k + n] for key, a in stacked.items()})
+            k += n
     tracking = [d for d in drivers if d.tracks()]
     tracked = iter(track_together([d.controller for d in tracking],
                                   [d.current() for d in tracking]))

@@ -21,7 +21,6 @@ results as lone envs (tests/rl/test_reorg_env.py).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,7 +33,6 @@ from grdf.errors import ConfigError, check_range
 from grdf.game.configurations import configuration_from_index, n_configurations
 from grdf.game.lower_layer import KINDS, make_lower_layer
 from grdf.planning.batch import Request
-from grdf.planning.types import PlanResult
 from grdf.rl.env import PlatoonDriver, PlatoonEnv, PlatoonEnvConfig
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reorg_reward import (
@@ -209,10 +207,6 @@ class ReorgDriver(PlatoonDriver):
         """Phase 1 of :meth:`commands`: the lower layer observes and decides at its periods,
         then the execution layer's planner requests (None when it does not replan)."""
         return self.reorganiser.plan_requests(self.current())
-
-    def take_plans(self, plans: Sequence[PlanResult]) -> None:
-        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests."""
-        self.controller.take_plans(self.current(), plans)
 
     def tracks(self) -> bool:
         """The execution layer always drives (phase 3 is its ``track``)."""

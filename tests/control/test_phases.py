@@ -141,3 +141,27 @@ def test_surroundings_of_equals_surroundings_per_vehicle() -> None:
             for a, b in zip(got, want):
                 assert a is not None and b is not None
                 assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_take_plans_with_stacked_profiles_tracks_as_without() -> None:
+    from grdf.control.platoon import PLAN_PROFILES, plan_arrays
+
+    inputs = SimulatorBatch(scenario_config("cut-in"), 2).reset([1, 2])
+    ctrls = [ExecutionController() for _ in range(3)]
+    for c in ctrls:
+        c.reset(inputs[1], np.random.default_rng(0))
+        if c is not ctrls[0]:  # scene 1's leader changes lane: its plans differ from scene 0's
+            c.set_decisions(c._targets - (np.arange(c._targets.size) == 0), c._reference)
+    jobs = [(ctrls[0].requests(inputs[0]), ctrls[0].lattice),
+            (ctrls[1].requests(inputs[1]), ctrls[1].lattice)]  # fmt: skip
+    planned = plan_together(jobs)
+    both = plan_arrays(planned[0] + planned[1])  # stacked over the two scenes
+    for k in PLAN_PROFILES:
+        assert both[k].shape == (6, planned[0][0].t.size)
+        assert both[k][4].tobytes() == getattr(planned[1][1], k).tobytes()
+    ctrls[1].take_plans(inputs[1], planned[1], {k: a[3:] for k, a in both.items()})
+    ctrls[2].take_plans(inputs[1], planned[1])
+    for k in PLAN_PROFILES:  # the profiles of its own CAVs, in order
+        assert ctrls[1]._plan_arr[k].tobytes() == ctrls[2]._plan_arr[k].tobytes()
+    (a1, s1), (a2, s2) = (c.track(inputs[1]) for c in ctrls[1:])
+    assert a1.tobytes() == a2.tobytes() and s1.tobytes() == s2.tobytes()
