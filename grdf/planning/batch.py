@@ -52,6 +52,7 @@ from grdf.planning.lattice import (
 from grdf.planning.prediction import (
     Boxes,
     drop_followers,
+    near_pairs_batch,
     predict_boxes,
     predict_boxes_batch,
     predict_constant_accel,
@@ -329,10 +330,12 @@ def _paths(sk: _Stack, c: _Cands, n_req: int, p: LatticeParams) -> _Paths:
 
 def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, base: np.ndarray,
             is_follow: np.ndarray, paths: _Paths | None, n_cand: int, calm: np.ndarray,
-            g: _Grid, p: LatticeParams) -> PlanResult:  # fmt: skip
-    """One request's collision checks, cheapest first, and its result (as :func:`plan`)."""
+            g: _Grid, p: LatticeParams,
+            near: tuple[np.ndarray, np.ndarray] | None = None) -> PlanResult:  # fmt: skip
+    """One request's collision checks, cheapest first, and its result (as :func:`plan`);
+    ``near``: the near pairs of its paths if known."""
     ctx = _check_context(q.state, q.decision, q.st, p)
-    total, checked = _check_paths(paths if li.size else None, base, is_follow, ctx)
+    total, checked = _check_paths(paths if li.size else None, base, is_follow, ctx, near)
     n_feasible = int(np.isfinite(total).sum())
     res = _Checked(rows, li, mi, total, is_follow, n_cand, n_feasible,
                    int(checked.sum()) - n_feasible, "ok")  # fmt: skip
@@ -359,6 +362,7 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
     base, is_follow = _costs(preps, sk, c, n_h, p)
     paths = _paths(sk, c, len(preps), p)
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
+    near = _near_all(preps, paths, bounds, p)
     out = []
     for b, q in enumerate(preps):
         lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
@@ -367,5 +371,21 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
                     (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
                      paths.ext[3][lo:hi]))  # fmt: skip
         out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, base[lo:hi],
-                           is_follow[lo:hi], pb, c.n_cand[b], calm[o : o + rows.n_lat], g, p))
+                           is_follow[lo:hi], pb, c.n_cand[b], calm[o : o + rows.n_lat], g, p,
+                           near.get(b)))
     return out
+
+
+def _near_all(preps: Sequence[_Prepared], paths: _Paths, bounds: list[int],
+              p: LatticeParams) -> dict[int, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """The near pairs (:func:`grdf.planning.prediction.near_pairs`) of every request that
+    has candidates and vehicles to check them against, by request, in one call."""
+    want = [b for b, q in enumerate(preps)
+            if bounds[b + 1] > bounds[b] and q.st.others.x.size > 0]  # fmt: skip
+    if not want:
+        return {}
+    rows = np.concatenate([np.arange(bounds[b], bounds[b + 1]) for b in want])
+    counts = np.cumsum([0] + [bounds[b + 1] - bounds[b] for b in want]).tolist()
+    s, d, s_d = ((a if rows.size == a.shape[0] else a[rows]) for a in paths[:3])
+    pairs = near_pairs_batch([preps[b].st.boxes for b in want], s, d, s_d, counts, p)
+    return dict(zip(want, pairs))

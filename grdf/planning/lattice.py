@@ -554,9 +554,11 @@ class _Paths(NamedTuple):
 
 
 def _check_paths(
-    paths: _Paths | None, base: np.ndarray, must: np.ndarray, ctx: _CheckContext
+    paths: _Paths | None, base: np.ndarray, must: np.ndarray, ctx: _CheckContext,
+    near: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_check_candidates` on the gathered paths (None: no candidate, or no vehicle)."""
+    """:func:`_check_candidates` on the gathered paths (None: no candidate, or no vehicle);
+    ``near``: :func:`near_pairs` of the paths if known."""
     p = ctx.p
     n_c = base.size
     total = np.full(n_c, np.inf)
@@ -566,7 +568,7 @@ def _check_paths(
     if ctx.empty or paths is None:  # nothing to collide with
         return base.copy(), np.ones(n_c, dtype=bool)
     cs, cd, csd, ext = paths
-    kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p)
+    kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p) if near is None else near
     pr = make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
     in_lane = ego_in_lane(cd, p) if pr.behind.size else None
     order = np.argsort(base, kind="stable")

@@ -4,6 +4,7 @@ along the road, lane changes ending on the next centre line, inflated bounding b
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -144,6 +145,42 @@ def near_pairs(
     flat = hit.ravel().nonzero()[0]  # row-major: sorted by k
     k, n = np.divmod(flat, hit.shape[1])
     return k, n
+
+def near_pairs_batch(
+    boxes: Sequence[Boxes], s: np.ndarray, d: np.ndarray, s_d: np.ndarray,
+    bounds: Sequence[int], p: LatticeParams,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`near_pairs` of each group of paths, rows ``bounds[b]:bounds[b + 1]`` of
+    ``s``, ``d``, ``s_d`` (C, K) against ``boxes[b]``, at once: the envelopes by one
+    segment reduction each (minima and maxima are exact), the hits of all groups'
+    vehicles in one comparison; bit for bit :func:`near_pairs` per group.  Every group
+    needs at least one path row and one vehicle."""
+    sn = math.sin(p.max_heading)
+    off = abs(0.5 * p.ego_length - p.rear_overhang)  # rear axle -> body centre
+    pad_x = off + 0.5 * p.ego_length + 0.5 * p.ego_width * sn + p.margin_lon
+    pad_y = off * sn + 0.5 * p.ego_length * sn + 0.5 * p.ego_width + p.margin_lat
+    starts = np.asarray(bounds[:-1])
+    v_hi = np.maximum(np.maximum.reduceat(s_d, starts, axis=0), 0.0)  # (B, K)
+    ahead = max(p.obstacle_gap, p.margin_lon) + p.obstacle_time_gap * v_hi
+    ahead[:, -1] += v_hi[:, -1] ** 2 / (2.0 * p.max_decel)
+    lo_x = np.minimum.reduceat(s, starts, axis=0) - pad_x
+    hi_x = np.maximum.reduceat(s, starts, axis=0) + pad_x + ahead
+    lo_y = np.minimum.reduceat(d, starts, axis=0) - pad_y
+    hi_y = np.maximum.reduceat(d, starts, axis=0) + pad_y
+    n_veh = [b.cx.shape[1] for b in boxes]
+    owner = np.repeat(np.arange(len(boxes)), n_veh)  # group of every vehicle column
+    cx, cy = (np.concatenate([getattr(b, f) for b in boxes], axis=1) for f in ("cx", "cy"))
+    hx, hy = (np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape) for b in boxes],
+                             axis=1) for f in ("hx", "hy"))  # fmt: skip
+    hit = (cx + hx > lo_x[owner].T) & (cx - hx < hi_x[owner].T)
+    hit &= (cy + hy > lo_y[owner].T) & (cy - hy < hi_y[owner].T)
+    out, col = [], 0
+    for n in n_veh:
+        flat = hit[:, col : col + n].ravel().nonzero()[0]  # row-major: sorted by k
+        out.append(np.divmod(flat, n))
+        col += n
+    return out
+
 
 def half_extents(
     length: np.ndarray | float, width: np.ndarray | float, c: np.ndarray, s: np.ndarray

@@ -141,3 +141,27 @@ def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
         for name, a, b in zip(alone._fields, boxes, alone):
             assert a is not None and b is not None, name
             assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+
+
+def test_near_pairs_batch_equals_near_pairs_per_group() -> None:
+    from grdf.planning.prediction import Boxes, near_pairs, near_pairs_batch
+
+    rng = np.random.default_rng(4)
+    p, k = LatticeParams(), 41
+    groups = []
+    for n_c, n_v, full in ((3, 5, False), (1, 1, True), (17, 9, True), (6, 2, False)):
+        s = rng.uniform(0.0, 80.0, (n_c, k)).cumsum(axis=1) / k
+        d = rng.uniform(-1.0, 9.0, (n_c, k))
+        s_d = rng.uniform(-1.0, 35.0, (n_c, k))
+        cx = rng.uniform(-10.0, 120.0, (k, n_v))
+        cy = rng.uniform(-2.0, 10.0, (k, n_v))
+        hx = rng.uniform(1.0, 6.0, (k, n_v) if full else n_v)
+        hy = rng.uniform(0.7, 1.5, (k, n_v) if full else n_v)
+        groups.append((Boxes(cx, cy, hx, hy), s, d, s_d))
+    bounds = np.cumsum([0] + [g[1].shape[0] for g in groups]).tolist()
+    s_all, d_all, v_all = (np.concatenate([g[i] for g in groups]) for i in (1, 2, 3))
+    got = near_pairs_batch([g[0] for g in groups], s_all, d_all, v_all, bounds, p)
+    for (boxes, s, d, s_d), (kk, nn) in zip(groups, got):
+        want_k, want_n = near_pairs(boxes, s, d, s_d, p)
+        assert 0 < want_k.size < k * boxes.cx.shape[1] or boxes.cx.shape[1] == 1
+        assert kk.tobytes() == want_k.tobytes() and nn.tobytes() == want_n.tobytes()
