@@ -25,7 +25,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.planning.checks import dynamics_ok, ego_extents, lateral_dynamics_ok
+from grdf.planning.checks import (
+    collision_terms_batch,
+    dynamics_ok,
+    ego_extents,
+    lateral_dynamics_ok,
+)
 from grdf.planning.lattice import (
     _base_cost_to,
     _braking_stage,
@@ -33,8 +38,12 @@ from grdf.planning.lattice import (
     _cheapest,
     _check_context,
     _check_inputs,
-    _check_paths,
+    _check_inputs_of,
+    _check_loop,
+    _check_setup,
+    _CheckContext,
     _Checked,
+    _Checking,
     _emergency_result,
     _evaluate_rows,
     _Grid,
@@ -328,14 +337,12 @@ def _paths(sk: _Stack, c: _Cands, n_req: int, p: LatticeParams) -> _Paths:
     return _Paths(cs, cd, csd, (x_lo, x_hi, y_lo, y_hi))
 
 
-def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, base: np.ndarray,
-            is_follow: np.ndarray, paths: _Paths | None, n_cand: int, calm: np.ndarray,
-            g: _Grid, p: LatticeParams,
-            near: tuple[np.ndarray, np.ndarray] | None = None) -> PlanResult:  # fmt: skip
-    """One request's collision checks, cheapest first, and its result (as :func:`plan`);
-    ``near``: the near pairs of its paths if known."""
-    ctx = _check_context(q.state, q.decision, q.st, p)
-    total, checked = _check_paths(paths if li.size else None, base, is_follow, ctx, near)
+def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, is_follow: np.ndarray,
+            n_cand: int, calm: np.ndarray, g: _Grid, p: LatticeParams,
+            checks: tuple[_CheckContext, np.ndarray, np.ndarray]) -> PlanResult:  # fmt: skip
+    """One request's result from its collision checks (as :func:`plan`): ``checks`` are
+    its check context, total costs and which candidates were checked."""
+    ctx, total, checked = checks
     n_feasible = int(np.isfinite(total).sum())
     res = _Checked(rows, li, mi, total, is_follow, n_cand, n_feasible,
                    int(checked.sum()) - n_feasible, "ok")  # fmt: skip
@@ -344,6 +351,40 @@ def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, base: np.
     if res.n_feasible == 0:
         return _emergency_result(q.actual, res, g.t, p)
     return _cheapest(res, g.t)
+
+
+def _check_all(preps: Sequence[_Prepared], paths: _Paths, base: np.ndarray,
+               is_follow: np.ndarray, bounds: list[int], p: LatticeParams
+               ) -> list[tuple[_CheckContext, np.ndarray, np.ndarray]]:  # fmt: skip
+    """Every request's collision checks, cheapest first (as :func:`plan`): their near
+    pairs and first check batches all at once (:func:`_near_all`,
+    :func:`grdf.planning.checks.collision_terms_batch`), further batches per request."""
+    near = _near_all(preps, paths, bounds, p)
+    ctxs, setups = [], []
+    for b, q in enumerate(preps):
+        lo, hi = bounds[b], bounds[b + 1]
+        pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
+                    (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
+                     paths.ext[3][lo:hi]))  # fmt: skip
+        ctxs.append(_check_context(q.state, q.decision, q.st, p))
+        setups.append(_check_setup(pb if hi > lo else None, base[lo:hi], is_follow[lo:hi],
+                                   ctxs[-1], near.get(b)))  # fmt: skip
+    live = [b for b, st in enumerate(setups) if isinstance(st, _Checking)]
+    items = []
+    for b in live:
+        chk = setups[b]
+        assert isinstance(chk, _Checking)
+        ext, csd, in_lane = _check_inputs_of(chk, chk.batch)
+        items.append((ext, csd, in_lane, chk.pr))
+    first = dict(zip(live, collision_terms_batch(items, p)))  # type: ignore[arg-type]
+    out = []
+    for b, (ctx, chk) in enumerate(zip(ctxs, setups)):
+        if isinstance(chk, _Checking):
+            total, checked = _check_loop(chk, base[bounds[b] : bounds[b + 1]], p, first[b])
+        else:
+            total, checked = chk
+        out.append((ctx, total, checked))
+    return out
 
 
 def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
@@ -362,17 +403,13 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
     base, is_follow = _costs(preps, sk, c, n_h, p)
     paths = _paths(sk, c, len(preps), p)
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
-    near = _near_all(preps, paths, bounds, p)
+    checks = _check_all(preps, paths, base, is_follow, bounds, p)
     out = []
     for b, q in enumerate(preps):
         lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
         rows = sk.rows(b, n_h)
-        pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
-                    (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
-                     paths.ext[3][lo:hi]))  # fmt: skip
-        out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, base[lo:hi],
-                           is_follow[lo:hi], pb, c.n_cand[b], calm[o : o + rows.n_lat], g, p,
-                           near.get(b)))
+        out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, is_follow[lo:hi],
+                           c.n_cand[b], calm[o : o + rows.n_lat], g, p, checks[b]))
     return out
 
 

@@ -233,3 +233,178 @@ def check_collisions(
     ext = ego_extents(s, d, s_d, d_d, p)
     collide, risk, _ = collision_terms(ext, s_d, in_lane, pr, p)
     return collide, risk
+
+
+CheckItem = tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray,
+                  "np.ndarray | None", _Pairs]  # (ext, s_d, in_lane, pairs) of collision_terms
+
+
+def collision_terms_batch(items: list[CheckItem], p: LatticeParams
+                          ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`collision_terms` of several checks (each its own candidates against its own
+    pairs) at once, bit for bit: every (candidate, pair) entry of every check in one flat
+    array, the per-candidate reductions by segments (minima and "any" are exact), the
+    headway's sum per check as :func:`collision_terms` sums it."""
+    out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(items)
+    live = []
+    for j, (ext, s_d, in_lane, pr) in enumerate(items):
+        if s_d.shape[0] == 0 or pr.k.size == 0:
+            out[j] = collision_terms(ext, s_d, in_lane, pr, p)
+        else:
+            live.append(j)
+    if live:
+        for j, res in zip(live, _terms_flat([items[j] for j in live], p)):
+            out[j] = res
+    return [r for r in out if r is not None]
+
+
+class _Flat(NamedTuple):
+    """The entries (candidate c, pair j) of several checks, candidate-major."""
+
+    row: np.ndarray  # (E,) candidate (row of the stacked candidates)
+    pair: np.ndarray  # (E,) pair (of the stacked pairs)
+    k: np.ndarray  # (E,) its sample
+    veh: np.ndarray  # (E,) its vehicle (of the stacked vehicles)
+    cand_start: np.ndarray  # (C,) first entry of each candidate
+    n_c: list[int]  # candidates per check
+    n_p: list[int]  # pairs per check
+
+
+def _flat_entries(items: list[CheckItem]) -> _Flat:
+    """Index arrays of every (candidate, pair) entry."""
+    n_c = [it[1].shape[0] for it in items]
+    n_p = [it[3].k.size for it in items]
+    p_off = np.cumsum([0] + n_p[:-1])
+    v_off = np.cumsum([0] + [it[3].n_veh for it in items[:-1]])
+    per_cand = np.repeat(n_p, n_c)  # pairs of each candidate
+    cand_start = np.concatenate([[0], np.cumsum(per_cand)[:-1]])
+    n_e = int(per_cand.sum())
+    pair = (np.arange(n_e) - np.repeat(cand_start, per_cand)
+            + np.repeat(np.repeat(p_off, n_c), per_cand))  # fmt: skip
+    k = np.concatenate([it[3].k for it in items])[pair]
+    veh = np.concatenate([it[3].n + o for it, o in zip(items, v_off)])[pair]
+    row = np.repeat(np.arange(len(per_cand)), per_cand)
+    return _Flat(row, pair, k, veh, cand_start, n_c, n_p)
+
+
+def _cat_pairs(items: list[CheckItem], name: str, default: float | bool = 0.0) -> np.ndarray:
+    """A field of every check's pairs, stacked (``default`` where a check has none)."""
+    parts = []
+    for it in items:
+        a = getattr(it[3], name)
+        parts.append(np.full(it[3].k.size, default) if a is None else np.asarray(a))
+    return np.concatenate(parts)
+
+
+def _near_now(items: list[CheckItem], f: _Flat, gap: np.ndarray, creep: np.ndarray,
+              p: LatticeParams) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Per stacked vehicle: the gap now (inf: none) and the threshold of the approach
+    check (as :func:`collision_terms`)."""
+    n_pairs = int(sum(f.n_p))
+    first = np.zeros(n_pairs, dtype=bool)
+    p_off = np.cumsum([0] + f.n_p[:-1])
+    for it, o in zip(items, p_off):
+        first[it[3].first + o] = True
+    nearest = np.full(n_pairs, np.inf)
+    sel = first[f.pair]
+    np.minimum.at(nearest, f.pair[sel], gap[sel])  # min over the candidates (exact)
+    n_veh = [it[3].n_veh for it in items]
+    veh_of_pair = np.concatenate([it[3].n + o for it, o in
+                                  zip(items, np.cumsum([0] + n_veh[:-1]))])  # fmt: skip
+    near0 = np.full(int(sum(n_veh)), np.inf)
+    near0[veh_of_pair[first]] = nearest[first]
+    creep_v = np.repeat(creep, n_veh)
+    close = (near0 >= 0.0) & (near0 < p.margin_lon)
+    return near0, np.where(close, near0 - creep_v - p.tolerance, p.margin_lon)
+
+
+def _terms_flat(items: list[CheckItem], p: LatticeParams
+                ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`collision_terms_batch` of checks that all have candidates and pairs."""
+    f = _flat_entries(items)
+    ex_lo, ex_hi, ey_lo, ey_hi = (np.concatenate([it[0][i] for it in items]) for i in range(4))
+    s_d = np.concatenate([it[1] for it in items])
+    r, kk, pair = f.row, f.k, f.pair
+    front = _cat_pairs(items, "x_lo")[pair] - ex_hi[r, kk]
+    rear = ex_lo[r, kk] - _cat_pairs(items, "x_hi")[pair]
+    ahead = front > rear  # the other's centre is ahead of the ego's
+    gap = np.maximum(front, rear)
+    lat = _cat_pairs(items, "y_lo")[pair] - ey_hi[r, kk]
+    lat2 = ey_lo[r, kk] - _cat_pairs(items, "y_hi")[pair]
+    far = np.maximum(lat, lat2) >= p.margin_lat  # laterally clear
+    behind = np.zeros(sum(f.n_p), dtype=bool)
+    in_lane = np.concatenate([np.zeros(it[1].shape, dtype=bool) if it[2] is None else it[2]
+                              for it in items])  # fmt: skip
+    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
+        if it[2] is not None:
+            behind[it[3].behind + o] = True
+    far |= behind[pair] & in_lane[r, kk]
+    gap[far] = np.inf
+    creep = np.zeros(len(items))
+    for j, it in enumerate(items):
+        v0 = max(float(it[1][0, 0]), 0.0)
+        creep[j] = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
+    near0, thr = _near_now(items, f, gap, creep, p)
+    collide = np.logical_or.reduceat(gap < thr[f.veh], f.cand_start)
+    gap[~ahead] = np.inf  # vehicles ahead in the ego's corridor
+    risk = 1.0 / (np.maximum(np.minimum.reduceat(gap, f.cand_start), 0.0) + 1.0)
+    collide |= _terminal(items, f, gap, s_d, near0, creep, p)
+    headway = _headway(items, f, gap, s_d, p)
+    out, c0 = [], 0
+    for n_c, h in zip(f.n_c, headway):
+        out.append((collide[c0 : c0 + n_c], risk[c0 : c0 + n_c], h))
+        c0 += n_c
+    return out
+
+
+def _terminal(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
+              near0: np.ndarray, creep: np.ndarray, p: LatticeParams) -> np.ndarray:
+    """Per candidate: the terminal safety check fails (as :func:`collision_terms`)."""
+    last = np.zeros(sum(f.n_p), dtype=bool)
+    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
+        if it[3].v_last is not None and it[3].last.size:
+            last[it[3].last + o] = True
+    if not last.any():
+        return np.zeros(len(f.cand_start), dtype=bool)
+    v_last = np.zeros(sum(f.n_p))
+    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
+        if it[3].v_last is not None and it[3].last.size:
+            v_last[it[3].last + o] = it[3].v_last
+    sel = last[f.pair].nonzero()[0]
+    ve = np.maximum(s_d[f.row[sel], -1], 0.0)
+    vl = v_last[f.pair[sel]]
+    brake = np.maximum(ve * ve - vl**2, 0.0) / (2.0 * p.max_decel)
+    standstill = max(p.margin_lon, p.obstacle_gap)
+    now = near0[f.veh[sel]]
+    creep_e = np.repeat(creep, [it[1].shape[0] * it[3].k.size for it in items])[sel]
+    static = np.where((now >= 0.0) & (now < standstill), now - creep_e, standstill)
+    bad = np.zeros(f.row.size, dtype=bool)
+    bad[sel] = gap[sel] < static + brake - p.tolerance
+    return np.logical_or.reduceat(bad, f.cand_start)
+
+
+def _headway(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
+             p: LatticeParams) -> list[np.ndarray]:
+    """Per check, the headway cost of its candidates (as :func:`collision_terms`)."""
+    if p.w_headway <= 0.0:
+        return [np.zeros(n) for n in f.n_c]
+    exempt = _cat_pairs(items, "exempt", False).astype(bool)
+    starts = np.concatenate([np.repeat(f.cand_start[c0 : c0 + n], it[3].starts.size)
+                             + np.tile(it[3].starts, n)
+                             for it, c0, n in zip(items, np.cumsum([0] + f.n_c[:-1]), f.n_c)])
+    g = np.minimum.reduceat(gap, starts)
+    if exempt.any():
+        g_other = np.minimum.reduceat(np.where(exempt[f.pair], np.inf, gap), starts)
+        g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
+    rows = np.repeat(np.arange(len(f.cand_start)),
+                     np.repeat([it[3].starts.size for it in items], f.n_c))
+    k_seg = np.concatenate([np.tile(it[3].k_starts, n) for it, n in zip(items, f.n_c)])
+    want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[rows, k_seg], 0.0)
+    short = np.maximum(want - g, 0.0)
+    out, s0 = [], 0
+    for it, n in zip(items, f.n_c):
+        m = it[3].starts.size
+        sh = short[s0 : s0 + n * m].reshape(n, m).copy()  # (as collision_terms' array)
+        out.append(np.einsum("ck,ck->c", sh, sh) / it[1].shape[1])
+        s0 += n * m
+    return out

@@ -78,6 +78,7 @@ import numpy as np
 
 from grdf.errors import ConfigError
 from grdf.planning.checks import (
+    _Pairs,
     collision_terms,
     dynamics_ok,
     ego_extents,
@@ -559,32 +560,72 @@ def _check_paths(
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_check_candidates` on the gathered paths (None: no candidate, or no vehicle);
     ``near``: :func:`near_pairs` of the paths if known."""
+    chk = _check_setup(paths, base, must, ctx, near)
+    if not isinstance(chk, _Checking):  # (a NamedTuple is a tuple too)
+        return chk
+    return _check_loop(chk, base, ctx.p)
+
+
+class _Checking(NamedTuple):
+    """One plan call's collision checks once set up (:func:`_check_setup`)."""
+
+    paths: _Paths
+    pr: _Pairs  # the (sample, vehicle) pairs near the paths
+    in_lane: np.ndarray | None  # (C, K) ego inside its lane, when vehicles start behind
+    order: np.ndarray  # candidates by base cost, cheapest first
+    batch: np.ndarray  # the first batch to check: the cheapest and the ``must`` ones
+
+
+def _check_setup(
+    paths: _Paths | None, base: np.ndarray, must: np.ndarray, ctx: _CheckContext,
+    near: tuple[np.ndarray, np.ndarray] | None = None,
+) -> _Checking | tuple[np.ndarray, np.ndarray]:
+    """The pairs, order and first batch of the checks, or (total, checked) at once when
+    there is nothing to check (no candidate, or no vehicle)."""
     p = ctx.p
     n_c = base.size
-    total = np.full(n_c, np.inf)
-    checked = np.zeros(n_c, dtype=bool)
     if n_c == 0:
-        return total, checked
+        return np.full(n_c, np.inf), np.zeros(n_c, dtype=bool)
     if ctx.empty or paths is None:  # nothing to collide with
         return base.copy(), np.ones(n_c, dtype=bool)
-    cs, cd, csd, ext = paths
-    kk, nn = near_pairs(ctx.boxes, cs, cd, csd, p) if near is None else near
+    kk, nn = near_pairs(ctx.boxes, paths.s, paths.d, paths.s_d, p) if near is None else near
     pr = make_pairs(ctx.boxes, kk, nn, ctx.behind, ctx.exempt)
-    in_lane = ego_in_lane(cd, p) if pr.behind.size else None
+    in_lane = ego_in_lane(paths.d, p) if pr.behind.size else None
     order = np.argsort(base, kind="stable")
     first = must.copy()
     first[order[: p.check_batch]] = True
-    batch = first.nonzero()[0]
+    return _Checking(paths, pr, in_lane, order, first.nonzero()[0])
+
+
+def _check_inputs_of(chk: _Checking, batch: np.ndarray
+                    ) -> tuple[tuple[np.ndarray, ...], np.ndarray, np.ndarray | None]:  # fmt: skip
+    """The ego extents, speeds and lane flags of the candidates ``batch``."""
+    ext, csd, in_lane = chk.paths.ext, chk.paths.s_d, chk.in_lane
+    if batch.size == csd.shape[0]:  # all of them (often: few candidates): no copies
+        return ext, csd, in_lane
+    return (tuple(e[batch] for e in ext), csd[batch],
+            None if in_lane is None else in_lane[batch])  # fmt: skip
+
+
+def _check_loop(chk: _Checking, base: np.ndarray, p: LatticeParams,
+                first_terms: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Total cost (inf: collides or unchecked) and which candidates were checked, by
+    batches cheapest first (:func:`_check_candidates`); ``first_terms``: the collision
+    terms of the first batch if known."""
+    n_c = base.size
+    total = np.full(n_c, np.inf)
+    checked = np.zeros(n_c, dtype=bool)
+    order, batch = chk.order, chk.batch
     size, best_total = p.check_batch, np.inf
     while batch.size:
         checked[batch] = True
-        if batch.size == n_c:  # all of them (often: few candidates): no copies
-            col, risk, headway = collision_terms(ext, csd, in_lane, pr, p)
+        if first_terms is not None:
+            col, risk, headway = first_terms
+            first_terms = None
         else:
-            col, risk, headway = collision_terms(
-                tuple(e[batch] for e in ext), csd[batch],  # type: ignore[arg-type]
-                None if in_lane is None else in_lane[batch], pr, p,
-            )  # fmt: skip
+            ext, csd, in_lane = _check_inputs_of(chk, batch)
+            col, risk, headway = collision_terms(ext, csd, in_lane, chk.pr, p)  # type: ignore[arg-type]
         total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
                                 + p.w_headway * headway)  # fmt: skip
         best_total = min(best_total, float(total[batch].min()))

@@ -165,3 +165,52 @@ def test_near_pairs_batch_equals_near_pairs_per_group() -> None:
         want_k, want_n = near_pairs(boxes, s, d, s_d, p)
         assert 0 < want_k.size < k * boxes.cx.shape[1] or boxes.cx.shape[1] == 1
         assert kk.tobytes() == want_k.tobytes() and nn.tobytes() == want_n.tobytes()
+
+
+def test_collision_terms_batch_equals_collision_terms_per_check() -> None:
+    from grdf.planning.checks import (
+        collision_terms,
+        collision_terms_batch,
+        ego_extents,
+        ego_in_lane,
+        make_pairs,
+    )
+    from grdf.planning.prediction import Boxes, near_pairs
+
+    rng = np.random.default_rng(9)
+    p, k = LatticeParams(), 41
+    t = np.linspace(0.0, 8.0, k)
+    items, n_hits = [], 0
+    for n_c, n_v, v0, lanes in ((5, 6, 20.0, True), (1, 3, 0.5, False), (12, 8, 8.0, True),
+                                (3, 4, 25.0, False), (2, 0, 15.0, False)):  # fmt: skip
+        s_d = np.clip(v0 + rng.normal(0.0, 3.0, (n_c, 1)) * t / 8.0, 0.0, None)
+        s_d[:, 0] = v0
+        s = np.cumsum(s_d, axis=1) * (t[1] - t[0])
+        d = 4.0 + rng.normal(0.0, 1.5, (n_c, 1)) * t / 8.0
+        d_d = np.gradient(d, t, axis=1)
+        x0 = rng.uniform(-20.0, 60.0, n_v)
+        vx = rng.uniform(0.0, 30.0, n_v)
+        cx = x0 + vx * t[:, None]
+        y0 = rng.choice([0.0, 4.0, 8.0], n_v) + rng.normal(0.0, 0.5, n_v)
+        v_end = vx.copy()
+        if n_v:  # vehicle 0 ahead in the ego's lane, stopped at the end (terminal check)
+            x0[0], vx[0], y0[0], v_end[0] = 30.0, max(v0 - 6.0, 0.0), 4.0, 0.0
+            cx[:, 0] = x0[0] + vx[0] * t
+        if n_c == 12:  # the exempt reference 0 close ahead hides 1 from the headway cost
+            x0[:2], vx[:2], y0[:2] = (10.0, 16.0), v0, 4.0
+            cx[:, :2] = x0[:2] + vx[:2] * t[:, None]
+        cy = np.broadcast_to(y0, (k, n_v)).copy()
+        boxes = Boxes(cx, cy, np.full(n_v, 2.5), np.full(n_v, 1.0), v_end)
+        kk, nn = near_pairs(boxes, s, d, s_d, p) if n_v else (np.zeros(0, int),) * 2
+        behind = x0 < s[0, 0] if lanes else None
+        exempt = (np.arange(n_v) == 0) if n_c == 12 else None
+        pr = make_pairs(boxes, kk, nn, behind, exempt)
+        in_lane = ego_in_lane(d, p) if behind is not None and pr.behind.size else None
+        items.append((ego_extents(s, d, s_d, d_d, p), s_d, in_lane, pr))
+    got = collision_terms_batch(items, p)
+    for item, res in zip(items, got):
+        want = collision_terms(*item, p)
+        n_hits += int(want[0].sum())
+        for a, b in zip(res, want):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    assert 0 < n_hits < sum(it[1].shape[0] for it in items)  # some collide, not all
