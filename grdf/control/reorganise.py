@@ -20,6 +20,7 @@ indicators, and the lower layer reads them back as Eq. 2's l_target).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
@@ -78,6 +79,12 @@ class DecisionRecord(NamedTuple):
     solver: str
 
 
+@functools.lru_cache(maxsize=1024)
+def _configuration_name(n: int, index: int) -> str:
+    """The name of configuration ``index`` of ``n`` vehicles (cached: asked every decision)."""
+    return configuration_name(configuration_from_index(n, index))
+
+
 class ReorganisingController:
     """Configuration source + lower layer + execution layer as one platoon controller."""
 
@@ -115,7 +122,7 @@ class ReorganisingController:
 
     def _record(self, inp: ControlInput, d: LowerDecision) -> None:
         n = int(np.asarray(inp.platoon).size)
-        name = configuration_name(configuration_from_index(n, d.configuration))
+        name = _configuration_name(n, int(d.configuration))
         self.decisions.append(DecisionRecord(
             float(inp.time), int(inp.step), d.configuration, name, d.phase, d.physical,
             d.joint_action, tuple(int(v) for v in d.target_lane), d.flags, d.solver,
