@@ -53,7 +53,11 @@ def test_train_bench_rates_ratios_verdict_and_profile_agree(
     part = {m[0].strip(): float(m[1]) for m in re.findall(
         r"^  (\s*\S[^\n]*?\))\s+([0-9.]+) s\s+[0-9.]+%$", out, re.M)}
     nest = ["rollout collection (SB3 collect_rollouts)", "env steps (ShardedVecEnv.step_wait)",
-            "execution layer (ExecutionController.act)", "lattice planner (plan)"]
+            "controllers of all envs (driver_commands)",
+            "lattice planner, all envs (plan_batch)"]
     assert all(part[a] >= part[b] - 0.01 for a, b in zip(nest, nest[1:]))
+    assert part["lattice planner, all envs (plan_batch)"] > 0.0  # the stage is found
+    assert part["controllers of all envs (driver_commands)"] >= (
+        part["tracking, all envs (track_together)"] - 0.01)
     assert part["rollout collection (SB3 collect_rollouts)"] >= (
         part["policy forward (ActorCriticPolicy.forward)"] - 0.01)
