@@ -19,6 +19,7 @@ the traffic and the observation noise, so a seed fixes the episode bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,8 +27,15 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.control.platoon import ExecutionController
+from grdf.control.platoon import (
+    ExecutionController,
+    plan_arrays,
+    plan_together,
+    track_together,
+)
 from grdf.errors import ConfigError, check_range
+from grdf.planning.batch import Request
+from grdf.planning.types import PlanResult
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
 from grdf.sim.config import SimConfig
@@ -125,11 +133,38 @@ class PlatoonDriver:
             self._held = (accel, a[:, 1] * p.max_steering)
 
     def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Acceleration, steering and target lane of every CAV for the next simulation step."""
+        """Acceleration, steering and target lane of every CAV for the next simulation step
+        (:func:`driver_commands` of this driver alone)."""
+        return driver_commands([self])[0]
+
+    def plan_requests(self) -> list[Request] | None:
+        """Phase 1 of :meth:`commands`: the planner requests of this step (None when the
+        execution layer does not replan, or in "continuous" mode)."""
         if self.config.action_type == "lanes":
-            accel, steer = self.controller.act(self.current())
-            return accel, steer, self.targets
+            return self.controller.plan_requests(self.current())
+        return None
+
+    def take_plans(self, plans: Sequence[PlanResult],
+                   arrays: dict[str, np.ndarray] | None = None) -> None:
+        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests
+        (``arrays``: their profiles stacked, see :meth:`ExecutionController.take_plans`)."""
+        self.controller.take_plans(self.current(), plans, arrays)
+
+    def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Phase 3 of :meth:`commands`: the commands along the current plans."""
+        if self.tracks():
+            return self.commands_from(*self.controller.track(self.current()))
         return self._held[0], self._held[1], None
+
+    def tracks(self) -> bool:
+        """Whether the execution layer drives (its :meth:`ExecutionController.track` gives
+        the commands of phase 3): in "lanes" mode."""
+        return self.config.action_type == "lanes"
+
+    def commands_from(self, accel: np.ndarray, steer: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:  # fmt: skip
+        """The step's commands given the execution layer's accelerations and steering."""
+        return accel, steer, self.targets
 
     def observe(self, inp: ControlInput, steps: int, rng: np.random.Generator) -> np.ndarray:
         """Move to ``inp`` (``steps`` simulation steps later) and observe it."""
@@ -170,6 +205,30 @@ class PlatoonDriver:
         if self.kin is None:
             raise RuntimeError("call reset() before step()")
         return self.kin
+
+
+def driver_commands(drivers: Sequence[PlatoonDriver]
+                    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:  # fmt: skip
+    """Every driver's commands for the next simulation step, the planner requests of all
+    of them solved in one :func:`grdf.control.platoon.plan_together` call and their
+    tracking in one :func:`grdf.control.platoon.track_together` call: bit for bit each
+    driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
+    reqs = [d.plan_requests() for d in drivers]
+    jobs = [(r, d.controller.lattice) for d, r in zip(drivers, reqs) if r is not None]
+    planned = plan_together(jobs)
+    flat = [q for plans in planned for q in plans]
+    stacked = plan_arrays(flat) if flat else {}  # all drivers' profiles in one stack each
+    k = 0
+    for d, r in zip(drivers, reqs):
+        if r is not None:
+            n = len(r)
+            d.take_plans(planned.pop(0), {key: a[k : k + n] for key, a in stacked.items()})
+            k += n
+    tracking = [d for d in drivers if d.tracks()]
+    tracked = iter(track_together([d.controller for d in tracking],
+                                  [d.current() for d in tracking]))
+    return [d.commands_from(*next(tracked)) if d.tracks() else d.track_commands()
+            for d in drivers]
 
 
 class PlatoonEnv(gymnasium.Env):

@@ -32,6 +32,7 @@ from grdf.control.reorganise import ReorganisingController, ReorganisingParams
 from grdf.errors import ConfigError, check_range
 from grdf.game.configurations import configuration_from_index, n_configurations
 from grdf.game.lower_layer import KINDS, make_lower_layer
+from grdf.planning.batch import Request
 from grdf.rl.env import PlatoonDriver, PlatoonEnv, PlatoonEnvConfig
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reorg_reward import (
@@ -85,13 +86,15 @@ def state_row(tracker: ReorgTracker, n_config: int, time: float, tau0: float,
 
 
 def reorg_observation(inp: ControlInput, kin: Kinematics, tracker: ReorgTracker,
-                      config: ReorgEnvConfig, rng: np.random.Generator) -> np.ndarray:
+                      config: ReorgEnvConfig, rng: np.random.Generator,
+                      tau0: float | None = None) -> np.ndarray:
     """Eq. 8 (members and the K nearest others, :func:`grdf.rl.observation.observe`) with the
-    upper layer's state row below; shape (n + K + 1, len(FEATURES))."""
+    upper layer's state row below; shape (n + K + 1, len(FEATURES)).  ``tau0``: the
+    leader's TTC at ``inp`` if known (:func:`leader_ttc`, computed otherwise)."""
     base = observe(inp, kin, config.observation, rng)
     m = n_configurations(int(np.asarray(inp.platoon).size))
-    row = state_row(tracker, m, float(inp.time), leader_ttc(inp), config.observation,
-                    config.reorg)
+    tau0 = leader_ttc(inp) if tau0 is None else tau0
+    row = state_row(tracker, m, float(inp.time), tau0, config.observation, config.reorg)
     return np.vstack([base, row[None, :]])
 
 
@@ -104,6 +107,7 @@ class UpperObserver:
         self.config = config
         self.tracker = ReorgTracker()
         self.kin: Kinematics | None = None
+        self._ttc: tuple[ControlInput, float] | None = None  # (input, its leader's TTC)
 
     def reset(self, inp: ControlInput) -> None:
         """New episode at ``inp``: fresh kinematics, one sub-platoon."""
@@ -118,7 +122,15 @@ class UpperObserver:
 
     def observe(self, inp: ControlInput, rng: np.random.Generator) -> np.ndarray:
         """The observation at ``inp`` (:func:`reorg_observation`)."""
-        return reorg_observation(inp, self._kinematics(), self.tracker, self.config, rng)
+        return reorg_observation(inp, self._kinematics(), self.tracker, self.config, rng,
+                                 self.leader_ttc(inp))
+
+    def leader_ttc(self, inp: ControlInput) -> float:
+        """:func:`leader_ttc` at ``inp``, kept for the input last asked about (the env
+        asks again at the next decision, on the input it observed)."""
+        if self._ttc is None or self._ttc[0] is not inp:
+            self._ttc = (inp, leader_ttc(inp))
+        return self._ttc[1]
 
     def _kinematics(self) -> Kinematics:
         if self.kin is None:
@@ -188,11 +200,21 @@ class ReorgDriver(PlatoonDriver):
         inp = self.current()
         self.source.index = int(a[0])
         triggered = self.tracker.ask(self.source.index, float(inp.time))
-        self._step = (triggered, leader_ttc(inp), float(np.mean(inp.speed[inp.platoon])))
+        self._step = (triggered, self.upper.leader_ttc(inp),
+                      float(np.mean(inp.speed[inp.platoon])))
 
-    def commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Acceleration, steering and target lane of every CAV for the next simulation step."""
-        accel, steer = self.reorganiser.act(self.current())
+    def plan_requests(self) -> list[Request] | None:
+        """Phase 1 of :meth:`commands`: the lower layer observes and decides at its periods,
+        then the execution layer's planner requests (None when it does not replan)."""
+        return self.reorganiser.plan_requests(self.current())
+
+    def tracks(self) -> bool:
+        """The execution layer always drives (phase 3 is its ``track``)."""
+        return True
+
+    def commands_from(self, accel: np.ndarray, steer: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:  # fmt: skip
+        """The step's commands: the execution layer's, and the lower layer's target lanes."""
         self.targets = self.reorganiser.target_lanes
         return accel, steer, self.targets
 
