@@ -26,6 +26,7 @@ import hashlib
 from typing import Any
 
 import numpy as np
+from digest_util import STATE_FIELDS, update_hash
 
 from grdf.rl.env import PlatoonEnvConfig
 from grdf.rl.reorg_env import PlatoonReorgVectorEnv, ReorgEnvConfig
@@ -33,15 +34,6 @@ from grdf.rl.vector import PlatoonVectorEnv
 
 SCENARIOS = ("cut-in", "hard-brake")
 LOWERS = ("grdf", "grdf-gt", "rrl")
-STATE_FIELDS = ("x", "y", "speed", "heading", "accel", "steering", "active", "lane")
-
-
-def _update(h: Any, *arrays: Any) -> None:
-    """Feed arrays (their dtype, shape and bytes) into hash h."""
-    for a in arrays:
-        arr = np.ascontiguousarray(np.asarray(a))
-        h.update(repr(arr.shape).encode() + arr.dtype.str.encode())
-        h.update(arr.tobytes())
 
 
 def _hash_info(h: Any, info: Any) -> None:
@@ -57,7 +49,7 @@ def _hash_info(h: Any, info: Any) -> None:
         for v in info.tolist():
             _hash_info(h, v)
     elif isinstance(info, (np.ndarray, np.generic, bool, int, float)):
-        _update(h, info)
+        update_hash(h, info)
     elif info is None or isinstance(info, str):
         h.update(repr(info).encode())
     else:
@@ -88,7 +80,7 @@ def case_digest(index: int, spec: Any, mode: str, envs: int, steps: int,
     env = env_cls(envs, cfg_cls(duration=duration, **kwargs), autoreset_mode=mode)
     h = hashlib.sha256()
     obs, info = env.reset(seed=100 * index)
-    _update(h, obs)
+    update_hash(h, obs)
     _hash_info(h, info)
     rng = np.random.default_rng(index)
     space = env.single_action_space
@@ -96,9 +88,9 @@ def case_digest(index: int, spec: Any, mode: str, envs: int, steps: int,
     for _ in range(steps):
         actions = np.stack([rng.integers(0, high) for _ in range(envs)])
         obs, reward, term, trunc, info = env.step(actions)
-        _update(h, obs, reward, term, trunc)
+        update_hash(h, obs, reward, term, trunc)
         _hash_info(h, info)
-        _update(h, *(getattr(env.batch.v, k) for k in STATE_FIELDS))
+        update_hash(h, *(getattr(env.batch.v, k) for k in STATE_FIELDS))
     return h.hexdigest()
 
 

@@ -28,6 +28,7 @@ import json
 from typing import Any
 
 import numpy as np
+from digest_util import STATE_FIELDS, update_hash
 
 import grdf.planning
 from grdf.baselines.registry import make_controller
@@ -40,21 +41,12 @@ from grdf.sim.scenarios import scenario_config
 
 SCENARIOS = ("cut-in", "hard-brake")
 METHODS = ("siplc", "suplc", "keep-lane")
-STATE_FIELDS = ("x", "y", "speed", "heading", "accel", "steering", "active", "lane")
-
-
-def _update(h: Any, *arrays: Any) -> None:
-    """Feed arrays (as float64/bool bytes with their shape) into hash h."""
-    for a in arrays:
-        arr = np.ascontiguousarray(np.asarray(a))
-        h.update(repr(arr.shape).encode() + arr.dtype.str.encode())
-        h.update(arr.tobytes())
 
 
 def _hash_plans(h: Any, plans: Any) -> None:
     """Every field of every PlanResult."""
     for p in plans:
-        _update(h, *(getattr(p, k) for k in ("t", "s", "s_d", "s_dd", "d", "d_d", "d_dd")))
+        update_hash(h, *(getattr(p, k) for k in ("t", "s", "s_d", "s_dd", "d", "d_d", "d_dd")))
         h.update(repr((p.cost, p.emergency, p.reason, p.n_candidates, p.n_feasible,
                        p.follow_feasible)).encode())
 
@@ -65,20 +57,20 @@ def env_digest(scenario: str, seeds: int, steps: int) -> str:
     for seed in range(seeds):
         env = PlatoonEnv(PlatoonEnvConfig(scenario=scenario))
         obs, _ = env.reset(seed=seed)
-        _update(h, obs)
+        update_hash(h, obs)
         rng = np.random.default_rng(seed)
         for _ in range(steps):
             action = rng.integers(0, 3, env.action_space.shape)
             obs, reward, term, trunc, _ = env.step(action)
-            _update(h, obs, np.float64(reward), np.array([term, trunc]))
+            update_hash(h, obs, np.float64(reward), np.array([term, trunc]))
             inp = env.driver.inp
             assert inp is not None
-            _update(h, *(getattr(inp, k) for k in STATE_FIELDS))
+            update_hash(h, *(getattr(inp, k) for k in STATE_FIELDS))
             _hash_plans(h, env.controller.plans)
             if term or trunc:
                 seed_next = seed + 1000
                 obs, _ = env.reset(seed=seed_next)
-                _update(h, obs)
+                update_hash(h, obs)
     return h.hexdigest()
 
 
