@@ -123,7 +123,8 @@ def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
             _refuse(text, f"a comma-separated list of one or more of {known}")
         for item in items:
             if item not in choices and not (accept is not None and accept(item)):
-                _refuse(text, f"{item!r} is not one of {known}" if item else "an empty name "
+                _refuse(text, f"one of {known}" if item == text else
+                        f"{item!r} is not one of {known}" if item else "an empty name "
                         f"in the list; give one or more of {known}, separated by commas")
         dup = sorted({s for s in items if items.count(s) > 1})
         if dup:
