@@ -10,7 +10,7 @@ import pytest
 from grdf.game.actions import action_set
 from grdf.game.communication import ChannelParams
 from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
-from grdf.game.scene import Car, make_scene, random_scene
+from grdf.game.scene import Car, make_scene
 from grdf.game.solvers import joint_actions
 from grdf.game.view import LeaderInbox, SensingParams
 from grdf.planning.polynomials import evaluate, quintic_coeffs
@@ -136,21 +136,11 @@ def scalar_prediction(v, codes, lanes, lat_y, others, p: PredictionParams) -> np
 
 
 @pytest.mark.parametrize("seed", range(24))
-def test_joint_prediction_equals_a_scalar_brute_force(seed: int) -> None:
+def test_joint_prediction_equals_a_scalar_brute_force(seed: int, joint_scene) -> None:
     # every joint action (pruned or not) on random roads: free (no HDV) and dense traffic
     rng = np.random.default_rng([seed, 11])
     n, n_others = 2 + seed % 3, (0, 6, 16)[seed % 3 if seed < 12 else (seed + 1) % 3]
-    inp = random_scene(rng, n, n_others, spread=0.5)
-    box = LeaderInbox(ChannelParams(), SensingParams())
-    box.reset(inp, np.random.default_rng(0))
-    box.send(inp)
-    v = box.view(inp, (tuple(range(n)),))
-    acts = action_set(v.y, v.target_lane, 3, 4.0, 1.0)
-    codes = joint_actions(n)
-    lanes = acts.target[np.arange(n)[None, :], codes]
-    lat = lateral_paths(v, acts.target, P)
-    others = predict_others(v.others, 4.0, P)
-    pred = predict_joint(v, codes, lanes, lat, others, P)
+    v, codes, lanes, lat, others, pred = joint_scene(rng, n, n_others, P)
     want = scalar_prediction(v, codes, lanes, lat[0], others, P)
     got = np.stack([pred.x, pred.vx, pred.gap, pred.closing, pred.front_member], axis=-1)
     got = got.transpose(1, 0, 2, 3)  # (A, K+1, n, 5)

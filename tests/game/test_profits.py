@@ -51,33 +51,18 @@ def test_efficiency_is_the_mean_predicted_speed_over_the_scale() -> None:
 
 
 @pytest.mark.parametrize("seed", range(8))
-def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int) -> None:
+def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int, joint_scene) -> None:
     # the game's vectorised risk (K, A, n) against grdf.risk.field.field_at called point by
     # point: the strongest field (Eq. 12) from every other vehicle and every other member at
     # the CAV's body centre, over the normaliser, capped at 1
-    from grdf.game.actions import action_set
-    from grdf.game.communication import ChannelParams
-    from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
+    from grdf.game.prediction import PredictionParams
     from grdf.game.profits import _risk
-    from grdf.game.scene import random_scene
-    from grdf.game.solvers import joint_actions
-    from grdf.game.view import LeaderInbox, SensingParams
     from grdf.risk.field import field_at, field_normaliser
 
     rng = np.random.default_rng([seed, 5])
     n = 2 + seed % 3
-    inp = random_scene(rng, n, (0, 8, 16)[seed % 3], spread=0.5)
-    box = LeaderInbox(ChannelParams(), SensingParams())
-    box.reset(inp, np.random.default_rng(0))
-    box.send(inp)
-    v = box.view(inp, (tuple(range(n)),))
     pp = PredictionParams()
-    acts = action_set(v.y, v.target_lane, 3, 4.0, 1.0)
-    codes = joint_actions(n)
-    lanes = acts.target[np.arange(n)[None, :], codes]
-    lat = lateral_paths(v, acts.target, pp)
-    oth = predict_others(v.others, 4.0, pp)
-    pred = predict_joint(v, codes, lanes, lat, oth, pp)
+    v, codes, _, _, oth, pred = joint_scene(rng, n, (0, 8, 16)[seed % 3], pp)
     got = _risk(pred, oth, v, P.risk)
     off_c, off_o = 0.5 * v.length - v.rear_overhang, 0.5 * v.others.length - v.rear_overhang
     norm = field_normaliser(P.risk)
