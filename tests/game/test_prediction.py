@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from joint_scene import every_joint_action
 
 from grdf.game.actions import action_set
 from grdf.game.communication import ChannelParams
@@ -136,11 +137,11 @@ def scalar_prediction(v, codes, lanes, lat_y, others, p: PredictionParams) -> np
 
 
 @pytest.mark.parametrize("seed", range(24))
-def test_joint_prediction_equals_a_scalar_brute_force(seed: int, joint_scene) -> None:
+def test_joint_prediction_equals_a_scalar_brute_force(seed: int) -> None:
     # every joint action (pruned or not) on random roads: free (no HDV) and dense traffic
     rng = np.random.default_rng([seed, 11])
     n, n_others = 2 + seed % 3, (0, 6, 16)[seed % 3 if seed < 12 else (seed + 1) % 3]
-    v, codes, lanes, lat, others, pred = joint_scene(rng, n, n_others, P)
+    v, codes, lanes, lat, others, pred = every_joint_action(rng, n, n_others, P)
     want = scalar_prediction(v, codes, lanes, lat[0], others, P)
     got = np.stack([pred.x, pred.vx, pred.gap, pred.closing, pred.front_member], axis=-1)
     got = got.transpose(1, 0, 2, 3)  # (A, K+1, n, 5)

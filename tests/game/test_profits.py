@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from joint_scene import every_joint_action
 
 from grdf.game.prediction import JointPrediction
 from grdf.game.profits import ProfitParams, efficiency, integrity, tracking
@@ -51,7 +52,7 @@ def test_efficiency_is_the_mean_predicted_speed_over_the_scale() -> None:
 
 
 @pytest.mark.parametrize("seed", range(8))
-def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int, joint_scene) -> None:
+def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int) -> None:
     # the game's vectorised risk (K, A, n) against grdf.risk.field.field_at called point by
     # point: the strongest field (Eq. 12) from every other vehicle and every other member at
     # the CAV's body centre, over the normaliser, capped at 1
@@ -62,7 +63,7 @@ def test_risk_part_is_grdf_risks_field_at_each_body_centre(seed: int, joint_scen
     rng = np.random.default_rng([seed, 5])
     n = 2 + seed % 3
     pp = PredictionParams()
-    v, codes, _, _, oth, pred = joint_scene(rng, n, (0, 8, 16)[seed % 3], pp)
+    v, codes, _, _, oth, pred = every_joint_action(rng, n, (0, 8, 16)[seed % 3], pp)
     got = _risk(pred, oth, v, P.risk)
     off_c, off_o = 0.5 * v.length - v.rear_overhang, 0.5 * v.others.length - v.rear_overhang
     norm = field_normaliser(P.risk)

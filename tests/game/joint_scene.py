@@ -1,12 +1,10 @@
-"""Fixtures of the game tests."""
+"""Shared setup of the game tests: every joint action of a random scene, predicted."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-import pytest
 
 from grdf.game.actions import action_set
 from grdf.game.communication import ChannelParams
@@ -49,9 +47,3 @@ def every_joint_action(rng: np.random.Generator, n: int, n_others: int,
     others = predict_others(v.others, 4.0, params)
     return EveryJointAction(v, codes, lanes, lat, others,
                             predict_joint(v, codes, lanes, lat, others, params))
-
-
-@pytest.fixture
-def joint_scene() -> Callable[..., EveryJointAction]:
-    """:func:`every_joint_action` as a fixture."""
-    return every_joint_action
