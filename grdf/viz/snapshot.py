@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
+from matplotlib.text import Text
 
 from grdf.figures import png_writer
 from grdf.game.coalitions import detect_subplatoons
@@ -20,7 +22,7 @@ AGGRESSIVE_COLOUR = "#d62728"
 CRASH_COLOUR = "#000000"
 
 
-def draw_road(ax, road: RoadConfig, x_lo: float, x_hi: float) -> None:
+def draw_road(ax: Axes, road: RoadConfig, x_lo: float, x_hi: float) -> None:
     """Lane markings, the carriageway and the ramp on a matplotlib Axes (y down = right)."""
     w = road.lane_width
     n = road.lanes_count
@@ -81,12 +83,12 @@ class RoadView:
     and platoon labels to the vehicles of one time step and sets the window, so an
     animation redraws no road and creates no artists after its first frames."""
 
-    def __init__(self, ax, road: RoadConfig, x_extent: tuple[float, float],
+    def __init__(self, ax: Axes, road: RoadConfig, x_extent: tuple[float, float],
                  rear_overhang: float = 1.0, subplatoons: bool = True) -> None:
         self.ax, self.road = ax, road
         self.rear_overhang, self.subplatoons = rear_overhang, subplatoons
         self._bodies: list[Polygon] = []
-        self._labels: list = []
+        self._labels: list[Text] = []
         draw_road(ax, road, *x_extent)
         n_lanes = road.lanes_count + (1 if road.ramp else 0)
         ax.set_ylim((n_lanes - 0.5) * road.lane_width, -0.5 * road.lane_width)
@@ -96,8 +98,9 @@ class RoadView:
     def _pool(self, n_bodies: int, n_labels: int) -> None:
         """At least this many body polygons and labels on the Axes."""
         while len(self._bodies) < n_bodies:
-            self._bodies.append(self.ax.add_patch(Polygon(np.zeros((4, 2)), closed=True,
-                                                          edgecolor="k", lw=0.4, zorder=3)))
+            body = Polygon(np.zeros((4, 2)), closed=True, edgecolor="k", lw=0.4, zorder=3)
+            self.ax.add_patch(body)
+            self._bodies.append(body)
         while len(self._labels) < n_labels:
             self._labels.append(self.ax.text(0.0, 0.0, "", ha="center", va="center",
                                              fontsize=5, color="w", zorder=4))
@@ -134,7 +137,7 @@ class RoadView:
 
 
 def draw_frame(
-    ax,
+    ax: Axes,
     road: RoadConfig,
     arrays: dict[str, np.ndarray],
     platoon: np.ndarray,
