@@ -33,7 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.game.coalitions import detect_subplatoons
+from grdf.game.coalitions import subplatoon_count_frames
 from grdf.risk.ttc import ttc_to_front
 from grdf.sim.episode import EpisodeLog
 from grdf.sim.road import lane_index
@@ -80,15 +80,10 @@ def subplatoon_counts(log: EpisodeLog, lane_width: float = 4.0) -> np.ndarray:
     """Number of physical sub-platoons (Eq. 20) at every recorded step."""
     a = log.arrays
     pl = log.platoon
-    counts = np.empty(log.time.size, dtype=np.int64)
-    others_mask = a["active"].copy()
-    others_mask[:, pl] = False
-    for t in range(log.time.size):
-        o = np.flatnonzero(others_mask[t])
-        part = detect_subplatoons(a["x"][t, pl], a["y"][t, pl], None, a["x"][t, o], a["y"][t, o],
-                                  None, lane_width=lane_width)
-        counts[t] = len(part)
-    return counts
+    others = a["active"].copy()
+    others[:, pl] = False
+    return subplatoon_count_frames(a["x"][:, pl], a["y"][:, pl], a["x"], a["y"], others,
+                                   lane_width=lane_width)
 
 
 def split_outcome(time: float, restored: bool, observed: float,

@@ -31,6 +31,7 @@ __all__ = [
     "lane_of",
     "partition_of_links",
     "same_subplatoon_links",
+    "subplatoon_count_frames",
     "subplatoons_of",
 ]
 
@@ -138,3 +139,39 @@ def detect_subplatoons(
         platoon_x, platoon_y, platoon_lane, other_x, other_y, other_lane, x_lim, y_lim, lane_width
     )
     return partition_of_links(links)
+
+
+def _blocked(lo: NDArray[np.float64], hi: NDArray[np.float64], lane: NDArray[np.int64],
+             bx: NDArray[np.float64], bl: NDArray[np.int64], mask: NDArray[np.bool_]
+             ) -> NDArray[np.bool_]:  # fmt: skip
+    """(T, n-1): some blocker j with ``mask[t, k, j]`` is in pair k's lane strictly between
+    the pair's x (``lo``, ``hi``, ``lane``: (T, n-1); blockers ``bx``, ``bl``: (T, M))."""
+    inside = (lo[..., None] < bx[:, None, :]) & (bx[:, None, :] < hi[..., None])
+    return np.any(mask & inside & (bl[:, None, :] == lane[..., None]), axis=2)
+
+
+def subplatoon_count_frames(px: ArrayLike, py: ArrayLike, ox: ArrayLike, oy: ArrayLike,
+                            others: ArrayLike, lane_width: float = 4.0) -> NDArray[np.int64]:
+    """Number of physical sub-platoons (Eq. 20) in each of T frames at once: frame t is
+    ``len(detect_subplatoons(px[t], py[t], None, ox[t, m], oy[t, m]))`` with
+    ``m = others[t]``, the same comparisons.
+
+    ``px``, ``py`` (T, n) the members in platoon order; ``ox``, ``oy`` (T, M) every other
+    slot, ``others`` (T, M) bool: which of them are on the road (the background vehicles
+    and obstacles of that frame).
+    """
+    check_range("lane_width", lane_width, 0.0, None, low_open=True)
+    x, y = np.asarray(px, dtype=np.float64), np.asarray(py, dtype=np.float64)
+    on = np.asarray(others, dtype=bool)
+    bx = np.where(on, np.asarray(ox, dtype=np.float64), 0.0)
+    bl = lane_index(np.where(on, np.asarray(oy, dtype=np.float64), 0.0), lane_width)
+    lane = lane_index(y, lane_width)
+    same = (lane[:, :-1] == lane[:, 1:]) & (np.abs(x[:, :-1] - x[:, 1:]) < X_LIM) & (
+        np.abs(y[:, :-1] - y[:, 1:]) < Y_LIM)
+    lo, hi, k_lane = np.minimum(x[:, :-1], x[:, 1:]), np.maximum(x[:, :-1], x[:, 1:]), lane[:, :-1]
+    n = x.shape[1]
+    pair = np.arange(n - 1)[:, None]
+    not_pair = (np.arange(n)[None, :] != pair) & (np.arange(n)[None, :] != pair + 1)  # (n-1, n)
+    blocked = _blocked(lo, hi, k_lane, bx, bl, on[:, None, :]) | _blocked(
+        lo, hi, k_lane, x, lane, not_pair[None])
+    return 1 + np.sum(~(same & ~blocked), axis=1)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grdf.errors import ConfigError
 from grdf.game import detect_subplatoons, lane_of, same_subplatoon_links
+from grdf.game.coalitions import subplatoon_count_frames
 
 X = [100.0, 90.0, 80.0]
 Y = [4.0, 4.0, 4.0]
@@ -116,3 +118,23 @@ def test_subplatoons_equal_eq20_by_hand(gaps: list[float], data: st.DataObject) 
     links, groups = _eq20_by_hand(px, py, ox, oy)
     assert detect_subplatoons(px, py, None, ox, oy) == groups
     assert same_subplatoon_links(px, py, None, ox, oy).tolist() == links
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 6), m=st.integers(0, 8), seed=st.integers(0, 2**32 - 1))
+def test_count_frames_equal_detect_subplatoons_per_frame(n: int, m: int, seed: int) -> None:
+    """All frames at once = detect_subplatoons frame by frame, on crowded random frames
+    (members and others within a few metres and lanes, so that links break every way)."""
+    rng = np.random.default_rng(seed)
+    T = 12
+    px = np.sort(rng.uniform(0.0, 60.0, (T, n)), axis=1)[:, ::-1]
+    py = rng.choice([0.0, 4.0, 4.0, 5.7, 8.0, 2.0], (T, n))
+    ox, oy = rng.uniform(-5.0, 65.0, (T, m)), rng.choice([0.0, 4.0, 4.3, 8.0, 6.0], (T, m))
+    on = rng.random((T, m)) < 0.6
+    level = rng.random((T, m)) < 0.3  # some exactly level with a member: not between
+    ox[level] = px[np.nonzero(level)[0], rng.integers(0, n, int(level.sum()))]
+    ox[~on] = np.nan  # what an inactive slot holds must not matter
+    got = subplatoon_count_frames(px, py, ox, oy, on)
+    want = [len(detect_subplatoons(px[t], py[t], None, ox[t, on[t]], oy[t, on[t]]))
+            for t in range(T)]
+    assert got.tolist() == want
