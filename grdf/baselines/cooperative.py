@@ -104,13 +104,24 @@ class CooperativeLaneChange:
         """Update ``target_lanes`` (method specific)."""
         raise NotImplementedError
 
-    def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
-        """Decide at the decision period, then let the execution layer drive."""
+    @property
+    def execution(self) -> ExecutionController:
+        """The execution layer that drives the members."""
+        return self.exec
+
+    def prepare(self, inp: ControlInput) -> bool:
+        """The decision part of :meth:`act`: decide at the decision period and pass a
+        change to the execution layer (always True: the execution layer drives)."""
         if inp.step % self.params.decide_every == 0:
             before = self.target_lanes.copy()
             self.decide(inp)
             if not np.array_equal(before, self.target_lanes):
                 self._apply(inp)
+        return True
+
+    def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """Decide at the decision period, then let the execution layer drive."""
+        self.prepare(inp)
         return self.exec.act(inp)
 
 

@@ -335,6 +335,17 @@ class ExecutionController:
         self._dirty = False
 
     # ------------------------------------------------------------------ control
+    @property
+    def execution(self) -> ExecutionController:
+        """Itself: the execution layer drives on its own decisions (a
+        :class:`grdf.control.together.PhasedController` without a decision phase)."""
+        return self
+
+    def prepare(self, inp: ControlInput) -> bool:
+        """No decisions of its own: always True (see :attr:`execution`)."""
+        del inp
+        return True
+
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """Acceleration [m/s^2] and steering [rad] for each platoon CAV: the phases
         :meth:`plan_requests` -> :func:`plan_batch` -> :meth:`take_plans` -> :meth:`track`

@@ -28,6 +28,7 @@ from typing import Any
 from tqdm import tqdm
 
 from grdf.baselines.registry import POLICY_HELP, is_method, make_controller, method_names
+from grdf.control.together import act_together
 from grdf.errors import ConfigError, Interrupted
 from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
@@ -85,7 +86,8 @@ def run_chunk(cfg: SimConfig, jobs: Sequence[EvalJob]) -> list[dict[str, Any]]:
     if len({j.method for j in jobs}) != 1:
         raise ConfigError("jobs", [j.method for j in jobs], "episodes of one method")
     controllers = [make_controller(j.method, cfg) for j in jobs]
-    logs = run_batch(SimulatorBatch(cfg, len(jobs)), controllers, [j.seed for j in jobs])
+    logs = run_batch(SimulatorBatch(cfg, len(jobs)), controllers, [j.seed for j in jobs],
+                     act_all=act_together)
     return [episode_record(j, log, cfg.road.lane_width, c)
             for j, log, c in zip(jobs, logs, controllers)]
 

@@ -27,15 +27,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.control.platoon import (
-    ExecutionController,
-    plan_arrays,
-    plan_together,
-    track_together,
-)
+from grdf.control.platoon import ExecutionController, track_together
+from grdf.control.together import plan_and_take
 from grdf.errors import ConfigError, check_range
 from grdf.planning.batch import Request
-from grdf.planning.types import PlanResult
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
 from grdf.sim.config import SimConfig
@@ -144,14 +139,9 @@ class PlatoonDriver:
             return self.controller.plan_requests(self.current())
         return None
 
-    def take_plans(self, plans: Sequence[PlanResult],
-                   arrays: dict[str, np.ndarray] | None = None) -> None:
-        """Phase 2 of :meth:`commands`: the plans of :meth:`plan_requests`' requests
-        (``arrays``: their profiles stacked, see :meth:`ExecutionController.take_plans`)."""
-        self.controller.take_plans(self.current(), plans, arrays)
-
     def track_commands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Phase 3 of :meth:`commands`: the commands along the current plans."""
+        """Phase 2 of :meth:`commands` (after the plans of :meth:`plan_requests` are
+        taken): the commands along the current plans."""
         if self.tracks():
             return self.commands_from(*self.controller.track(self.current()))
         return self._held[0], self._held[1], None
@@ -210,20 +200,11 @@ class PlatoonDriver:
 def driver_commands(drivers: Sequence[PlatoonDriver]
                     ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:  # fmt: skip
     """Every driver's commands for the next simulation step, the planner requests of all
-    of them solved in one :func:`grdf.control.platoon.plan_together` call and their
-    tracking in one :func:`grdf.control.platoon.track_together` call: bit for bit each
-    driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
-    reqs = [d.plan_requests() for d in drivers]
-    jobs = [(r, d.controller.lattice) for d, r in zip(drivers, reqs) if r is not None]
-    planned = plan_together(jobs)
-    flat = [q for plans in planned for q in plans]
-    stacked = plan_arrays(flat) if flat else {}  # all drivers' profiles in one stack each
-    k = 0
-    for d, r in zip(drivers, reqs):
-        if r is not None:
-            n = len(r)
-            d.take_plans(planned.pop(0), {key: a[k : k + n] for key, a in stacked.items()})
-            k += n
+    of them solved in one planner call (:func:`grdf.control.together.plan_and_take`) and
+    their tracking in one :func:`grdf.control.platoon.track_together` call: bit for bit
+    each driver's commands alone (the phases of :meth:`PlatoonDriver.commands`)."""
+    plan_and_take([d.controller for d in drivers], [d.current() for d in drivers],
+                  [d.plan_requests() for d in drivers])
     tracking = [d for d in drivers if d.tracks()]
     tracked = iter(track_together([d.controller for d in tracking],
                                   [d.current() for d in tracking]))

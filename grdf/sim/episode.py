@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,7 +11,7 @@ import numpy as np
 
 from grdf.errors import ConfigError
 from grdf.sim.batch import SimulatorBatch
-from grdf.sim.interface import PlatoonController
+from grdf.sim.interface import ControlInput, PlatoonController
 from grdf.sim.simulator import Commands, Event, Simulator
 
 RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lane", "target_lane",
@@ -97,16 +97,30 @@ def run_episode(
     return rec.log(seed, controller)
 
 
+ActAll = Callable[[Sequence[PlatoonController], Sequence[ControlInput]],
+                  Sequence[tuple[np.ndarray, np.ndarray]]]
+
+
+def act_each(controllers: Sequence[PlatoonController], inputs: Sequence[ControlInput]
+             ) -> list[tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """Every controller's ``act`` on its input, one after the other."""
+    return [c.act(inp) for c, inp in zip(controllers, inputs)]
+
+
 def run_batch(
     batch: SimulatorBatch,
     controllers: Sequence[PlatoonController],
     seeds: Sequence[int | None],
     record: bool = True,
     max_steps: int | None = None,
+    act_all: ActAll = act_each,
 ) -> list[EpisodeLog]:
     """Run one episode per batch slot, episode ``b`` from ``seeds[b]`` driven by
     ``controllers[b]``, all stepped together; the logs equal :func:`run_episode`'s.
 
+    ``act_all`` gives the running episodes' commands of one step from their controllers
+    and inputs, each as its controller's ``act`` would (default :func:`act_each`;
+    :func:`grdf.control.together.act_together` plans and tracks them together).
     An episode that ends early (a platoon crash with ``stop_on_platoon_collision``)
     stops being recorded and driven; the batch steps on until all have ended.
     """
@@ -120,13 +134,12 @@ def run_batch(
     recs = [_Recorder(ep, record) for ep in batch.episodes]
     running = [True] * batch.size
     for _ in range(steps):
-        commands: list[Commands | None] = []
-        for ctl, inp, live in zip(controllers, inputs, running):
-            if live:
-                accel, steer = ctl.act(inp)
-                commands.append((accel, steer, getattr(ctl, "target_lanes", None)))
-            else:
-                commands.append(None)
+        live = [b for b in range(batch.size) if running[b]]
+        acts = iter(act_all([controllers[b] for b in live], [inputs[b] for b in live]))
+        commands: list[Commands | None] = [None] * batch.size
+        for b in live:
+            accel, steer = next(acts)
+            commands[b] = (accel, steer, getattr(controllers[b], "target_lanes", None))
         infos = batch.step_driven(commands)
         inputs = batch.control_inputs()
         for b, (ep, info) in enumerate(zip(batch.episodes, infos)):
