@@ -379,6 +379,46 @@ def idm_from_table(
     return clamp(acc_cmd, -model.emergency_decel, ACC_MAX)
 
 
+def lane_following(v: VehicleArrays, occ: LaneOccupancy, c: Centres, me: np.ndarray,
+                   lane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Leader of each vehicle ``me`` on lane ``lane`` (NONE where there is none), the
+    vehicle's IDM acceleration behind it with its own constants and their bumper gap:
+    one column of a :class:`DriverTable` (row self_a for the own lane, self_pred_a for a
+    side lane)."""
+    front, _ = neighbours_in_lane(occ, lane, me, c.x)
+    acc, gap = pair_terms(v, c, me, front, v.idm(me))
+    return front, acc, gap
+
+
+def idm_commands(
+    v: VehicleArrays, road: Road, occ: LaneOccupancy, c: Centres, model: DriverModel,
+    me: np.ndarray,
+) -> np.ndarray:
+    """:func:`idm_from_table` of the vehicles ``me`` on the table
+    ``driver_table(v, occ, c, me)``, computing only the pairs it reads: every vehicle
+    behind its leader in its own lane, and those changing into a neighbouring lane also
+    behind their leader there (the same numbers, pair by pair)."""
+    lane, target = v.lane[me], v.target_lane[me]
+    front, own, gap = lane_following(v, occ, c, me, lane)
+    if model.coolness > 0.0:
+        own = _acc_on(v, me, front, gap, own, model.coolness)
+    acc_cmd = own
+    side = np.flatnonzero(np.abs(target - lane) == 1)  # rows left / right of the table
+    if side.size:
+        s = me[side]
+        f_s, a_s, g_s = lane_following(v, occ, c, s, target[side])
+        if model.coolness > 0.0:
+            a_s = _acc_on(v, s, f_s, g_s, a_s, model.coolness)
+        acc_cmd = own.copy()
+        acc_cmd[side] = np.minimum(own[side], a_s)
+    if road.has_ramp:
+        on_ramp = lane == road.lanes_count
+        if on_ramp.any():
+            acc_o = ramp_obstacle_acceleration(v, c, me, road.config.merge_end, v.idm(me))
+            acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
+    return clamp(acc_cmd, -model.emergency_decel, ACC_MAX)
+
+
 def steering_cascade(
     y: np.ndarray,
     heading: np.ndarray,

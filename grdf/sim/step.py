@@ -11,10 +11,9 @@ from grdf.sim.collision import find_collisions
 from grdf.sim.config import DriverModel
 from grdf.sim.drivers import (
     Centres,
-    DriverTable,
     abort_conflicting_changes,
     driver_table,
-    idm_from_table,
+    idm_commands,
     mobil_from_table,
     occupancy,
     steering_cascade,
@@ -22,6 +21,7 @@ from grdf.sim.drivers import (
 )
 from grdf.sim.events import Event, StepInfo
 from grdf.sim.idm import clamp
+from grdf.sim.neighbours import LaneOccupancy
 from grdf.sim.road import Road
 from grdf.sim.state import CAV, HDV, VehicleArrays
 
@@ -171,36 +171,49 @@ def hdv_commands(v: VehicleArrays, road: Road, group: np.ndarray | None, model: 
                  dt: float) -> np.ndarray:
     """Set every HDV's acceleration, steering and target lane for this step (car
     following, MOBIL and forced changes, highway-env's abort rule, scripted hard brakes);
-    returns the slots that start a lane change.  CAV slots get values too; the caller
-    overwrites them."""
+    returns the slots that start a lane change.  Only the driving (active, uncrashed)
+    HDVs are computed; every other slot gets zero commands, which the caller replaces
+    (CAV commands, wrecks skidding, empty slots resting)."""
     c = Centres(v.xc, v.yc)  # refreshed by the last move or placement
     is_hdv = v.active & (v.kind == HDV) & ~v.crashed
     scripted = v.brake_decel != 0.0
     aborted, changing = _abort_conflicts(v, c, group, is_hdv & ~scripted)
-    # --- one neighbour table and one IDM batch for every slot, then MOBIL
-    table = driver_table(v, occupancy(v, road, c, group, model, changing), c)
-    due = (is_hdv & ~scripted & ~aborted & (v.timer > v.lane_change_delay)
-           & (v.target_lane == v.lane))
-    v.timer[due] = 0.0
-    due &= np.abs(v.speed) >= 1.0
-    if np.isfinite(model.settle_offset) and due.any():  # settled in its lane first
-        due &= np.abs(c.y - road.lane_centre(v.lane)) <= model.settle_offset
-    starters = np.zeros(0, dtype=np.int64)
-    if due.any():  # MOBIL on the table columns of the deciders only
-        d = np.flatnonzero(due)
-        cols = DriverTable(table.front[:, d], table.rear[:, d], table.acc[:, d], table.gap[:, d])
-        new_target = mobil_from_table(v, road, cols, model, d)
-        starters = d[new_target != v.target_lane[d]]
-        v.target_lane[d] = new_target
+    # --- MOBIL for the deciders, then car following, on one sorted lane occupancy
+    me = np.flatnonzero(is_hdv)
+    occ = occupancy(v, road, c, group, model, changing)
+    starters = _mobil_step(v, road, occ, c, model, me, scripted[me] | aborted[me])
     # --- longitudinal and lateral commands
-    acc = idm_from_table(v, road, table, c, model)
-    braking = scripted & (v.brake_decel > 0)
+    acc = idm_commands(v, road, occ, c, model, me)
+    braking = v.brake_decel[me] > 0
     if braking.any():
-        above = v.speed > v.brake_speed + 1e-9
-        acc = np.where(braking, np.where(above, -v.brake_decel, np.minimum(acc, 0.0)), acc)
-    v.accel[:] = acc
-    v.steering[:] = steering_cascade(v.y, v.heading, v.speed, road.lane_centre(v.target_lane),
-                                     v.wheelbase, dt=dt, max_heading=model.max_heading)
+        above = v.speed[me] > v.brake_speed[me] + 1e-9
+        acc = np.where(braking, np.where(above, -v.brake_decel[me], np.minimum(acc, 0.0)), acc)
+    v.accel[:] = 0.0
+    v.accel[me] = acc
+    v.steering[:] = 0.0
+    v.steering[me] = steering_cascade(v.y[me], v.heading[me], v.speed[me],
+                                      road.lane_centre(v.target_lane[me]), v.wheelbase[me],
+                                      dt=dt, max_heading=model.max_heading)
+    return starters
+
+
+def _mobil_step(v: VehicleArrays, road: Road, occ: LaneOccupancy, c: Centres,
+                model: DriverModel, me: np.ndarray, held: np.ndarray) -> np.ndarray:
+    """MOBIL for the HDVs ``me`` whose decision timer is due, except the ``held`` ones
+    (scripted or just aborted); resets their timers, sets their target lanes and returns
+    the slots that start a lane change."""
+    lane = v.lane[me]
+    due = ~held & (v.timer[me] > v.lane_change_delay[me]) & (v.target_lane[me] == lane)
+    v.timer[me[due]] = 0.0
+    due &= np.abs(v.speed[me]) >= 1.0
+    if np.isfinite(model.settle_offset) and due.any():  # settled in its lane first
+        due &= np.abs(c.y[me] - road.lane_centre(lane)) <= model.settle_offset
+    if not due.any():
+        return np.zeros(0, dtype=np.int64)
+    d = me[due]  # the driver table of the deciders only
+    new_target = mobil_from_table(v, road, driver_table(v, occ, c, d), model, d)
+    starters = d[new_target != v.target_lane[d]]
+    v.target_lane[d] = new_target
     return starters
 
 
