@@ -103,9 +103,11 @@ def occupancy(v: VehicleArrays, road: Road, c: Centres, group: np.ndarray | None
                           road.lane_x_max, group=group, extra=extra)
 
 
-def lane_members(v: VehicleArrays, road: Road, lane: int, model: DriverModel) -> np.ndarray:
-    """Active vehicles that count on ``lane`` by the rules of :func:`occupancy`."""
-    c = centres_of(v)
+def lane_members(v: VehicleArrays, road: Road, lane: int, model: DriverModel,
+                 c: Centres | None = None) -> np.ndarray:
+    """Active vehicles that count on ``lane`` by the rules of :func:`occupancy`
+    (``c``: the body centres when known, else computed)."""
+    c = centres_of(v) if c is None else c
     m = v.active & on_lane(c.y, road.lane_width * lane, road.lane_width)
     if model.blinker:
         m |= v.active & (v.target_lane == lane)
@@ -399,23 +401,21 @@ def idm_commands(
     behind its leader in its own lane, and those changing into a neighbouring lane also
     behind their leader there (the same numbers, pair by pair)."""
     lane, target = v.lane[me], v.target_lane[me]
-    front, own, gap = lane_following(v, occ, c, me, lane)
-    if model.coolness > 0.0:
-        own = _acc_on(v, me, front, gap, own, model.coolness)
-    acc_cmd = own
+    n = me.size
     side = np.flatnonzero(np.abs(target - lane) == 1)  # rows left / right of the table
-    if side.size:
-        s = me[side]
-        f_s, a_s, g_s = lane_following(v, occ, c, s, target[side])
-        if model.coolness > 0.0:
-            a_s = _acc_on(v, s, f_s, g_s, a_s, model.coolness)
-        acc_cmd = own.copy()
-        acc_cmd[side] = np.minimum(own[side], a_s)
+    # one batch: every vehicle on its own lane, then the changers on their target lane
+    q = np.concatenate([me, me[side]])
+    front, acc, gap = lane_following(v, occ, c, q, np.concatenate([lane, target[side]]))
+    if model.coolness > 0.0:
+        acc = _acc_on(v, q, front, gap, acc, model.coolness)
+    acc_cmd = acc[:n].copy()
+    acc_cmd[side] = np.minimum(acc_cmd[side], acc[n:])
     if road.has_ramp:
-        on_ramp = lane == road.lanes_count
-        if on_ramp.any():
-            acc_o = ramp_obstacle_acceleration(v, c, me, road.config.merge_end, v.idm(me))
-            acc_cmd = np.where(on_ramp, np.minimum(acc_cmd, acc_o), acc_cmd)
+        ramp = np.flatnonzero(lane == road.lanes_count)
+        if ramp.size:
+            r = me[ramp]
+            acc_o = ramp_obstacle_acceleration(v, c, r, road.config.merge_end, v.idm(r))
+            acc_cmd[ramp] = np.minimum(acc_cmd[ramp], acc_o)
     return clamp(acc_cmd, -model.emergency_decel, ACC_MAX)
 
 

@@ -21,6 +21,8 @@ from grdf.sim.traffic import (
     draw_lane_speeds,
     initial_positions,
     insertion_speed,
+    lane_quota,
+    lanes_to_top_up,
     place_hdvs,
     place_scene,
 )
@@ -65,6 +67,7 @@ class Simulator:
         self._next_vid = 0
         self._ramp_pending = [0, 0]  # arrivals waiting at the two ramp entrances
         self._brake: tuple[int, float, float, float] | None = None  # (slot, t, decel, v_end)
+        self._lane_quota = lane_quota(config)
 
     # ------------------------------------------------------------------ reset
     def reset(self, seed: int | np.random.Generator | None = None,
@@ -254,20 +257,16 @@ class Simulator:
         x_ref = float(v.x[self.platoon[0]])
         v_ref = float(v.speed[self.platoon[0]])
         lo, hi = x_ref - tr.window_behind, x_ref + tr.window_ahead
-        span_km = (tr.window_behind + tr.window_ahead) / 1000.0
         u = rng.random(road.lanes_count)
-        for k, lt in enumerate(tr.lanes):
-            # Top up at most one vehicle per lane per step, with probability tied to deficit.
-            deficit = lt.density * span_km - counts[k]
-            if deficit <= 0 or u[k] > min(1.0, deficit) * 0.5:
-                continue
+        # At most one vehicle per lane per step, with probability tied to the deficit.
+        for k in lanes_to_top_up(self._lane_quota, counts, u).tolist():
+            lt = tr.lanes[k]
             desired = float(draw_lane_speeds(rng, lt, 1)[0])
             # Slower drivers enter ahead (the window will catch them up), faster ones
             # behind, judged against the window's own speed (its leader's).
             ahead = desired < v_ref
             xs = hi - 1.0 if ahead else lo + 1.0
-            sp = insertion_speed(v, lane_members(v, road, k, cfg.drivers), xs, desired,
-                                 tr.spawn_gap)
+            sp = insertion_speed(v, self._lane_members(k), xs, desired, tr.spawn_gap)
             if sp is None:
                 continue
             self._next_vid = place_hdvs(v, rng, cfg, road, np.array([xs]), np.array([k]),
@@ -275,6 +274,12 @@ class Simulator:
                                         np.zeros(1, dtype=bool), self._next_vid)
         if road.has_ramp and tr.ramp_flow > 0:
             self._ramp_arrivals(lo, hi, v_ref)
+
+    def _lane_members(self, lane: int) -> np.ndarray:
+        """:func:`~grdf.sim.drivers.lane_members` on the body centres the last move or
+        placement refreshed."""
+        v = self.v
+        return lane_members(v, self.road, lane, self.config.drivers, Centres(v.xc, v.yc))
 
     def _ramp_arrivals(self, lo: float, hi: float, v_ref: float) -> None:
         """Ramp vehicles entering the window, at two entrances: the ramp's own start when
@@ -288,14 +293,14 @@ class Simulator:
         rates = (tr.ramp_flow, tr.ramp_flow * max(v_ref - v_r, 0.0) / v_r)
         where = (rc.ramp_start + 1.0, hi - 1.0)
         usable = (lo <= rc.ramp_start, rc.ramp_start < hi - 1.0 < rc.merge_end - 30.0)
-        arrivals = rng.poisson(np.array(rates) * self.dt)
+        arrivals = (rng.poisson(rates[0] * self.dt), rng.poisson(rates[1] * self.dt))
         lane_r = road.lanes_count
         for k in range(2):
             self._ramp_pending[k] = min(self._ramp_pending[k] + int(arrivals[k]), 5)
             if self._ramp_pending[k] == 0 or not usable[k]:
                 continue
             xs = where[k]
-            members = lane_members(v, road, lane_r, cfg.drivers) & road.on_ramp(v.x)
+            members = self._lane_members(lane_r) & road.on_ramp(v.x)
             sp = insertion_speed(v, members, xs, tr.ramp_speed, RAMP_SPAWN_GAP, rc.merge_end)
             if sp is None:
                 continue

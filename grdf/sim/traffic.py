@@ -192,6 +192,22 @@ def initial_positions(
     return xs[xs <= x_hi]
 
 
+def lane_quota(cfg: SimConfig) -> np.ndarray:
+    """The number of HDVs each main lane should hold in the traffic window [-]: its
+    density [veh/km] times the window's length [km]."""
+    tr = cfg.traffic
+    span_km = (tr.window_behind + tr.window_ahead) / 1000.0
+    return np.array([lt.density for lt in tr.lanes], dtype=float) * span_km
+
+
+def lanes_to_top_up(quota: np.ndarray, counts: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The main lanes that try to spawn a vehicle in this step: those holding fewer than
+    their ``quota``, each with probability half its deficit (at most 1/2), decided by
+    its uniform draw ``u``."""
+    deficit = quota - counts
+    return np.flatnonzero((deficit > 0) & ~(u[:quota.size] > np.minimum(1.0, deficit) * 0.5))
+
+
 # Safe insertion (SUMO inserts a vehicle only where it is safe for it and its follower):
 # each of the two must be able to shed its closing speed on the other by braking no
 # harder than INSERT_DECEL within the bumper gap beyond INSERT_JAM.
