@@ -49,7 +49,6 @@ from grdf.planning.lattice import (
     _Grid,
     _grid,
     _jerk2,
-    _longitudinal_targets,
     _Paths,
     _quartic_into,
     _quintic_into,
@@ -66,6 +65,7 @@ from grdf.planning.prediction import (
     predict_boxes_batch,
     predict_constant_accel,
 )
+from grdf.planning.targets_batch import TargetInputs, longitudinal_targets_batch
 from grdf.planning.types import (
     DEFAULT_PARAMS,
     Decision,
@@ -135,19 +135,30 @@ def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prep
         bounds.append(bounds[-1] + o.x.size + (f is not None))
     x, vx, ax = (np.concatenate(c) for c in cols)
     pos, vel, acc = predict_constant_accel(x, vx, ax, g.t)
-    boxes = _boxes(kept, g, p, pos[:, np.array(inner, dtype=int)])
+    inner_a = np.array(inner, dtype=int)
+    boxes = _boxes(kept, g, p, pos[:, inner_a])
+    centres = [_centres(start, decision, p) for (start, _), (_, decision, _) in zip(starts, reqs)]
+    tgt = TargetInputs([s for s, _ in starts], [r[1] for r in reqs], [o.x.size for o in kept],
+                       x[inner_a], (pos, vel, acc), bounds, boxes, [c[1] for c in centres])
+    ends = longitudinal_targets_batch(tgt, g.h_idx, p)
     out = []
     for b, ((_, decision, _), o) in enumerate(zip(reqs, kept)):
-        start = starts[b][0]
         lo, hi = bounds[b], bounds[b + 1]
         pred = (pos[:, lo:hi], vel[:, lo:hi], acc[:, lo:hi])
-        centre = float(lane_index(start.d, p.lane_width)) * p.lane_width
-        centres = np.array(sorted({float(decision.target_d), centre}))
-        lat_d = np.array(sorted({c + w for c in centres.tolist() for w in p.lateral_offsets}))
-        ends = _longitudinal_targets(start, decision, o, pred, boxes[b], g.h_idx, centres, p)
-        st = _Setting(centre, centres, lat_d, o, pred, boxes[b], ends)
-        out.append(_Prepared(start, starts[b][1], decision, st))
+        centre, cs, lat_d = centres[b]
+        st = _Setting(centre, cs, lat_d, o, pred, boxes[b], ends[b])
+        out.append(_Prepared(starts[b][0], starts[b][1], decision, st))
     return out
+
+
+def _centres(start: FrenetState, decision: Decision, p: LatticeParams
+             ) -> tuple[float, np.ndarray, np.ndarray]:  # fmt: skip
+    """Centre line of the current lane, the lateral target lines and the lateral end
+    positions (as :func:`grdf.planning.lattice._setting`)."""
+    centre = float(lane_index(start.d, p.lane_width)) * p.lane_width
+    centres = sorted({float(decision.target_d), centre})
+    lat_d = np.array(sorted({c + w for c in centres for w in p.lateral_offsets}))
+    return centre, np.array(centres), lat_d
 
 
 def _boxes(kept: list[Surroundings], g: _Grid, p: LatticeParams, x_pred: np.ndarray
