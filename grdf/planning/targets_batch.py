@@ -125,8 +125,14 @@ def _lane_leaders(inp: TargetInputs, s_end: np.ndarray, p: LatticeParams) -> _Le
                                  np.full((n_h, 1), np.inf)], axis=1)  # fmt: skip
         j = masked[:, slot].argmin(axis=2)  # (H, B) first minimum, as argmin per request
         veh.append(np.minimum(first[None, :] + j, n_all - 1))
-        has.append(np.concatenate([cand, [False]])[slot].any(axis=1))
+        has.append(np.asarray(np.concatenate([cand, [False]])[slot].any(axis=1)))
     return _Leaders((veh[0], veh[1]), (has[0], has[1]))
+
+
+def _gap(decision: Decision) -> float:
+    """The desired gap to the decision's reference vehicle (there is one)."""
+    assert decision.follow is not None
+    return float(decision.follow.gap)
 
 
 def _end_columns(inp: TargetInputs, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
@@ -154,7 +160,7 @@ def _end_columns(inp: TargetInputs, pos: np.ndarray, vel: np.ndarray, acc: np.nd
         offs = np.asarray(p.follow_gap_offsets)
         g = len(p.follow_gap_offsets)
         fcol = np.asarray(inp.bounds)[np.array(fb) + 1] - 1  # the targets' columns
-        gap = np.array([inp.decisions[b].follow.gap for b in fb], dtype=float)  # type: ignore[union-attr]
+        gap = np.array([_gap(inp.decisions[b]) for b in fb], dtype=float)
         add((((pos[:, fcol] - gap)[:, :, None] + offs).reshape(n_h, -1),
              np.repeat(vel[:, fcol], g, axis=1), np.repeat(acc[:, fcol], g, axis=1)), fb, g)
     lead_v = np.full((n_b, 2), np.nan)
@@ -170,8 +176,8 @@ def _end_columns(inp: TargetInputs, pos: np.ndarray, vel: np.ndarray, acc: np.nd
     sb = [b for b, d in enumerate(inp.decisions) if d.stop_s is not None]
     if sb:
         stop = np.array([float(inp.decisions[b].stop_s) for b in sb])  # type: ignore[arg-type]
-        z = np.zeros((n_h, len(sb)))
-        add((np.broadcast_to(stop, (n_h, len(sb))), z, z), sb, 1)
+        zero = np.zeros((n_h, len(sb)))
+        add((np.broadcast_to(stop, (n_h, len(sb))), zero, zero), sb, 1)
     if not src:
         e = np.zeros((n_h, 0))
         return [(e, e, e)] * n_b, lead_v

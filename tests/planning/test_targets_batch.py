@@ -56,10 +56,14 @@ def test_longitudinal_targets_batch_equals_scalar(seed: int, which: int,
         decisions.append(decision)
         settings_.append(_setting(state, decision, others, g, p))
     widths = [q.pred[0].shape[1] for q in settings_]
+
+    def cat(i: int) -> np.ndarray:
+        return np.concatenate([q.pred[i] for q in settings_], axis=1)
+
     inp = TargetInputs(
         states, decisions, [q.others.x.size for q in settings_],
         np.concatenate([q.others.x for q in settings_]),
-        tuple(np.concatenate([q.pred[i] for q in settings_], axis=1) for i in range(3)),
+        (cat(0), cat(1), cat(2)),
         np.cumsum([0, *widths]).tolist(), [q.boxes for q in settings_],
         [q.centres for q in settings_],
     )  # fmt: skip
