@@ -26,21 +26,20 @@ from typing import NamedTuple
 import numpy as np
 
 from grdf.planning.checks import (
-    collision_terms_batch,
+    _Pairs,
     dynamics_ok,
     ego_extents,
+    ego_in_lane,
     lateral_dynamics_ok,
+    make_pairs_stacked,
 )
 from grdf.planning.lattice import (
     _base_cost_to,
     _braking_stage,
     _calm,
     _cheapest,
-    _check_context,
     _check_inputs,
-    _check_inputs_of,
     _check_loop,
-    _check_setup,
     _CheckContext,
     _Checked,
     _Checking,
@@ -59,10 +58,9 @@ from grdf.planning.lattice import (
 )
 from grdf.planning.prediction import (
     Boxes,
-    drop_followers,
-    near_pairs_batch,
+    near_pairs_stacked,
     predict_boxes,
-    predict_boxes_batch,
+    predict_boxes_stacked,
     predict_constant_accel,
 )
 from grdf.planning.targets_batch import TargetInputs, longitudinal_targets_batch
@@ -111,16 +109,48 @@ class _Stack(NamedTuple):
                      self.T[lo:hi], n_h, self.n_l[b], self.n_m[b])  # fmt: skip
 
 
-def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prepared]:
+class _Scene(NamedTuple):
+    """Every request's vehicles (without its followers), request by request, side by side."""
+
+    others: Surroundings  # (N,)
+    boxes: Boxes  # their predicted boxes, half extents (K, N)
+    n_veh: np.ndarray  # (B,) vehicles of each request
+
+
+def _kept(reqs: Sequence[Request], starts: Sequence[FrenetState], p: LatticeParams
+          ) -> list[Surroundings]:  # fmt: skip
+    """Each request's vehicles without its followers (:func:`drop_followers`), the flags of
+    all requests' vehicles at once (elementwise, the same operations)."""
+    o = [r[2] for r in reqs]
+    n = np.array([a.x.size for a in o], dtype=int)
+    if not n.sum():
+        return o
+    x, y, length, width = (np.concatenate([getattr(a, f) for a in o])
+                           for f in ("x", "y", "length", "width"))  # fmt: skip
+    owner = np.repeat(np.arange(len(o)), n)
+    s0 = np.array([st.s for st in starts], dtype=float)[owner]
+    d0 = np.array([st.d for st in starts], dtype=float)[owner]
+    front_o = x - p.rear_overhang + length
+    behind = front_o < s0 - p.rear_overhang
+    drop = behind & (np.abs(y - d0) < 0.5 * (width + p.ego_width) + p.margin_lat)
+    if not drop.any():
+        return o
+    lo = np.concatenate([[0], np.cumsum(n)]).tolist()
+    some = np.bincount(owner[drop], minlength=len(o)) > 0
+    return [a.select((~drop[lo[b] : lo[b + 1]]).nonzero()[0]) if some[b] else a
+            for b, a in enumerate(o)]  # fmt: skip
+
+
+def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams
+              ) -> tuple[list[_Prepared], _Scene]:  # fmt: skip
     """Checks, start states and settings of every request (as :func:`plan` and
     :func:`grdf.planning.lattice._setting`), the predictions of all requests' vehicles
     (and follow targets) in one call each: they are elementwise per vehicle."""
-    starts, kept = [], []
+    starts = []
     for state, decision, others in reqs:
         _check_inputs(state, decision, others)
-        start, actual = _start_states(state, p)
-        starts.append((start, actual))
-        kept.append(drop_followers(start, others, p))
+        starts.append(_start_states(state, p))
+    kept = _kept(reqs, [s for s, _ in starts], p)
     cols: list[list[np.ndarray]] = [[], [], []]  # x, vx, ax: each request's vehicles, target
     bounds: list[int] = [0]  # prediction columns of each request
     inner: list[int] = []  # the columns of the vehicles (not the targets)
@@ -136,10 +166,10 @@ def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prep
     x, vx, ax = (np.concatenate(c) for c in cols)
     pos, vel, acc = predict_constant_accel(x, vx, ax, g.t)
     inner_a = np.array(inner, dtype=int)
-    boxes = _boxes(kept, g, p, pos[:, inner_a])
+    boxes, scene = _boxes(kept, g, p, pos[:, inner_a])
     centres = [_centres(start, decision, p) for (start, _), (_, decision, _) in zip(starts, reqs)]
-    tgt = TargetInputs([s for s, _ in starts], [r[1] for r in reqs], [o.x.size for o in kept],
-                       x[inner_a], (pos, vel, acc), bounds, boxes, [c[1] for c in centres])
+    tgt = TargetInputs([s for s, _ in starts], [r[1] for r in reqs], scene.n_veh.tolist(),
+                       scene.others.x, (pos, vel, acc), bounds, boxes, [c[1] for c in centres])
     ends = longitudinal_targets_batch(tgt, g.h_idx, p)
     out = []
     for b, ((_, decision, _), o) in enumerate(zip(reqs, kept)):
@@ -148,7 +178,7 @@ def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams) -> list[_Prep
         centre, cs, lat_d = centres[b]
         st = _Setting(centre, cs, lat_d, o, pred, boxes[b], ends[b])
         out.append(_Prepared(starts[b][0], starts[b][1], decision, st))
-    return out
+    return out, scene
 
 
 def _centres(start: FrenetState, decision: Decision, p: LatticeParams
@@ -162,19 +192,26 @@ def _centres(start: FrenetState, decision: Decision, p: LatticeParams
 
 
 def _boxes(kept: list[Surroundings], g: _Grid, p: LatticeParams, x_pred: np.ndarray
-           ) -> list[Boxes]:  # fmt: skip
+           ) -> tuple[list[Boxes], _Scene]:  # fmt: skip
     """Predicted boxes of each request's vehicles (x_pred: their predicted positions side by
-    side), at once unless some requests give headings and others not."""
-    if len({o.heading is None for o in kept}) > 1:
-        n = np.cumsum([0] + [o.x.size for o in kept])
-        return [predict_boxes(o, g.t, p, x_pred[:, n[b] : n[b + 1]]) for b, o in enumerate(kept)]
+    side), at once unless some requests give headings and others not; and the scene."""
     x, y, vx, vy, ax, length, width = (np.concatenate(c) for c in zip(*(o[:7] for o in kept)))
+    n = np.array([o.x.size for o in kept], dtype=int)
+    bounds = np.concatenate([[0], np.cumsum(n)]).tolist()
+    if len({o.heading is None for o in kept}) > 1:
+        boxes = [predict_boxes(o, g.t, p, x_pred[:, bounds[b] : bounds[b + 1]])
+                 for b, o in enumerate(kept)]  # fmt: skip
+        cx, cy, hx, hy = (np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape)
+                                          for b in boxes], axis=1)
+                          for f in ("cx", "cy", "hx", "hy"))  # fmt: skip
+        cat = Boxes(cx, cy, hx, hy, np.concatenate([np.asarray(b.v_end) for b in boxes]))
+        return boxes, _Scene(Surroundings(x, y, vx, vy, ax, length, width), cat, n)
     heading = None
     if kept[0].heading is not None:
         heading = np.concatenate([np.asarray(o.heading) for o in kept])
-    cat = Surroundings(x, y, vx, vy, ax, length, width, heading)
-    bounds = np.cumsum([0] + [o.x.size for o in kept]).tolist()
-    return predict_boxes_batch(cat, g.t, p, x_pred, bounds)
+    others = Surroundings(x, y, vx, vy, ax, length, width, heading)
+    boxes, cat = predict_boxes_stacked(others, g.t, p, x_pred, bounds)
+    return boxes, _Scene(others, cat, n)
 
 
 def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int], list[int]]:
@@ -364,36 +401,92 @@ def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, is_follow
     return _cheapest(res, g.t)
 
 
-def _check_all(preps: Sequence[_Prepared], paths: _Paths, base: np.ndarray,
-               is_follow: np.ndarray, bounds: list[int], p: LatticeParams
+def _contexts(preps: Sequence[_Prepared], sc: _Scene, p: LatticeParams
+              ) -> tuple[list[_CheckContext], np.ndarray, np.ndarray | None]:  # fmt: skip
+    """Every request's check context (:func:`grdf.planning.lattice._check_context`), and
+    of all vehicles side by side whether each starts behind its ego and (None: no request
+    follows a vehicle) is its reference vehicle; elementwise, the same operations."""
+    o, n = sc.others, sc.n_veh
+    owner = np.repeat(np.arange(len(preps)), n)
+    s0 = np.array([q.state.s for q in preps], dtype=float)[owner]
+    # (as starts_behind)
+    behind = np.asarray(o.x) - p.rear_overhang + np.asarray(o.length) < s0 - p.rear_overhang
+    follows = [q.decision.follow for q in preps]
+    exempt = None
+    if any(f is not None for f in follows):
+        fs, fv = (np.array([np.nan if f is None else getattr(f, a) for f in follows],
+                           dtype=float)[owner] for a in ("s", "speed"))  # fmt: skip
+        exempt = (np.abs(o.x - fs) <= 1e-6) & (np.abs(o.vx - fv) <= 1e-6)
+    lo = np.concatenate([[0], np.cumsum(n)]).tolist()
+    ctxs = [_CheckContext(q.st.boxes, behind[lo[b] : lo[b + 1]],
+                          None if exempt is None or follows[b] is None
+                          else exempt[lo[b] : lo[b + 1]], int(n[b]) == 0, p)
+            for b, q in enumerate(preps)]  # fmt: skip
+    return ctxs, behind, exempt
+
+
+def _first_batches(base: np.ndarray, must: np.ndarray, req: np.ndarray, bounds: list[int],
+                   p: LatticeParams) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
+    """Per request its candidates by base cost, cheapest first (a stable argsort), and its
+    first check batch (the ``check_batch`` cheapest and the ``must`` ones), as
+    :func:`grdf.planning.lattice._check_setup`: one stable sort by (request, cost)."""
+    order = np.lexsort((base, req))  # stable: ties in cost by candidate, as argsort
+    lo = np.asarray(bounds[:-1])
+    rank = np.empty(base.size, dtype=int)
+    rank[order] = np.arange(base.size) - lo[req[order]]
+    first = (must | (rank < p.check_batch)).nonzero()[0]
+    cut = np.searchsorted(first, bounds).tolist()
+    rel_o, rel_f = order - lo[req[order]], first - lo[req[first]]
+    return ([rel_o[a:b] for a, b in zip(bounds[:-1], bounds[1:])],
+            [rel_f[a:b] for a, b in zip(cut[:-1], cut[1:])])  # fmt: skip
+
+
+def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, bounds: list[int],
+               flags: tuple[np.ndarray, np.ndarray | None], p: LatticeParams
+               ) -> list[_Pairs]:  # fmt: skip
+    """The (sample, vehicle) pairs (:func:`grdf.planning.lattice._check_setup`: near pairs,
+    then make_pairs) of every request, at once; only those of requests with candidates
+    and vehicles are used.  ``flags``: (behind, exempt) of all vehicles (:func:`_contexts`)."""
+    n_b = len(preps)
+    want = [b for b in range(n_b) if bounds[b + 1] > bounds[b] and sc.n_veh[b] > 0]
+    rows = np.concatenate([np.arange(bounds[b], bounds[b + 1]) for b in want] + [[]]).astype(int)
+    row_b = np.cumsum([0] + [bounds[b + 1] - bounds[b] for b in want]).tolist()
+    s, d, s_d = ((a if rows.size == a.shape[0] else a[rows]) for a in paths[:3])
+    owner = np.repeat(np.arange(n_b), sc.n_veh)
+    if want:
+        k, col, counts = near_pairs_stacked(sc.boxes, owner, s, d, s_d, row_b,
+                                            np.array(want), n_b, p)  # fmt: skip
+    else:
+        k = col = np.zeros(0, dtype=int)
+        counts = np.zeros(n_b, dtype=int)
+    has_ex = np.array([q.decision.follow is not None for q in preps])
+    return make_pairs_stacked(sc.boxes, k, col, counts, sc.n_veh, flags[0], flags[1], has_ex)
+
+
+def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
+               base: np.ndarray, is_follow: np.ndarray, bounds: list[int], p: LatticeParams
                ) -> list[tuple[_CheckContext, np.ndarray, np.ndarray]]:  # fmt: skip
-    """Every request's collision checks, cheapest first (as :func:`plan`): their near
-    pairs and first check batches all at once (:func:`_near_all`,
-    :func:`grdf.planning.checks.collision_terms_batch`), further batches per request."""
-    near = _near_all(preps, paths, bounds, p)
-    ctxs, setups = [], []
-    for b, q in enumerate(preps):
-        lo, hi = bounds[b], bounds[b + 1]
-        pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
-                    (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
-                     paths.ext[3][lo:hi]))  # fmt: skip
-        ctxs.append(_check_context(q.state, q.decision, q.st, p))
-        setups.append(_check_setup(pb if hi > lo else None, base[lo:hi], is_follow[lo:hi],
-                                   ctxs[-1], near.get(b)))  # fmt: skip
-    live = [b for b, st in enumerate(setups) if isinstance(st, _Checking)]
-    items = []
-    for b in live:
-        chk = setups[b]
-        assert isinstance(chk, _Checking)
-        ext, csd, in_lane = _check_inputs_of(chk, chk.batch)
-        items.append((ext, csd, in_lane, chk.pr))
-    first = dict(zip(live, collision_terms_batch(items, p)))  # type: ignore[arg-type]
+    """Every request's collision checks, cheapest first (as :func:`plan`): the set-up
+    (contexts, near pairs, order, first batch) of all requests at once, the batches
+    (:func:`grdf.planning.lattice._check_loop`) per request."""
+    ctxs, behind, exempt = _contexts(preps, sc, p)
+    pairs = _all_pairs(preps, sc, paths, bounds, (behind, exempt), p)
+    orders, firsts = _first_batches(base, is_follow, c.req, bounds, p)
     out = []
-    for b, (ctx, chk) in enumerate(zip(ctxs, setups)):
-        if isinstance(chk, _Checking):
-            total, checked = _check_loop(chk, base[bounds[b] : bounds[b + 1]], p, first[b])
+    for b, ctx in enumerate(ctxs):
+        lo, hi = bounds[b], bounds[b + 1]
+        if hi == lo:
+            total, checked = np.full(0, np.inf), np.zeros(0, dtype=bool)
+        elif ctx.empty:  # nothing to collide with
+            total, checked = base[lo:hi].copy(), np.ones(hi - lo, dtype=bool)
         else:
-            total, checked = chk
+            pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
+                        (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
+                         paths.ext[3][lo:hi]))  # fmt: skip
+            pr = pairs[b]
+            in_lane = ego_in_lane(pb.d, p) if pr.behind.size else None
+            chk = _Checking(pb, pr, in_lane, orders[b], firsts[b])
+            total, checked = _check_loop(chk, base[lo:hi], p)
         out.append((ctx, total, checked))
     return out
 
@@ -407,14 +500,14 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
         return []
     g = _grid(tuple(p.horizons), float(p.dt))
     n_h = g.T.size
-    preps = _settings(requests, g, p)
+    preps, scene = _settings(requests, g, p)
     sk = _stack_rows(preps, g)
     calm = _calm(sk.vel, sk.acc, p)  # (R,) row-wise, used for the lateral rows
     c = _admissible(preps, sk, calm, n_h, p)
     base, is_follow = _costs(preps, sk, c, n_h, p)
     paths = _paths(sk, c, len(preps), p)
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
-    checks = _check_all(preps, paths, base, is_follow, bounds, p)
+    checks = _check_all(preps, scene, paths, c, base, is_follow, bounds, p)
     out = []
     for b, q in enumerate(preps):
         lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
@@ -422,18 +515,3 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
         out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, is_follow[lo:hi],
                            c.n_cand[b], calm[o : o + rows.n_lat], g, p, checks[b]))
     return out
-
-
-def _near_all(preps: Sequence[_Prepared], paths: _Paths, bounds: list[int],
-              p: LatticeParams) -> dict[int, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
-    """The near pairs (:func:`grdf.planning.prediction.near_pairs`) of every request that
-    has candidates and vehicles to check them against, by request, in one call."""
-    want = [b for b, q in enumerate(preps)
-            if bounds[b + 1] > bounds[b] and q.st.others.x.size > 0]  # fmt: skip
-    if not want:
-        return {}
-    rows = np.concatenate([np.arange(bounds[b], bounds[b + 1]) for b in want])
-    counts = np.cumsum([0] + [bounds[b + 1] - bounds[b] for b in want]).tolist()
-    s, d, s_d = ((a if rows.size == a.shape[0] else a[rows]) for a in paths[:3])
-    pairs = near_pairs_batch([preps[b].st.boxes for b in want], s, d, s_d, counts, p)
-    return dict(zip(want, pairs))

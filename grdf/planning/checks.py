@@ -124,6 +124,51 @@ def make_pairs(
     )  # fmt: skip
 
 
+def make_pairs_stacked(
+    cat: Boxes, k: np.ndarray, col: np.ndarray, counts: np.ndarray, n_veh: np.ndarray,
+    behind: np.ndarray, exempt: np.ndarray | None, has_exempt: np.ndarray,
+) -> list[_Pairs]:
+    """:func:`make_pairs` of several groups at once (each its vehicles' boxes against its
+    own pairs): the vehicles are the columns of ``cat`` (half extents (K, N)), ``n_veh``
+    (G,) of each group in turn; the pairs (k, col) come group by group, ``counts`` (G,) of each
+    (:func:`grdf.planning.prediction.near_pairs_stacked`).  ``behind`` (N,) and ``exempt``
+    (N,) (or None) flag the vehicles; ``has_exempt`` (G,) says whose group passes
+    exempt flags (:func:`make_pairs`' ``exempt`` not None)."""
+    n_k, n_all = cat.cx.shape
+    flat = k * n_all + col
+    cx, cy = cat.cx.ravel().take(flat), cat.cy.ravel().take(flat)
+    hx, hy = cat.hx.ravel().take(flat), cat.hy.ravel().take(flat)
+    x_lo, x_hi, y_lo, y_hi = cx - hx, cx + hx, cy - hy, cy + hy
+    lo = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+    first = np.concatenate([[0], np.cumsum(n_veh)[:-1]]).astype(int)
+    grp = np.repeat(np.arange(counts.size), counts)
+    n = col - first[grp]
+    new_k = np.ones(k.size, dtype=bool)  # first pair of each sample of each group
+    np.not_equal(k[1:], k[:-1], out=new_k[1:])
+    new_k[lo[:-1][counts > 0]] = True
+    idx = [(k == n_k - 1).nonzero()[0], behind[col].nonzero()[0], (k == 0).nonzero()[0],
+           new_k.nonzero()[0]]  # last, behind, first, starts  # fmt: skip
+    cuts = [np.searchsorted(i, lo).tolist() for i in idx]
+    rel = [i - lo[grp[i]] for i in idx]
+    k_of = [k[i] for i in idx]
+    v_last = None if cat.v_end is None else cat.v_end[col[idx[0]]]
+    ex = None if exempt is None else exempt[col]
+    ex_any = np.zeros(counts.size, dtype=bool)
+    if ex is not None:
+        ex_any[grp[ex]] = True
+    out = []
+    for g in range(counts.size):
+        a, b = lo[g], lo[g + 1]
+        (l0, l1), (b0, b1), (f0, f1), (s0, s1) = ((c[g], c[g + 1]) for c in cuts)
+        out.append(_Pairs(
+            k[a:b], n[a:b], x_lo[a:b], x_hi[a:b], y_lo[a:b], y_hi[a:b], rel[1][b0:b1],
+            k_of[1][b0:b1], ex[a:b] if ex is not None and has_exempt[g] and ex_any[g] else None,
+            rel[2][f0:f1], rel[0][l0:l1], None if v_last is None else v_last[l0:l1],
+            rel[3][s0:s1], k_of[3][s0:s1], int(n_veh[g]),
+        ))  # fmt: skip
+    return out
+
+
 def ego_in_lane(d: np.ndarray, p: LatticeParams) -> np.ndarray:
     """(C, K) bool: the ego's body is inside its current lane (that of d[:, 0])."""
     centre = float(lane_index(d[0, 0], p.lane_width)) * p.lane_width

@@ -151,10 +151,35 @@ def near_pairs_batch(
     bounds: Sequence[int], p: LatticeParams,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """:func:`near_pairs` of each group of paths, rows ``bounds[b]:bounds[b + 1]`` of
-    ``s``, ``d``, ``s_d`` (C, K) against ``boxes[b]``, at once: the envelopes by one
-    segment reduction each (minima and maxima are exact), the hits of all groups'
-    vehicles in one comparison; bit for bit :func:`near_pairs` per group.  Every group
-    needs at least one path row and one vehicle."""
+    ``s``, ``d``, ``s_d`` (C, K) against ``boxes[b]``, at once (:func:`near_pairs_stacked`
+    on the groups' boxes side by side); bit for bit :func:`near_pairs` per group.  Every
+    group needs at least one path row and one vehicle."""
+    n_veh = [b.cx.shape[1] for b in boxes]
+    cat = Boxes(*(np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape) for b in boxes],
+                                 axis=1) for f in ("cx", "cy", "hx", "hy")))  # fmt: skip
+    owner = np.repeat(np.arange(len(boxes)), n_veh)
+    k, col, counts = near_pairs_stacked(cat, owner, s, d, s_d, bounds, np.arange(len(boxes)),
+                                        len(boxes), p)  # fmt: skip
+    first = np.cumsum([0] + n_veh[:-1])
+    out, lo = [], 0
+    for b, m in enumerate(counts.tolist()):
+        out.append((k[lo : lo + m], col[lo : lo + m] - first[b]))
+        lo += m
+    return out
+
+
+def near_pairs_stacked(
+    cat: Boxes, owner: np.ndarray, s: np.ndarray, d: np.ndarray, s_d: np.ndarray,
+    bounds: Sequence[int], groups: np.ndarray, n_g: int, p: LatticeParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`near_pairs` of several groups at once: the vehicles are the columns of
+    ``cat`` (half extents (K, N)), ``owner`` (N,) their group; group ``groups[i]``'s paths
+    are rows ``bounds[i]:bounds[i + 1]`` of ``s``, ``d``, ``s_d`` (each at least one row;
+    groups not listed have none).  The envelopes by one segment reduction each (minima
+    and maxima are exact), the hits in one comparison.  Returns the pairs (sample k,
+    column) sorted by group, then by k, then by column -- :func:`near_pairs` of each
+    group in turn (its vehicle n = column - the group's first) -- and the pairs of each
+    of the ``n_g`` groups."""
     sn = math.sin(p.max_heading)
     off = abs(0.5 * p.ego_length - p.rear_overhang)  # rear axle -> body centre
     pad_x = off + 0.5 * p.ego_length + 0.5 * p.ego_width * sn + p.margin_lon
@@ -163,23 +188,19 @@ def near_pairs_batch(
     v_hi = np.maximum(np.maximum.reduceat(s_d, starts, axis=0), 0.0)  # (B, K)
     ahead = max(p.obstacle_gap, p.margin_lon) + p.obstacle_time_gap * v_hi
     ahead[:, -1] += v_hi[:, -1] ** 2 / (2.0 * p.max_decel)
-    lo_x = np.minimum.reduceat(s, starts, axis=0) - pad_x
-    hi_x = np.maximum.reduceat(s, starts, axis=0) + pad_x + ahead
-    lo_y = np.minimum.reduceat(d, starts, axis=0) - pad_y
-    hi_y = np.maximum.reduceat(d, starts, axis=0) + pad_y
-    n_veh = [b.cx.shape[1] for b in boxes]
-    owner = np.repeat(np.arange(len(boxes)), n_veh)  # group of every vehicle column
-    cx, cy = (np.concatenate([getattr(b, f) for b in boxes], axis=1) for f in ("cx", "cy"))
-    hx, hy = (np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape) for b in boxes],
-                             axis=1) for f in ("hx", "hy"))  # fmt: skip
-    hit = (cx + hx > lo_x[owner].T) & (cx - hx < hi_x[owner].T)
-    hit &= (cy + hy > lo_y[owner].T) & (cy - hy < hi_y[owner].T)
-    out, col = [], 0
-    for n in n_veh:
-        flat = hit[:, col : col + n].ravel().nonzero()[0]  # row-major: sorted by k
-        out.append(np.divmod(flat, n))
-        col += n
-    return out
+    env = np.empty((4, n_g, s.shape[1]))
+    env[0], env[1], env[2], env[3] = np.inf, -np.inf, np.inf, -np.inf  # no paths: no hit
+    env[0, groups] = np.minimum.reduceat(s, starts, axis=0) - pad_x
+    env[1, groups] = np.maximum.reduceat(s, starts, axis=0) + pad_x + ahead
+    env[2, groups] = np.minimum.reduceat(d, starts, axis=0) - pad_y
+    env[3, groups] = np.maximum.reduceat(d, starts, axis=0) + pad_y
+    lo_x, hi_x, lo_y, hi_y = (e[owner].T for e in env)  # (K, N)
+    hit = (cat.cx + cat.hx > lo_x) & (cat.cx - cat.hx < hi_x)
+    hit &= (cat.cy + cat.hy > lo_y) & (cat.cy - cat.hy < hi_y)
+    k, col = np.divmod(hit.ravel().nonzero()[0], hit.shape[1])  # row-major: sorted by k
+    grp = owner[col]
+    order = np.argsort(grp, kind="stable")
+    return k[order], col[order], np.bincount(grp, minlength=n_g)
 
 
 def half_extents(
@@ -200,6 +221,14 @@ def predict_boxes_batch(
     :func:`predict_boxes` on the group alone (which keeps a group in which nobody is
     oriented aligned, (N,) half extents; tests compare the two).
     """
+    return predict_boxes_stacked(others, t, p, x_pred, bounds)[0]
+
+
+def predict_boxes_stacked(
+    others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray, bounds: list[int]
+) -> tuple[list[Boxes], Boxes]:
+    """:func:`predict_boxes_batch`, and all groups' boxes side by side (half extents
+    (K, N), those of an aligned group repeated over the samples: the same numbers)."""
     v_end = np.maximum(others.vx + others.ax * t[-1], 0.0)
     oy, drifting = predict_lateral(others.y, others.vy, t, p)
     off = 0.5 * others.length - p.rear_overhang
@@ -210,16 +239,24 @@ def predict_boxes_batch(
         oriented = drifting
     groups = list(zip(bounds[:-1], bounds[1:]))
     turned = [bool(oriented[:, lo:hi].any()) for lo, hi in groups]
+    shape = (t.size, others.x.size)
     if not all(turned):
         ax_x, ax_hx, ax_hy = x_pred + off, 0.5 * others.length, 0.5 * others.width
+        cat = Boxes(ax_x, oy, np.broadcast_to(ax_hx, shape), np.broadcast_to(ax_hy, shape), v_end)
     if any(turned):
         co, so = body_direction(others)
         co_k = np.where(oriented, co[None, :], 1.0)
         so_k = np.where(oriented, so[None, :], 0.0)
         hx, hy = half_extents(others.length[None, :], others.width[None, :], co_k, so_k)
         cx, cy = x_pred + off * co_k, oy + off * so_k
+        if all(turned):
+            cat = Boxes(cx, cy, hx, hy, v_end)
+        else:
+            col = np.repeat(turned, [hi - lo for lo, hi in groups])[None, :]
+            cat = Boxes(np.where(col, cx, ax_x), np.where(col, cy, oy), np.where(col, hx, ax_hx),
+                        np.where(col, hy, ax_hy), v_end)  # fmt: skip
     return [
         Boxes(cx[:, lo:hi], cy[:, lo:hi], hx[:, lo:hi], hy[:, lo:hi], v_end[lo:hi]) if tr
         else Boxes(ax_x[:, lo:hi], oy[:, lo:hi], ax_hx[lo:hi], ax_hy[lo:hi], v_end[lo:hi])
         for (lo, hi), tr in zip(groups, turned)
-    ]  # fmt: skip
+    ], cat  # fmt: skip

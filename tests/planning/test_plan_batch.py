@@ -214,3 +214,55 @@ def test_collision_terms_batch_equals_collision_terms_per_check() -> None:
         for a, b in zip(res, want):
             assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
     assert 0 < n_hits < sum(it[1].shape[0] for it in items)  # some collide, not all
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_groups=st.integers(1, 4), n_k=st.integers(1, 6),
+       with_v_end=st.booleans(), with_exempt=st.booleans())
+def test_make_pairs_stacked_equals_make_pairs_per_group(
+    seed: int, n_groups: int, n_k: int, with_v_end: bool, with_exempt: bool
+) -> None:
+    """The pairs of several groups gathered at once are, group by group, make_pairs' own
+    (field by field, bit for bit), whether a group's half extents vary over the samples
+    or not, with and without speeds and reference (exempt) flags."""
+    from grdf.planning.checks import make_pairs, make_pairs_stacked
+    from grdf.planning.prediction import Boxes
+
+    rng = np.random.default_rng(seed)
+    n_veh = rng.integers(1, 6, n_groups)
+    groups, ks, cols, counts = [], [], [], []
+    first = 0
+    for n in n_veh.tolist():
+        full = bool(rng.integers(2))
+        shape = (n_k, n) if full else (n,)
+        boxes = Boxes(rng.uniform(-5, 60, (n_k, n)), rng.uniform(-2, 9, (n_k, n)),
+                      rng.uniform(1, 6, shape), rng.uniform(0.7, 1.5, shape),
+                      rng.uniform(0, 30, n) if with_v_end else None)  # fmt: skip
+        k, nn = np.divmod((rng.random((n_k, n)) < 0.5).ravel().nonzero()[0], n)
+        groups.append((boxes, k, nn))
+        ks.append(k)
+        cols.append(nn + first)
+        counts.append(k.size)
+        first += n
+    cat = Boxes(*(np.concatenate([np.broadcast_to(getattr(g[0], f), (n_k, n))
+                                  for g, n in zip(groups, n_veh)], axis=1)
+                  for f in ("cx", "cy", "hx", "hy")),
+                np.concatenate([g[0].v_end for g in groups]) if with_v_end else None)
+    behind = rng.random(first) < 0.4
+    exempt = rng.random(first) < 0.3 if with_exempt else None
+    has_ex = rng.random(n_groups) < 0.7
+    got = make_pairs_stacked(cat, np.concatenate(ks).astype(int),
+                             np.concatenate(cols).astype(int), np.array(counts), n_veh,
+                             behind, exempt, has_ex)  # fmt: skip
+    lo = np.concatenate([[0], np.cumsum(n_veh)])
+    for g, ((boxes, k, nn), pairs) in enumerate(zip(groups, got)):
+        own = slice(lo[g], lo[g + 1])
+        ex = exempt[own] if exempt is not None and has_ex[g] else None
+        want = make_pairs(boxes, k, nn, behind[own], ex)
+        for name, a, b in zip(want._fields, pairs, want):
+            if isinstance(b, np.ndarray):
+                assert isinstance(a, np.ndarray), name
+                assert a.shape == b.shape and np.array_equal(a, b), name
+                assert a.astype(b.dtype).tobytes() == b.tobytes(), name
+            else:
+                assert a == b, name
