@@ -244,10 +244,11 @@ def test_make_pairs_stacked_equals_make_pairs_per_group(
         cols.append(nn + first)
         counts.append(k.size)
         first += n
-    cat = Boxes(*(np.concatenate([np.broadcast_to(getattr(g[0], f), (n_k, n))
-                                  for g, n in zip(groups, n_veh)], axis=1)
-                  for f in ("cx", "cy", "hx", "hy")),
-                np.concatenate([g[0].v_end for g in groups]) if with_v_end else None)
+    cx, cy, hx, hy = (np.concatenate([np.broadcast_to(getattr(g[0], f), (n_k, n))
+                                      for g, n in zip(groups, n_veh)], axis=1)
+                      for f in ("cx", "cy", "hx", "hy"))  # fmt: skip
+    v_end = np.concatenate([g[0].v_end for g in groups]) if with_v_end else None
+    cat = Boxes(cx, cy, hx, hy, v_end)
     behind = rng.random(first) < 0.4
     exempt = rng.random(first) < 0.3 if with_exempt else None
     has_ex = rng.random(n_groups) < 0.7
