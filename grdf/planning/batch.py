@@ -27,6 +27,7 @@ import numpy as np
 
 from grdf.planning.checks import (
     _Pairs,
+    collision_terms_batch,
     dynamics_ok,
     ego_extents,
     ego_in_lane,
@@ -39,6 +40,7 @@ from grdf.planning.lattice import (
     _calm,
     _cheapest,
     _check_inputs,
+    _check_inputs_of,
     _check_loop,
     _CheckContext,
     _Checked,
@@ -467,26 +469,33 @@ def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
                base: np.ndarray, is_follow: np.ndarray, bounds: list[int], p: LatticeParams
                ) -> list[tuple[_CheckContext, np.ndarray, np.ndarray]]:  # fmt: skip
     """Every request's collision checks, cheapest first (as :func:`plan`): the set-up
-    (contexts, near pairs, order, first batch) of all requests at once, the batches
-    (:func:`grdf.planning.lattice._check_loop`) per request."""
+    (contexts, near pairs, order, first batch) and the first batches' collision terms
+    (:func:`grdf.planning.checks.collision_terms_batch`) of all requests at once, further
+    batches (:func:`grdf.planning.lattice._check_loop`) per request."""
     ctxs, behind, exempt = _contexts(preps, sc, p)
     pairs = _all_pairs(preps, sc, paths, bounds, (behind, exempt), p)
     orders, firsts = _first_batches(base, is_follow, c.req, bounds, p)
-    out = []
+    checks: dict[int, _Checking] = {}
     for b, ctx in enumerate(ctxs):
         lo, hi = bounds[b], bounds[b + 1]
-        if hi == lo:
-            total, checked = np.full(0, np.inf), np.zeros(0, dtype=bool)
-        elif ctx.empty:  # nothing to collide with
-            total, checked = base[lo:hi].copy(), np.ones(hi - lo, dtype=bool)
-        else:
+        if hi > lo and not ctx.empty:
             pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
                         (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
                          paths.ext[3][lo:hi]))  # fmt: skip
             pr = pairs[b]
             in_lane = ego_in_lane(pb.d, p) if pr.behind.size else None
-            chk = _Checking(pb, pr, in_lane, orders[b], firsts[b])
-            total, checked = _check_loop(chk, base[lo:hi], p)
+            checks[b] = _Checking(pb, pr, in_lane, orders[b], firsts[b])
+    items = [(*_check_inputs_of(chk, chk.batch), chk.pr) for chk in checks.values()]
+    first = dict(zip(checks, collision_terms_batch(items, p)))  # type: ignore[arg-type]
+    out = []
+    for b, ctx in enumerate(ctxs):
+        lo, hi = bounds[b], bounds[b + 1]
+        if b in checks:
+            total, checked = _check_loop(checks[b], base[lo:hi], p, first[b])
+        elif hi == lo:
+            total, checked = np.full(0, np.inf), np.zeros(0, dtype=bool)
+        else:  # nothing to collide with
+            total, checked = base[lo:hi].copy(), np.ones(hi - lo, dtype=bool)
         out.append((ctx, total, checked))
     return out
 
