@@ -296,7 +296,7 @@ def profile_grdf(pl: Placement, steps: int) -> None:
         setattr(owner, name, timed)
 
     for name in ("occupancy", "abort_conflicting_changes", "driver_table",
-                 "mobil_from_table", "idm_from_table", "steering_cascade", "integrate",
+                 "mobil_from_table", "idm_commands", "steering_cascade", "integrate",
                  "_collisions", "apply_cav_commands"):
         wrap(stepmod, name)
     for name in ("trigger_hard_brake", "cut_in_events", "top_up_traffic"):

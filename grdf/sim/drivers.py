@@ -361,7 +361,8 @@ def idm_from_table(
     """Longitudinal command of the vehicles ``me`` (all slots when None): the car
     following on the current lane and, while changing, on the target lane (the smaller);
     the ramp obstacle on the ramp; clipped to [-b_max, ACC_MAX] (highway-env's
-    ``IDMVehicle.act`` clips at +-6 m/s^2)."""
+    ``IDMVehicle.act`` clips at +-6 m/s^2).  The step uses :func:`idm_commands`, the same
+    numbers from only the table entries this reads; this is its reference (tested)."""
     sel: np.ndarray | slice = slice(None) if me is None else me
     idx = np.arange(v.capacity) if me is None else me
     lane, target = v.lane[sel], v.target_lane[sel]

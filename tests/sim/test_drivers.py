@@ -259,3 +259,35 @@ def test_cah_behind_a_standing_car() -> None:
     a = cah_acceleration(np.array([6.0]), np.array([0.0]), np.array([0.0]), np.array([4.0]),
                          np.array([3.0]))
     assert a[0] == pytest.approx(-4.5)
+
+
+# ------------------------------------------------- car following on the sparse rows
+@pytest.mark.parametrize("scenario, coolness", [("cut-in", 0.0), ("cut-in", 0.99),
+                                                ("hard-brake", 0.0)])
+def test_idm_commands_equal_the_full_driver_table(monkeypatch: pytest.MonkeyPatch,
+                                                  scenario: str, coolness: float) -> None:
+    """The step's car following (``idm_commands``: only the neighbour pairs it reads) gives,
+    bit for bit, ``idm_from_table`` on the full driver table of the same vehicles, at every
+    step of calibrated traffic (ramp, lane changes, hard brakes; IDM and the ACC blend)."""
+    from grdf.sim import step as stepmod
+    from grdf.sim.drivers import driver_table, idm_commands, idm_from_table
+    from grdf.sim.scenarios import scenario_config
+
+    seen = []
+
+    def both(v, road, occ, c, model, me):  # type: ignore[no-untyped-def]
+        got = idm_commands(v, road, occ, c, model, me)
+        want = idm_from_table(v, road, driver_table(v, occ, c, me), c, model, me)
+        assert got.tobytes() == want.tobytes()
+        seen.append(me.size)
+        return got
+
+    monkeypatch.setattr(stepmod, "idm_commands", both)
+    base = scenario_config(scenario)
+    cfg = dataclasses.replace(base, drivers=dataclasses.replace(base.drivers, coolness=coolness))
+    sim = Simulator(cfg)
+    sim.reset(3)
+    zero = np.zeros(cfg.platoon.size)
+    for _ in range(150):
+        sim.step(zero, zero)
+    assert len(seen) == 150 and min(seen) > 10
