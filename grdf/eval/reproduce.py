@@ -133,7 +133,7 @@ def verdict_counts(results: Sequence[ClaimResult]) -> str:
     rev = sum(r.holds is False and r.p_holm is not None and r.p_holm < ALPHA for r in run)
     return (f"Of the paper's {len(results)} claims, {len(run)} could be checked (both methods "
             f"exist): the direction holds in {holds}, significantly (Holm, family-wise "
-            f"α = {ALPHA:g}) in {sig}; {rev} are significantly reversed.")
+            f"α = {ALPHA:g}) in {sig}; {rev} {'is' if rev == 1 else 'are'} significantly reversed.")
 
 
 class CaseResult(NamedTuple):

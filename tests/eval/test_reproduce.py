@@ -55,3 +55,24 @@ def test_reproduce_writes_every_claim_and_figure_and_resumes(
     assert before == 2 * 3 * 2
     assert main([*ARGV, "--out", str(out)]) == 0  # a rerun resumes: no episode added
     assert episode_lines(out) == before
+
+
+@pytest.mark.parametrize("reversed_, word", [(0, "are"), (1, "is"), (2, "are")])
+def test_verdict_line_counts_by_hand(reversed_: int, word: str) -> None:
+    """The summary line counts what the rows say: 4 claims, one unchecked, one holding
+    significantly, one holding weakly, ``reversed_`` of the rest significantly reversed."""
+    from grdf.eval.claims import ClaimResult
+    from grdf.eval.paired import TestResult
+    from grdf.eval.reproduce import verdict_counts
+
+    c = paper_claims()[0]
+    t = TestResult("McNemar exact", 0.01, 100)
+    rows = [ClaimResult(c, None, None, None, None, None, "missing"),
+            ClaimResult(c, 0.1, 0.2, True, t, 0.01, "holds"),
+            ClaimResult(c, 0.1, 0.2, True, t, 0.5, "same direction")]
+    rows += [ClaimResult(c, 0.2, 0.1, False, t, 0.01, "reversed")] * reversed_
+    rows += [ClaimResult(c, 0.2, 0.1, False, t, 0.9, "reversed, n.s.")] * (2 - reversed_)
+    line = verdict_counts(rows)
+    assert line.startswith(f"Of the paper's {len(rows)} claims, {len(rows) - 1} could be checked")
+    assert "the direction holds in 2, significantly (Holm, family-wise α = 0.05) in 1;" in line
+    assert line.endswith(f"; {reversed_} {word} significantly reversed.")
