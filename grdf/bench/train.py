@@ -33,6 +33,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from grdf.cliargs import integer
+
 TARGET = 280.0  # [steps/s] 1e6 steps in 1 h (issue 11)
 GROUPS = (  # (label, substring of the code's file path), first match wins
     ("grdf.planning (lattice planner)", "grdf/planning/"),
@@ -195,12 +197,17 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--method", default="grdf",
                     help="a grdf.rl.tasks method (default grdf: the whole GRDF loop)")
     ap.add_argument("--scenario", default="cut-in", help="comma-separated scenarios")
-    ap.add_argument("--envs", type=int, default=8, help="K envs")
-    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="layouts to time")
-    ap.add_argument("--rollouts", type=int, default=3, help="measured rollouts per layout")
-    ap.add_argument("--n-steps", type=int, default=128, help="rollout length per env")
-    ap.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
-    ap.add_argument("--peer-steps", type=int, default=128, help="peer env steps measured")
+    ap.add_argument("--envs", type=integer(1, 1024), default=8, help="[-] K envs, 1..1024")
+    ap.add_argument("--workers", type=integer(1, 64), nargs="+", default=[1, 2],
+                    help="[-] layouts to time (processes), each 1..64 and at most K")
+    ap.add_argument("--rollouts", type=integer(1, 1000), default=3,
+                    help="[-] measured rollouts per layout, 1..1000")
+    ap.add_argument("--n-steps", type=integer(2, 1 << 20), default=128,
+                    help="[-] rollout length per env, 2..1048576")
+    ap.add_argument("--batch-size", type=integer(1, 1 << 20), default=64,
+                    help="[-] PPO minibatch size, 1..1048576")
+    ap.add_argument("--peer-steps", type=integer(1, 100_000), default=128,
+                    help="[-] peer env steps measured, 1..100000")
     ap.add_argument("--no-peer", action="store_true", help="skip highway-env")
     ap.add_argument("--profile", action="store_true", help="cProfile one run (1 worker)")
 

@@ -61,3 +61,23 @@ def test_train_bench_rates_ratios_verdict_and_profile_agree(
         part["tracking, all envs (track_together)"] - 0.01)
     assert part["rollout collection (SB3 collect_rollouts)"] >= (
         part["policy forward (ActorCriticPolicy.forward)"] - 0.01)
+
+
+@pytest.mark.parametrize("args, field", [(["--rollouts", "0"], "--rollouts"),
+                                         (["--rollouts", "-1"], "--rollouts"),
+                                         (["--peer-steps", "0"], "--peer-steps"),
+                                         (["--n-steps", "1"], "--n-steps"),
+                                         (["--batch-size", "0"], "--batch-size"),
+                                         (["--envs", "x"], "--envs"),
+                                         (["--workers", "1", "0"], "--workers")])
+def test_train_bench_refuses_bad_options_in_one_line(
+        args: list[str], field: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """A bad count is refused before anything runs: exit 2, one line naming the option
+    and its allowed range (a negative rollout count once printed negative rates)."""
+    from grdf.bench import train
+
+    with pytest.raises(SystemExit) as e:
+        train.main([*args, "--no-peer"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"argument {field}:" in err and "an integer in [" in err
