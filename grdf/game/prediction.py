@@ -206,7 +206,8 @@ def predict_others(others: Others, lane_width: float, params: PredictionParams) 
     centre = others.target_lane * lane_width
     y0, vy0 = others.y, others.vy
     idx, t = _over_steps(9, params.steps, float(params.dt), m)
-    x0, v0, b, t_stop, y0, vy0, lo, hi, centre = np.stack(
+    # (np.array of same-shape arrays: np.stack's copy without its Python wrapper)
+    x0, v0, b, t_stop, y0, vy0, lo, hi, centre = np.array(
         (others.x, v0, b, t_stop, y0, vy0, np.minimum(y0, centre), np.maximum(y0, centre),
          centre)).take(idx)  # (K+1, M) each  # fmt: skip
     tau = np.minimum(t, t_stop)

@@ -143,12 +143,13 @@ def _risk(pred: JointPrediction, others: OthersPrediction, view: GameView,
     m = others.x.shape[1]
     # objects first, so the max over them is elementwise: the other vehicles (first M) and
     # the members (last n) of each row, (4, M+n, K, A, 1): x (body centre), y, vx, vy
+    # (np.array of same-shape arrays: np.stack's copy without its Python wrapper)
     obj = np.empty((4, m + n, kk, a_rows, 1))
     if m:
         ox = others.x[k1] + (0.5 * view.others.length - view.rear_overhang)
-        obj[:, :m] = np.stack((ox, others.y[k1], others.vx[k1], others.vy[k1])
+        obj[:, :m] = np.array((ox, others.y[k1], others.vx[k1], others.vy[k1])
                               ).transpose(0, 2, 1)[..., None, None]  # fmt: skip
-    obj[:, m:, :, :, 0] = np.stack((xc, y, vx, vy)).transpose(0, 3, 1, 2)
+    obj[:, m:, :, :, 0] = np.array((xc, y, vx, vy)).transpose(0, 3, 1, 2)
     rx = xc[None] - obj[0]  # from object to ego, (M+n, K, A, n)
     rx[m:] += _self_shift(n)  # a CAV is no risk to itself: put itself far away
     ry = y[None] - obj[1]
