@@ -95,10 +95,12 @@ def _eq20_links(px: NDArray[np.float64], py: NDArray[np.float64], pl: NDArray[np
     links = []
     for k in range(len(x) - 1):
         ok = lane[k] == lane[k + 1] and abs(x[k] - x[k + 1]) < x_lim and abs(y[k] - y[k + 1]) < y_lim
-        if ok:
-            lo, hi = min(x[k], x[k + 1]), max(x[k], x[k + 1])
-            ok = not any(b_lane == lane[k] and lo < b_x < hi and j - m not in (k, k + 1)
-                         for j, (b_x, b_lane) in enumerate(zip(bx, bl, strict=True)))  # fmt: skip
+        if ok:  # (a loop that stops at the first blocker: any() of a generator, without it)
+            lo, hi, lk = min(x[k], x[k + 1]), max(x[k], x[k + 1]), lane[k]
+            for j, (b_x, b_lane) in enumerate(zip(bx, bl, strict=True)):
+                if b_lane == lk and lo < b_x < hi and j - m not in (k, k + 1):
+                    ok = False
+                    break
         links.append(ok)
     return np.array(links, dtype=bool)
 

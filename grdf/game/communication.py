@@ -143,6 +143,8 @@ class CommunicationChannel:
             raise ConfigError("adjacency", adj.shape, f"shape ({self.n}, {self.n})")
         self._adj = adj.copy()
         np.fill_diagonal(self._adj, False)
+        # the [receiver, sender, field] cells without a link (j hears i only if E[i, j])
+        self._no_link = np.broadcast_to(~self._adj.T[:, :, None], (self.n, self.n, N_FIELDS)).copy()
 
     def set_configuration(
         self, partition: Sequence[Sequence[int]], bidirectional_followers: bool = False
@@ -158,10 +160,9 @@ class CommunicationChannel:
         if step < 0:
             raise ConfigError("step", step, "a non-negative integer")
         noise = self.rng.standard_normal((self.n, self.n, N_FIELDS)) * self._std
-        msg = s[None, :, :] + noise  # [receiver, sender, field]
-        msg[~self._adj.T] = np.nan  # receiver j gets sender i only if E[i, j]
         slot = int(step) % self._buf.shape[0]
-        self._buf[slot] = msg
+        msg = np.add(s[None, :, :], noise, out=self._buf[slot])  # [receiver, sender, field]
+        np.copyto(msg, np.nan, where=self._no_link)  # receiver j gets sender i only if E[i, j]
         self._buf_step[slot] = int(step)
 
     def receive(self, step: int) -> NDArray[np.float64]:

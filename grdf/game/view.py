@@ -130,8 +130,9 @@ def eq2_states(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]
     h, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
     yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # kinematic bicycle
     c, s = np.cos(h), np.sin(h)
-    return np.array([inp.target_lane[idx], inp.x[idx], inp.y[idx], v * c, v * s,
-                     a * c - v * s * yaw_rate, a * s + v * c * yaw_rate], dtype=np.float64).T
+    vc, vs = v * c, v * s  # (v s yaw_rate is (v s) yaw_rate: the same products)
+    return np.array([inp.target_lane[idx], inp.x[idx], inp.y[idx], vc, vs,
+                     a * c - vs * yaw_rate, a * s + vc * yaw_rate], dtype=np.float64).T
 
 
 def _read_members(

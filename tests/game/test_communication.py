@@ -14,6 +14,7 @@ from grdf.game import (
     llpf_adjacency,
     parse_configuration,
 )
+from grdf.game.communication import N_FIELDS
 
 
 def _m(rows: list[str]) -> np.ndarray:
@@ -113,3 +114,21 @@ def test_configuration_change_and_errors() -> None:
         ChannelParams(delay_steps=-1)
     ch.reset()
     assert np.isnan(ch.receive(0)).all()
+
+
+@pytest.mark.parametrize("partition", [((0, 1, 2, 3),), ((0,), (1, 2), (3,))])
+def test_send_is_states_plus_noise_with_nan_off_the_links_bit_for_bit(partition) -> None:
+    # the buffered message against s[None] + noise with NaN where j does not hear i, drawn
+    # from a generator of the same seed (signed zeros included: -0.0 states)
+    n, std = 4, np.array([0.0, 0.2, 0.05, 0.1, 0.0, 0.1, 0.02])
+    ch = CommunicationChannel(n, np.random.default_rng(5), ChannelParams(noise_std=tuple(std)))
+    ch.set_configuration(partition, True)
+    rng = np.random.default_rng(5)
+    states = np.random.default_rng(1).normal(size=(n, N_FIELDS))
+    states[:, 4] = -0.0
+    for step in range(3):
+        ch.send(step, states)
+        want = states[None, :, :] + rng.standard_normal((n, n, N_FIELDS)) * std
+        want[~llpf_adjacency(partition, True).T] = np.nan
+        got = ch.receive(step)
+        assert got.tobytes() == want.tobytes()

@@ -11,6 +11,7 @@ from grdf.game import RuleParams, make_lower_layer
 from grdf.game.communication import ChannelParams
 from grdf.game.lower_layer import game_params_for
 from grdf.game.scene import Car, make_scene
+from grdf.game.view import eq2_states
 from grdf.sim.config import SimConfig
 
 CFG = SimConfig()
@@ -70,3 +71,24 @@ def test_message_noise_reaches_the_decision_and_is_seeded() -> None:
     err = seen[0] - exact
     assert np.all(err[0] == 0.0)  # the leader's own state carries no message noise
     assert np.all(err[1:, 1] != 0.0) and np.all(err[1:, 0] == 0.0)  # x noisy, lane exact
+
+
+def test_eq2_states_are_the_kinematic_bicycle_messages_bit_for_bit() -> None:
+    # the Eq. 2 message of every member against its products written out in full, on random
+    # headings, steering angles, speeds and accelerations (signed zeros included)
+    inp = make_scene([Car(100.0 - 10.0 * i, 1) for i in range(8)], [Car(300.0, 0)])
+    idx = np.asarray(inp.platoon, dtype=np.int64)
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        inp.heading[idx] = rng.normal(0.0, 0.05, 8) * (rng.random(8) < 0.8)
+        inp.heading[idx[0]] = -0.0
+        inp.steering[idx] = rng.normal(0.0, 0.02, 8)
+        inp.speed[idx] = rng.uniform(0.0, 35.0, 8)
+        inp.accel[idx] = rng.normal(0.0, 2.0, 8)
+        h, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
+        yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase
+        c, s = np.cos(h), np.sin(h)
+        want = np.array([inp.target_lane[idx], inp.x[idx], inp.y[idx], v * c, v * s,
+                         a * c - v * s * yaw_rate, a * s + v * c * yaw_rate], dtype=np.float64).T
+        got = eq2_states(inp, idx)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
