@@ -41,7 +41,6 @@ from grdf.planning.lattice import (
     _cheapest,
     _check_inputs,
     _check_inputs_of,
-    _check_loop,
     _CheckContext,
     _Checked,
     _Checking,
@@ -465,13 +464,58 @@ def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, bounds: li
     return make_pairs_stacked(sc.boxes, k, col, counts, sc.n_veh, flags[0], flags[1], has_ex)
 
 
+class _Loop:
+    """One request's state in :func:`check_rounds` (the locals of
+    :func:`grdf.planning.lattice._check_loop`)."""
+
+    __slots__ = ("chk", "base", "total", "checked", "batch", "size", "best")
+
+    def __init__(self, chk: _Checking, base: np.ndarray, size: int) -> None:
+        self.chk, self.base = chk, base
+        self.total = np.full(base.size, np.inf)
+        self.checked = np.zeros(base.size, dtype=bool)
+        self.batch, self.size, self.best = chk.batch, size, np.inf
+
+    def step(self, terms: tuple[np.ndarray, np.ndarray, np.ndarray], p: LatticeParams) -> bool:
+        """Score the current batch with its collision terms; False when the checks end,
+        else the next batch is set (one pass of _check_loop's loop)."""
+        batch, base = self.batch, self.base
+        self.checked[batch] = True
+        col, risk, headway = terms
+        self.total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
+                                     + p.w_headway * headway)  # fmt: skip
+        self.best = min(self.best, float(self.total[batch].min()))
+        order = self.chk.order
+        rest = order[~self.checked[order]]  # unchecked, cheapest first
+        if rest.size == 0 or base[rest[0]] >= self.best:
+            return False
+        self.size *= 2
+        self.batch = rest[: self.size]
+        return True
+
+
+def check_rounds(checks: dict[int, _Checking], bases: dict[int, np.ndarray], p: LatticeParams
+                 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`grdf.planning.lattice._check_loop` of several requests' checks (by key) at
+    once, bit for bit: round by round, the current batches of all requests still checking
+    go through one :func:`grdf.planning.checks.collision_terms_batch` call.  Returns each
+    request's (total, checked)."""
+    loops = {b: _Loop(chk, bases[b], p.check_batch) for b, chk in checks.items()}
+    live = [b for b in loops if loops[b].batch.size]
+    while live:
+        items = [(*_check_inputs_of(loops[b].chk, loops[b].batch), loops[b].chk.pr)
+                 for b in live]  # fmt: skip
+        terms = collision_terms_batch(items, p)  # type: ignore[arg-type]
+        live = [b for b, t in zip(live, terms) if loops[b].step(t, p)]
+    return {b: (lp.total, lp.checked) for b, lp in loops.items()}
+
+
 def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
                base: np.ndarray, is_follow: np.ndarray, bounds: list[int], p: LatticeParams
                ) -> list[tuple[_CheckContext, np.ndarray, np.ndarray]]:  # fmt: skip
     """Every request's collision checks, cheapest first (as :func:`plan`): the set-up
-    (contexts, near pairs, order, first batch) and the first batches' collision terms
-    (:func:`grdf.planning.checks.collision_terms_batch`) of all requests at once, further
-    batches (:func:`grdf.planning.lattice._check_loop`) per request."""
+    (contexts, near pairs, order, first batch) of all requests at once, then the batches
+    of all requests round by round (:func:`check_rounds`)."""
     ctxs, behind, exempt = _contexts(preps, sc, p)
     pairs = _all_pairs(preps, sc, paths, bounds, (behind, exempt), p)
     orders, firsts = _first_batches(base, is_follow, c.req, bounds, p)
@@ -485,13 +529,12 @@ def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
             pr = pairs[b]
             in_lane = ego_in_lane(pb.d, p) if pr.behind.size else None
             checks[b] = _Checking(pb, pr, in_lane, orders[b], firsts[b])
-    items = [(*_check_inputs_of(chk, chk.batch), chk.pr) for chk in checks.values()]
-    first = dict(zip(checks, collision_terms_batch(items, p)))  # type: ignore[arg-type]
+    done = check_rounds(checks, {b: base[bounds[b] : bounds[b + 1]] for b in checks}, p)
     out = []
     for b, ctx in enumerate(ctxs):
         lo, hi = bounds[b], bounds[b + 1]
         if b in checks:
-            total, checked = _check_loop(checks[b], base[lo:hi], p, first[b])
+            total, checked = done[b]
         elif hi == lo:
             total, checked = np.full(0, np.inf), np.zeros(0, dtype=bool)
         else:  # nothing to collide with

@@ -267,3 +267,48 @@ def test_make_pairs_stacked_equals_make_pairs_per_group(
                 assert a.astype(b.dtype).tobytes() == b.tobytes(), name
             else:
                 assert a == b, name
+
+
+def _checking(req: tuple[FrenetState, Decision, Surroundings], p: LatticeParams):  # type: ignore[no-untyped-def]
+    """plan()'s collision checks of one request once set up (_check_setup), and its base
+    costs; None when there is nothing to check."""
+    from grdf.planning import lattice as la
+
+    state, actual = la._start_states(req[0], p)
+    g = la._grid(tuple(p.horizons), float(p.dt))
+    st_ = la._setting(state, req[1], req[2], g, p)
+    rows, jerk = la._sample_rows(state, st_, g)
+    li, mi, _ = la._combinations(rows, la._longitudinal_ok(rows, jerk, req[1], p))
+    calm = la._calm_rows(rows, p)
+    li, mi = la._keep_lateral_ok(rows, li, mi, calm, p)
+    li, mi = la._keep_on_road(rows, li, mi, state.d, p)
+    ctx = la._check_context(state, req[1], st_, p)
+    base, must = la._polynomial_costs(rows, li, mi, state, req[1], st_, p)
+    if not li.size or ctx.empty:
+        return None
+    cs, cd, csd = rows.pos[mi], rows.pos[li], rows.vel[mi]
+    paths = la._Paths(cs, cd, csd, la.ego_extents(cs, cd, csd, rows.vel[li], p))
+    chk = la._check_setup(paths, base, must, ctx)
+    return (chk, base) if isinstance(chk, la._Checking) else None
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_req=st.integers(1, 6), batch=st.integers(1, 12))
+def test_check_rounds_equals_check_loop_per_request(seed: int, n_req: int, batch: int) -> None:
+    """The batches of several requests' checks scored round by round together are, request
+    by request, _check_loop's own (totals and checked flags, bit for bit)."""
+    from grdf.planning.batch import check_rounds
+    from grdf.planning.lattice import _check_loop
+
+    rng = np.random.default_rng(seed)
+    p = LatticeParams(check_batch=batch)
+    reqs = [_request(rng, int(rng.integers(1, 20)), bool(rng.integers(2)),
+                     bool(rng.integers(2)), bool(rng.integers(2))) for _ in range(n_req)]  # fmt: skip
+    setups = {b: s for b, s in enumerate(_checking(r, p) for r in reqs) if s is not None}
+    got = check_rounds({b: s[0] for b, s in setups.items()},
+                       {b: s[1] for b, s in setups.items()}, p)  # fmt: skip
+    assert sorted(got) == sorted(setups)
+    for b, (chk, base) in setups.items():
+        want = _check_loop(chk, base, p)
+        for a, w in zip(got[b], want):
+            assert a.dtype == w.dtype and a.shape == w.shape and a.tobytes() == w.tobytes()
