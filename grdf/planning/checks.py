@@ -428,22 +428,30 @@ def _terminal(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray
     return np.logical_or.reduceat(bad, f.cand_start)
 
 
+def _segments(items: list[CheckItem], f: _Flat) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (candidate, sample) segments of the entries, candidate by candidate, each
+    check's samples with pairs in turn: their candidate (row), first entry and sample."""
+    m = np.array([it[3].starts.size for it in items], dtype=int)  # segments per candidate
+    m_c = np.repeat(m, f.n_c)
+    rows = np.repeat(np.arange(m_c.size), m_c)
+    seg0 = np.cumsum(m_c) - m_c  # first segment of each candidate
+    item_off = np.cumsum(m) - m  # first segment of each check in the stacked starts
+    at = np.arange(rows.size) - seg0[rows] + np.repeat(item_off, f.n_c)[rows]
+    starts = f.cand_start[rows] + np.concatenate([it[3].starts for it in items])[at]
+    return rows, starts, np.concatenate([it[3].k_starts for it in items])[at]
+
+
 def _headway(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
              p: LatticeParams) -> list[np.ndarray]:
     """Per check, the headway cost of its candidates (as :func:`collision_terms`)."""
     if p.w_headway <= 0.0:
         return [np.zeros(n) for n in f.n_c]
     exempt = _cat_pairs(items, "exempt", False).astype(bool)
-    starts = np.concatenate([np.repeat(f.cand_start[c0 : c0 + n], it[3].starts.size)
-                             + np.tile(it[3].starts, n)
-                             for it, c0, n in zip(items, np.cumsum([0] + f.n_c[:-1]), f.n_c)])
+    rows, starts, k_seg = _segments(items, f)
     g = np.minimum.reduceat(gap, starts)
     if exempt.any():
         g_other = np.minimum.reduceat(np.where(exempt[f.pair], np.inf, gap), starts)
         g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
-    rows = np.repeat(np.arange(len(f.cand_start)),
-                     np.repeat([it[3].starts.size for it in items], f.n_c))
-    k_seg = np.concatenate([np.tile(it[3].k_starts, n) for it, n in zip(items, f.n_c)])
     want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[rows, k_seg], 0.0)
     short = np.maximum(want - g, 0.0)
     out, s0 = [], 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -269,7 +271,8 @@ def test_make_pairs_stacked_equals_make_pairs_per_group(
                 assert a == b, name
 
 
-def _checking(req: tuple[FrenetState, Decision, Surroundings], p: LatticeParams):  # type: ignore[no-untyped-def]
+def _checking(req: tuple[FrenetState, Decision, Surroundings], p: LatticeParams
+              ) -> tuple[Any, np.ndarray] | None:  # fmt: skip
     """plan()'s collision checks of one request once set up (_check_setup), and its base
     costs; None when there is nothing to check."""
     from grdf.planning import lattice as la
@@ -312,3 +315,37 @@ def test_check_rounds_equals_check_loop_per_request(seed: int, n_req: int, batch
         want = _check_loop(chk, base, p)
         for a, w in zip(got[b], want):
             assert a.dtype == w.dtype and a.shape == w.shape and a.tobytes() == w.tobytes()
+
+
+def _segments_ref(items: list[Any], f: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The segments of checks._headway as it built them check by check (np.tile)."""
+    starts = np.concatenate([np.repeat(f.cand_start[c0 : c0 + n], it[3].starts.size)
+                             + np.tile(it[3].starts, n)
+                             for it, c0, n in zip(items, np.cumsum([0] + f.n_c[:-1]), f.n_c)])
+    rows = np.repeat(np.arange(len(f.cand_start)),
+                     np.repeat([it[3].starts.size for it in items], f.n_c))
+    k_seg = np.concatenate([np.tile(it[3].k_starts, n) for it, n in zip(items, f.n_c)])
+    return rows, starts, k_seg
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_checks=st.integers(1, 5), n_k=st.integers(1, 6))
+def test_segments_equal_check_by_check(seed: int, n_checks: int, n_k: int) -> None:
+    """The headway segments of several checks, stacked at once, are those built check by
+    check (candidate rows, first entries, samples; values and dtypes)."""
+    from grdf.planning.checks import _flat_entries, _segments, make_pairs
+    from grdf.planning.prediction import Boxes
+
+    rng = np.random.default_rng(seed)
+    items: list[Any] = []
+    for _ in range(n_checks):
+        n, n_c = int(rng.integers(1, 5)), int(rng.integers(1, 4))
+        boxes = Boxes(*(rng.uniform(0, 9, (n_k, n)) for _ in range(4)))
+        hit = rng.random((n_k, n)) < 0.5
+        hit.flat[int(rng.integers(hit.size))] = True  # (every check has pairs)
+        k, nn = np.divmod(hit.ravel().nonzero()[0], n)
+        ext = tuple(np.zeros((n_c, n_k)) for _ in range(4))
+        items.append((ext, np.zeros((n_c, n_k)), None, make_pairs(boxes, k, nn, None, None)))
+    f = _flat_entries(items)
+    for a, b in zip(_segments(items, f), _segments_ref(items, f)):
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
