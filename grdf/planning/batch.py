@@ -20,17 +20,17 @@ operations.  ``tests/planning/test_batch.py`` and ``benchmarks/planner_digest.py
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
 from grdf.planning.checks import (
+    CheckItem,
     _Pairs,
     collision_terms_batch,
     dynamics_ok,
     ego_extents,
-    ego_in_lane,
     lateral_dynamics_ok,
     make_pairs_stacked,
 )
@@ -40,16 +40,13 @@ from grdf.planning.lattice import (
     _calm,
     _cheapest,
     _check_inputs,
-    _check_inputs_of,
     _CheckContext,
     _Checked,
-    _Checking,
     _emergency_result,
     _evaluate_rows,
     _Grid,
     _grid,
     _jerk2,
-    _Paths,
     _quartic_into,
     _quintic_into,
     _Rows,
@@ -372,18 +369,53 @@ def _costs(preps: Sequence[_Prepared], sk: _Stack, c: _Cands, n_h: int,
     return base, is_follow
 
 
-def _paths(sk: _Stack, c: _Cands, n_req: int, p: LatticeParams) -> _Paths:
-    """Every candidate's paths and ego boxes (as _check_candidates gathers them per
-    request; the boxes aligned with the road for a request without lateral motion)."""
+class _CandPaths(NamedTuple):
+    """Every candidate's paths along and across the road (C, K), as _check_candidates
+    gathers them per request, and per request (B,) whether any of its paths moves
+    laterally (its ego boxes turn with the paths; else they are aligned with the road)."""
+
+    s: np.ndarray  # [m]
+    d: np.ndarray  # [m]
+    s_d: np.ndarray  # [m/s]
+    d_d: np.ndarray  # [m/s]
+    moving: np.ndarray  # (B,) bool
+
+
+def _paths(sk: _Stack, c: _Cands, n_req: int) -> _CandPaths:
+    """Every candidate's paths; the ego boxes are made per check batch (:func:`_batch_inputs`)."""
     cs, cd, csd, cdd = sk.pos[c.mi], sk.pos[c.li], sk.vel[c.mi], sk.vel[c.li]
     moving = np.bincount(c.req[cdd.any(axis=1)], minlength=n_req) > 0  # per request
-    if moving.all() or not moving.any():
-        return _Paths(cs, cd, csd, ego_extents(cs, cd, csd, cdd, p, not moving.any()))
-    al = ego_extents(cs, cd, csd, cdd, p, True)
-    mo = ego_extents(cs, cd, csd, cdd, p, False)
-    m = moving[c.req][:, None]
-    x_lo, x_hi, y_lo, y_hi = (np.where(m, b, a) for a, b in zip(al, mo))
-    return _Paths(cs, cd, csd, (x_lo, x_hi, y_lo, y_hi))
+    return _CandPaths(cs, cd, csd, cdd, moving)
+
+
+def _batch_inputs(cp: _CandPaths, bounds: list[int], pairs: list[_Pairs], keys: list[int],
+                  batches: list[np.ndarray], p: LatticeParams) -> list[CheckItem]:  # fmt: skip
+    """The check inputs (ego box extents, speeds, lane flags, pairs) of the candidates
+    ``batches`` of the requests ``keys``, at once: as _check_setup and _check_inputs_of
+    make them per request (:func:`ego_extents` and :func:`ego_in_lane` are elementwise;
+    the boxes aligned with the road for a request without lateral motion)."""
+    sizes = [bt.size for bt in batches]
+    rows = np.concatenate([bt + bounds[b] for b, bt in zip(keys, batches)])
+    s, d, s_d, d_d = cp.s[rows], cp.d[rows], cp.s_d[rows], cp.d_d[rows]
+    mv = np.repeat(cp.moving[keys], sizes)
+    if mv.all() or not mv.any():
+        ext = ego_extents(s, d, s_d, d_d, p, not mv.any())
+    else:
+        ext = (np.empty_like(s), np.empty_like(s), np.empty_like(s), np.empty_like(s))
+        for m, aligned in ((mv, False), (~mv, True)):
+            for e, part in zip(ext, ego_extents(s[m], d[m], s_d[m], d_d[m], p, aligned)):
+                e[m] = part
+    lane = [pairs[b].behind.size > 0 for b in keys]  # vehicles starting behind: lane flags
+    in_lane = None
+    if any(lane):  # (as ego_in_lane: the lane of each request's d now)
+        centre = np.array([float(lane_index(cp.d[bounds[b], 0], p.lane_width)) * p.lane_width
+                           for b in keys])  # fmt: skip
+        in_lane = np.abs(d - np.repeat(centre, sizes)[:, None]) <= (
+            0.5 * (p.lane_width - p.ego_width) + p.tolerance)  # fmt: skip
+    cut = np.cumsum([0] + sizes).tolist()
+    return [((ext[0][a:z], ext[1][a:z], ext[2][a:z], ext[3][a:z]), s_d[a:z],
+             in_lane[a:z] if in_lane is not None and ln else None, pairs[b])
+            for b, ln, a, z in zip(keys, lane, cut[:-1], cut[1:])]  # fmt: skip
 
 
 def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, is_follow: np.ndarray,
@@ -442,7 +474,7 @@ def _first_batches(base: np.ndarray, must: np.ndarray, req: np.ndarray, bounds: 
             [rel_f[a:b] for a, b in zip(cut[:-1], cut[1:])])  # fmt: skip
 
 
-def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, bounds: list[int],
+def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, bounds: list[int],
                flags: tuple[np.ndarray, np.ndarray | None], p: LatticeParams
                ) -> list[_Pairs]:  # fmt: skip
     """The (sample, vehicle) pairs (:func:`grdf.planning.lattice._check_setup`: near pairs,
@@ -468,13 +500,14 @@ class _Loop:
     """One request's state in :func:`check_rounds` (the locals of
     :func:`grdf.planning.lattice._check_loop`)."""
 
-    __slots__ = ("chk", "base", "total", "checked", "batch", "size", "best")
+    __slots__ = ("order", "base", "total", "checked", "batch", "size", "best")
 
-    def __init__(self, chk: _Checking, base: np.ndarray, size: int) -> None:
-        self.chk, self.base = chk, base
+    def __init__(self, order: np.ndarray, batch: np.ndarray, base: np.ndarray, size: int
+                 ) -> None:  # fmt: skip
+        self.order, self.base = order, base
         self.total = np.full(base.size, np.inf)
         self.checked = np.zeros(base.size, dtype=bool)
-        self.batch, self.size, self.best = chk.batch, size, np.inf
+        self.batch, self.size, self.best = batch, size, np.inf
 
     def step(self, terms: tuple[np.ndarray, np.ndarray, np.ndarray], p: LatticeParams) -> bool:
         """Score the current batch with its collision terms; False when the checks end,
@@ -485,7 +518,7 @@ class _Loop:
         self.total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
                                      + p.w_headway * headway)  # fmt: skip
         self.best = min(self.best, float(self.total[batch].min()))
-        order = self.chk.order
+        order = self.order
         rest = order[~self.checked[order]]  # unchecked, cheapest first
         if rest.size == 0 or base[rest[0]] >= self.best:
             return False
@@ -494,23 +527,27 @@ class _Loop:
         return True
 
 
-def check_rounds(checks: dict[int, _Checking], bases: dict[int, np.ndarray], p: LatticeParams
+Inputs = Callable[[list[int], list[np.ndarray]], list[CheckItem]]
+
+
+def check_rounds(starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
+                 inputs: Inputs, p: LatticeParams
                  ) -> dict[int, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
     """:func:`grdf.planning.lattice._check_loop` of several requests' checks (by key) at
-    once, bit for bit: round by round, the current batches of all requests still checking
-    go through one :func:`grdf.planning.checks.collision_terms_batch` call.  Returns each
+    once, bit for bit: ``starts`` gives each its candidates by base cost, cheapest first,
+    its first batch and its base costs; ``inputs(keys, batches)`` the check inputs of the
+    batches.  Round by round, the current batches of all requests still checking go
+    through one :func:`grdf.planning.checks.collision_terms_batch` call.  Returns each
     request's (total, checked)."""
-    loops = {b: _Loop(chk, bases[b], p.check_batch) for b, chk in checks.items()}
+    loops = {b: _Loop(o, bt, base, p.check_batch) for b, (o, bt, base) in starts.items()}
     live = [b for b in loops if loops[b].batch.size]
     while live:
-        items = [(*_check_inputs_of(loops[b].chk, loops[b].batch), loops[b].chk.pr)
-                 for b in live]  # fmt: skip
-        terms = collision_terms_batch(items, p)  # type: ignore[arg-type]
+        terms = collision_terms_batch(inputs(live, [loops[b].batch for b in live]), p)
         live = [b for b, t in zip(live, terms) if loops[b].step(t, p)]
     return {b: (lp.total, lp.checked) for b, lp in loops.items()}
 
 
-def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
+def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, c: _Cands,
                base: np.ndarray, is_follow: np.ndarray, bounds: list[int], p: LatticeParams
                ) -> list[tuple[_CheckContext, np.ndarray, np.ndarray]]:  # fmt: skip
     """Every request's collision checks, cheapest first (as :func:`plan`): the set-up
@@ -519,21 +556,13 @@ def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _Paths, c: _Cands,
     ctxs, behind, exempt = _contexts(preps, sc, p)
     pairs = _all_pairs(preps, sc, paths, bounds, (behind, exempt), p)
     orders, firsts = _first_batches(base, is_follow, c.req, bounds, p)
-    checks: dict[int, _Checking] = {}
-    for b, ctx in enumerate(ctxs):
-        lo, hi = bounds[b], bounds[b + 1]
-        if hi > lo and not ctx.empty:
-            pb = _Paths(paths.s[lo:hi], paths.d[lo:hi], paths.s_d[lo:hi],
-                        (paths.ext[0][lo:hi], paths.ext[1][lo:hi], paths.ext[2][lo:hi],
-                         paths.ext[3][lo:hi]))  # fmt: skip
-            pr = pairs[b]
-            in_lane = ego_in_lane(pb.d, p) if pr.behind.size else None
-            checks[b] = _Checking(pb, pr, in_lane, orders[b], firsts[b])
-    done = check_rounds(checks, {b: base[bounds[b] : bounds[b + 1]] for b in checks}, p)
+    starts = {b: (orders[b], firsts[b], base[bounds[b] : bounds[b + 1]])
+              for b, ctx in enumerate(ctxs) if bounds[b + 1] > bounds[b] and not ctx.empty}
+    done = check_rounds(starts, functools.partial(_batch_inputs, paths, bounds, pairs, p=p), p)
     out = []
     for b, ctx in enumerate(ctxs):
         lo, hi = bounds[b], bounds[b + 1]
-        if b in checks:
+        if b in done:
             total, checked = done[b]
         elif hi == lo:
             total, checked = np.full(0, np.inf), np.zeros(0, dtype=bool)
@@ -557,7 +586,7 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
     calm = _calm(sk.vel, sk.acc, p)  # (R,) row-wise, used for the lateral rows
     c = _admissible(preps, sk, calm, n_h, p)
     base, is_follow = _costs(preps, sk, c, n_h, p)
-    paths = _paths(sk, c, len(preps), p)
+    paths = _paths(sk, c, len(preps))
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
     checks = _check_all(preps, scene, paths, c, base, is_follow, bounds, p)
     out = []

@@ -301,15 +301,20 @@ def test_check_rounds_equals_check_loop_per_request(seed: int, n_req: int, batch
     """The batches of several requests' checks scored round by round together are, request
     by request, _check_loop's own (totals and checked flags, bit for bit)."""
     from grdf.planning.batch import check_rounds
-    from grdf.planning.lattice import _check_loop
+    from grdf.planning.lattice import _check_inputs_of, _check_loop
 
     rng = np.random.default_rng(seed)
     p = LatticeParams(check_batch=batch)
     reqs = [_request(rng, int(rng.integers(1, 20)), bool(rng.integers(2)),
                      bool(rng.integers(2)), bool(rng.integers(2))) for _ in range(n_req)]  # fmt: skip
     setups = {b: s for b, s in enumerate(_checking(r, p) for r in reqs) if s is not None}
-    got = check_rounds({b: s[0] for b, s in setups.items()},
-                       {b: s[1] for b, s in setups.items()}, p)  # fmt: skip
+
+    def inputs(keys: list[int], batches: list[np.ndarray]) -> list[Any]:
+        return [(*_check_inputs_of(setups[b][0], bt), setups[b][0].pr)
+                for b, bt in zip(keys, batches)]  # fmt: skip
+
+    got = check_rounds({b: (s[0].order, s[0].batch, s[1]) for b, s in setups.items()},
+                       inputs, p)  # fmt: skip
     assert sorted(got) == sorted(setups)
     for b, (chk, base) in setups.items():
         want = _check_loop(chk, base, p)
@@ -349,3 +354,53 @@ def test_segments_equal_check_by_check(seed: int, n_checks: int, n_k: int) -> No
     f = _flat_entries(items)
     for a, b in zip(_segments(items, f), _segments_ref(items, f)):
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_req=st.integers(1, 5), n_k=st.integers(1, 6))
+def test_batch_inputs_equal_per_request_inputs(seed: int, n_req: int, n_k: int) -> None:
+    """The check inputs of several requests' batches made at once are, request by request,
+    those of _check_setup / _check_inputs_of (ego extents of all its candidates, aligned
+    with the road when none moves laterally, lane flags, then the batch's rows)."""
+    from grdf.planning.batch import _batch_inputs, _CandPaths
+    from grdf.planning.checks import ego_extents, ego_in_lane, make_pairs
+    from grdf.planning.lattice import _check_inputs_of, _Checking, _Paths
+    from grdf.planning.prediction import Boxes
+
+    rng = np.random.default_rng(seed)
+    p = LatticeParams(ego_length=4.7, rear_overhang=1.1)  # (aligned != turned in the last bit)
+    n_c = rng.integers(1, 6, n_req)
+    bounds = np.concatenate([[0], np.cumsum(n_c)]).tolist()
+    c = int(bounds[-1])
+    s = rng.uniform(-10, 90, (c, n_k))
+    d = rng.uniform(-2, 10, (c, n_k))
+    s_d, d_d = rng.uniform(-0.5, 30, (c, n_k)), rng.normal(0, 1, (c, n_k))
+    moving = rng.random(n_req) < 0.5
+    for b in range(n_req):
+        if not moving[b]:
+            d_d[bounds[b] : bounds[b + 1]] = 0.0
+    pairs = []
+    for _ in range(n_req):
+        n = int(rng.integers(1, 4))
+        boxes = Boxes(*(rng.uniform(0, 9, (n_k, n)) for _ in range(4)))
+        k, nn = np.divmod(np.arange(n_k * n), n)
+        pairs.append(make_pairs(boxes, k, nn, rng.random(n) < 0.5, None))
+    keys = sorted(rng.choice(n_req, int(rng.integers(1, n_req + 1)), replace=False).tolist())
+    # (a batch of all candidates is the first, in order: _check_inputs_of takes them as is)
+    batches = [rng.permutation(int(n_c[b]))[: int(rng.integers(1, n_c[b] + 1))] for b in keys]
+    batches = [np.sort(bt) if bt.size == n_c[b] else bt for b, bt in zip(keys, batches)]
+    got = _batch_inputs(_CandPaths(s, d, s_d, d_d, moving), bounds, pairs, keys, batches, p)
+    for b, bt, item in zip(keys, batches, got):
+        lo, hi = bounds[b], bounds[b + 1]
+        ext = ego_extents(s[lo:hi], d[lo:hi], s_d[lo:hi], d_d[lo:hi], p, not moving[b])
+        in_lane = ego_in_lane(d[lo:hi], p) if pairs[b].behind.size else None
+        chk = _Checking(_Paths(s[lo:hi], d[lo:hi], s_d[lo:hi], ext), pairs[b], in_lane,
+                        np.arange(hi - lo), bt)  # fmt: skip
+        want = (*_check_inputs_of(chk, bt), pairs[b])
+        assert item[3] is want[3]
+        assert (item[2] is None) == (want[2] is None)
+        arrays = [(*item[0], item[1]), (*want[0], want[1])]
+        if item[2] is not None and want[2] is not None:
+            arrays = [(*arrays[0], item[2]), (*arrays[1], want[2])]
+        for x, y in zip(*arrays):
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
