@@ -369,29 +369,34 @@ def _terms_flat(items: list[CheckItem], p: LatticeParams
     f = _flat_entries(items)
     ex_lo, ex_hi, ey_lo, ey_hi = (np.concatenate([it[0][i] for it in items]) for i in range(4))
     s_d = np.concatenate([it[1] for it in items])
-    r, kk, pair = f.row, f.k, f.pair
-    front = _cat_pairs(items, "x_lo")[pair] - ex_hi[r, kk]
-    rear = ex_lo[r, kk] - _cat_pairs(items, "x_hi")[pair]
+    pair, at = f.pair, f.row * s_d.shape[1] + f.k  # (entry -> flat (candidate, sample))
+    front = _cat_pairs(items, "x_lo").take(pair)
+    np.subtract(front, ex_hi.ravel().take(at), out=front)
+    rear = ex_lo.ravel().take(at)
+    np.subtract(rear, _cat_pairs(items, "x_hi").take(pair), out=rear)
     ahead = front > rear  # the other's centre is ahead of the ego's
-    gap = np.maximum(front, rear)
-    lat = _cat_pairs(items, "y_lo")[pair] - ey_hi[r, kk]
-    lat2 = ey_lo[r, kk] - _cat_pairs(items, "y_hi")[pair]
-    far = np.maximum(lat, lat2) >= p.margin_lat  # laterally clear
-    behind = np.zeros(sum(f.n_p), dtype=bool)
-    in_lane = np.concatenate([np.zeros(it[1].shape, dtype=bool) if it[2] is None else it[2]
-                              for it in items])  # fmt: skip
-    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
-        if it[2] is not None:
-            behind[it[3].behind + o] = True
-    far |= behind[pair] & in_lane[r, kk]
-    gap[far] = np.inf
+    gap = np.maximum(front, rear, out=front)
+    lat = _cat_pairs(items, "y_lo").take(pair)
+    np.subtract(lat, ey_hi.ravel().take(at), out=lat)
+    lat2 = ey_lo.ravel().take(at)
+    np.subtract(lat2, _cat_pairs(items, "y_hi").take(pair), out=lat2)
+    far = np.maximum(lat, lat2, out=lat) >= p.margin_lat  # laterally clear
+    if any(it[2] is not None for it in items):
+        behind = np.zeros(sum(f.n_p), dtype=bool)
+        in_lane = np.concatenate([np.zeros(it[1].shape, dtype=bool) if it[2] is None
+                                  else it[2] for it in items])  # fmt: skip
+        for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
+            if it[2] is not None:
+                behind[it[3].behind + o] = True
+        far |= behind.take(pair) & in_lane.ravel().take(at)
+    np.copyto(gap, np.inf, where=far)
     creep = np.zeros(len(items))
     for j, it in enumerate(items):
         v0 = max(float(it[1][0, 0]), 0.0)
         creep[j] = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
     near0, thr = _near_now(items, f, gap, creep, p)
-    collide = np.logical_or.reduceat(gap < thr[f.veh], f.cand_start)
-    gap[~ahead] = np.inf  # vehicles ahead in the ego's corridor
+    collide = np.logical_or.reduceat(gap < thr.take(f.veh), f.cand_start)
+    np.copyto(gap, np.inf, where=~ahead)  # vehicles ahead in the ego's corridor
     risk = 1.0 / (np.maximum(np.minimum.reduceat(gap, f.cand_start), 0.0) + 1.0)
     collide |= _terminal(items, f, gap, s_d, near0, creep, p)
     headway = _headway(items, f, gap, s_d, p)
