@@ -572,6 +572,25 @@ def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, c: _Ca
     return out
 
 
+def cheapest_all(total: np.ndarray, is_follow: np.ndarray, bounds: list[int]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:  # fmt: skip
+    """Of the candidates' totals (C,) (inf: collides or unchecked), request by request
+    (``bounds`` (B + 1,)): the feasible ones (B,), whether one follows the reference
+    vehicle (B,) and (where some are feasible) the first cheapest (B,), a candidate
+    index, as :func:`grdf.planning.lattice._cheapest`'s argmin: one stable sort by
+    (request, total).  None when a total is NaN (argmin would pick it)."""
+    if np.isnan(total).any():
+        return None
+    fin = np.isfinite(total)
+    cum = np.concatenate([[0], np.cumsum(fin)])
+    cum_f = np.concatenate([[0], np.cumsum(fin & is_follow)])
+    lo, hi = np.asarray(bounds[:-1]), np.asarray(bounds[1:])
+    req = np.repeat(np.arange(lo.size), hi - lo)
+    order = np.lexsort((total, req))  # ties by candidate: argmin's first minimum
+    first = order[np.minimum(lo, max(total.size - 1, 0))] if total.size else lo
+    return cum[hi] - cum[lo], cum_f[hi] > cum_f[lo], first
+
+
 def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
                ) -> list[PlanResult]:  # fmt: skip
     """Plan every request (state, decision, others) with one set of parameters; the
@@ -589,9 +608,16 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
     paths = _paths(sk, c, len(preps))
     bounds = np.searchsorted(c.req, np.arange(len(preps) + 1)).tolist()
     checks = _check_all(preps, scene, paths, c, base, is_follow, bounds, p)
+    best = cheapest_all(np.concatenate([chk[1] for chk in checks]), is_follow, bounds)
     out = []
     for b, q in enumerate(preps):
         lo, hi, o = bounds[b], bounds[b + 1], sk.off[b]
+        if best is not None and best[0][b]:  # (as _cheapest)
+            k, lb, mb = best[2][b], c.li[best[2][b]], c.mi[best[2][b]]
+            out.append(PlanResult(g.t, sk.pos[mb], sk.vel[mb], sk.acc[mb], sk.pos[lb],
+                                  sk.vel[lb], sk.acc[lb], float(checks[b][1][k - lo]), False,
+                                  "ok", c.n_cand[b], int(best[0][b]), bool(best[1][b])))
+            continue
         rows = sk.rows(b, n_h)
         out.append(_finish(q, rows, c.li[lo:hi] - o, c.mi[lo:hi] - o, is_follow[lo:hi],
                            c.n_cand[b], calm[o : o + rows.n_lat], g, p, checks[b]))

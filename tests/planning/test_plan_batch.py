@@ -404,3 +404,27 @@ def test_batch_inputs_equal_per_request_inputs(seed: int, n_req: int, n_k: int) 
             arrays = [(*arrays[0], item[2]), (*arrays[1], want[2])]
         for x, y in zip(*arrays):
             assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(0, 7), min_size=1,
+                                                        max_size=6))
+def test_cheapest_all_equals_cheapest_per_request(seed: int, sizes: list[int]) -> None:
+    """Feasible counts, follow flags and the first cheapest candidate of every request at
+    once are those _cheapest / _finish take per request (ties and inf included)."""
+    from grdf.planning.batch import cheapest_all
+
+    rng = np.random.default_rng(seed)
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(int).tolist()
+    total = rng.choice([0.5, 1.0, 1.0 + 2**-52, 2.0, np.inf], bounds[-1])
+    is_follow = rng.random(bounds[-1]) < 0.4
+    got = cheapest_all(total, is_follow, bounds)
+    assert got is not None
+    for b, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+        seg = total[lo:hi]
+        n_feasible = int(np.isfinite(seg).sum())
+        assert int(got[0][b]) == n_feasible
+        assert bool(got[1][b]) == bool(np.any(np.isfinite(seg) & is_follow[lo:hi]))
+        if n_feasible:
+            assert int(got[2][b]) == lo + int(np.argmin(seg))
+    assert cheapest_all(np.array([1.0, np.nan]), np.zeros(2, dtype=bool), [0, 2]) is None
