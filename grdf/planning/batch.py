@@ -115,28 +115,77 @@ class _Scene(NamedTuple):
     n_veh: np.ndarray  # (B,) vehicles of each request
 
 
+class _Kept(NamedTuple):
+    """Every request's vehicles without its followers."""
+
+    per: list[Surroundings]  # (B,) each request's
+    all: Surroundings | None  # all requests' side by side (None: only some give headings)
+    n: np.ndarray  # (B,) vehicles of each request
+
+
 def _kept(reqs: Sequence[Request], starts: Sequence[FrenetState], p: LatticeParams
-          ) -> list[Surroundings]:  # fmt: skip
+          ) -> _Kept:  # fmt: skip
     """Each request's vehicles without its followers (:func:`drop_followers`), the flags of
-    all requests' vehicles at once (elementwise, the same operations)."""
+    all requests' vehicles at once (elementwise, the same operations); unless only some
+    requests give headings, the kept vehicles of all requests by one selection per field
+    (as Surroundings.select: float arrays) and each request's as views of them."""
     o = [r[2] for r in reqs]
     n = np.array([a.x.size for a in o], dtype=int)
-    if not n.sum():
-        return o
-    x, y, length, width = (np.concatenate([getattr(a, f) for a in o])
-                           for f in ("x", "y", "length", "width"))  # fmt: skip
+    same = len({a.heading is None for a in o}) == 1
+    names = Surroundings._fields[: 8 if same and o[0].heading is not None else 7]
+    cat = [np.concatenate([getattr(a, f) for a in o]) for f in names]
+    x, y, length, width = cat[0], cat[1], cat[5], cat[6]
     owner = np.repeat(np.arange(len(o)), n)
     s0 = np.array([st.s for st in starts], dtype=float)[owner]
     d0 = np.array([st.d for st in starts], dtype=float)[owner]
     front_o = x - p.rear_overhang + length
     behind = front_o < s0 - p.rear_overhang
     drop = behind & (np.abs(y - d0) < 0.5 * (width + p.ego_width) + p.margin_lat)
-    if not drop.any():
-        return o
     lo = np.concatenate([[0], np.cumsum(n)]).tolist()
-    some = np.bincount(owner[drop], minlength=len(o)) > 0
-    return [a.select((~drop[lo[b] : lo[b + 1]]).nonzero()[0]) if some[b] else a
-            for b, a in enumerate(o)]  # fmt: skip
+    if not same:
+        some = np.bincount(owner[drop], minlength=len(o)) > 0
+        per = [a.select((~drop[lo[b] : lo[b + 1]]).nonzero()[0]) if some[b] else a
+               for b, a in enumerate(o)]  # fmt: skip
+        return _Kept(per, None, np.array([a.x.size for a in per], dtype=int))
+    if drop.any():
+        keep = (~drop).nonzero()[0]
+        cat = [np.asarray(c, dtype=float)[keep] for c in cat]
+        n = n - np.bincount(owner[drop], minlength=len(o))
+        lo = np.concatenate([[0], np.cumsum(n)]).tolist()
+    if len(cat) == 7:
+        cat.append(None)  # type: ignore[arg-type]  # (no headings)
+    x, y, vx, vy, ax, length, width, hd = cat
+    per = [Surroundings(x[a:b], y[a:b], vx[a:b], vy[a:b], ax[a:b], length[a:b], width[a:b],
+                        None if hd is None else hd[a:b])
+           for a, b in zip(lo[:-1], lo[1:])]  # fmt: skip
+    return _Kept(per, Surroundings(x, y, vx, vy, ax, length, width, hd), n)
+
+
+def _columns(kept: _Kept, decisions: Sequence[Decision]
+             ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], list[int], np.ndarray]:  # fmt: skip
+    """(x, vx, ax) of the prediction columns: each request's vehicles, then its follow
+    target (as np.append in _predict_all); the first column of each request (B + 1,) and
+    the columns of the vehicles."""
+    a = kept.all
+    if a is None:
+        a = Surroundings(*(np.concatenate([np.asarray(getattr(o, f)) for o in kept.per])
+                           for f in Surroundings._fields[:7]))  # fmt: skip
+    follow = [d.follow for d in decisions]
+    has_f = np.array([f is not None for f in follow], dtype=int)
+    bounds = np.concatenate([[0], np.cumsum(kept.n + has_f)])
+    n_all = int(kept.n.sum())
+    first = np.cumsum(kept.n) - kept.n
+    inner = np.repeat(bounds[:-1] - first, kept.n) + np.arange(n_all)
+    tcol = bounds[1:][has_f > 0] - 1
+    out = []
+    for veh, name in zip((a.x, a.vx, a.ax), ("s", "speed", "accel")):
+        v = np.asarray(veh)  # (the dtype of the concatenation with the targets' floats)
+        col = np.empty(int(bounds[-1]), np.result_type(v.dtype, np.float64) if tcol.size
+                       else v.dtype)  # fmt: skip
+        col[inner] = veh
+        col[tcol] = np.array([getattr(f, name) for f in follow if f is not None], dtype=float)
+        out.append(col)
+    return (out[0], out[1], out[2]), bounds.tolist(), inner
 
 
 def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams
@@ -149,28 +198,15 @@ def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams
         _check_inputs(state, decision, others)
         starts.append(_start_states(state, p))
     kept = _kept(reqs, [s for s, _ in starts], p)
-    cols: list[list[np.ndarray]] = [[], [], []]  # x, vx, ax: each request's vehicles, target
-    bounds: list[int] = [0]  # prediction columns of each request
-    inner: list[int] = []  # the columns of the vehicles (not the targets)
-    for (_, decision, _), o in zip(reqs, kept):
-        for col, a in zip(cols, (o.x, o.vx, o.ax)):
-            col.append(np.asarray(a))
-        f = decision.follow
-        if f is not None:  # (as np.append in _predict_all)
-            for col, fa in zip(cols, (f.s, f.speed, f.accel)):
-                col.append(np.array([fa], dtype=float))
-        inner.extend(range(bounds[-1], bounds[-1] + o.x.size))
-        bounds.append(bounds[-1] + o.x.size + (f is not None))
-    x, vx, ax = (np.concatenate(c) for c in cols)
+    (x, vx, ax), bounds, inner = _columns(kept, [r[1] for r in reqs])
     pos, vel, acc = predict_constant_accel(x, vx, ax, g.t)
-    inner_a = np.array(inner, dtype=int)
-    boxes, scene = _boxes(kept, g, p, pos[:, inner_a])
+    boxes, scene = _boxes(kept, g, p, pos[:, inner])
     centres = [_centres(start, decision, p) for (start, _), (_, decision, _) in zip(starts, reqs)]
     tgt = TargetInputs([s for s, _ in starts], [r[1] for r in reqs], scene.n_veh.tolist(),
                        scene.others.x, (pos, vel, acc), bounds, boxes, [c[1] for c in centres])
     ends = longitudinal_targets_batch(tgt, g.h_idx, p)
     out = []
-    for b, ((_, decision, _), o) in enumerate(zip(reqs, kept)):
+    for b, ((_, decision, _), o) in enumerate(zip(reqs, kept.per)):
         lo, hi = bounds[b], bounds[b + 1]
         pred = (pos[:, lo:hi], vel[:, lo:hi], acc[:, lo:hi])
         centre, cs, lat_d = centres[b]
@@ -189,27 +225,24 @@ def _centres(start: FrenetState, decision: Decision, p: LatticeParams
     return centre, np.array(centres), lat_d
 
 
-def _boxes(kept: list[Surroundings], g: _Grid, p: LatticeParams, x_pred: np.ndarray
+def _boxes(kk: _Kept, g: _Grid, p: LatticeParams, x_pred: np.ndarray
            ) -> tuple[list[Boxes], _Scene]:  # fmt: skip
     """Predicted boxes of each request's vehicles (x_pred: their predicted positions side by
     side), at once unless some requests give headings and others not; and the scene."""
-    x, y, vx, vy, ax, length, width = (np.concatenate(c) for c in zip(*(o[:7] for o in kept)))
-    n = np.array([o.x.size for o in kept], dtype=int)
+    kept, n = kk.per, kk.n
     bounds = np.concatenate([[0], np.cumsum(n)]).tolist()
-    if len({o.heading is None for o in kept}) > 1:
-        boxes = [predict_boxes(o, g.t, p, x_pred[:, bounds[b] : bounds[b + 1]])
-                 for b, o in enumerate(kept)]  # fmt: skip
-        cx, cy, hx, hy = (np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape)
-                                          for b in boxes], axis=1)
-                          for f in ("cx", "cy", "hx", "hy"))  # fmt: skip
-        cat = Boxes(cx, cy, hx, hy, np.concatenate([np.asarray(b.v_end) for b in boxes]))
-        return boxes, _Scene(Surroundings(x, y, vx, vy, ax, length, width), cat, n)
-    heading = None
-    if kept[0].heading is not None:
-        heading = np.concatenate([np.asarray(o.heading) for o in kept])
-    others = Surroundings(x, y, vx, vy, ax, length, width, heading)
-    boxes, cat = predict_boxes_stacked(others, g.t, p, x_pred, bounds)
-    return boxes, _Scene(others, cat, n)
+    if kk.all is not None:
+        boxes, cat = predict_boxes_stacked(kk.all, g.t, p, x_pred, bounds)
+        return boxes, _Scene(kk.all, cat, n)
+    # some requests give headings, others not: request by request
+    x, y, vx, vy, ax, length, width = (np.concatenate(c) for c in zip(*(o[:7] for o in kept)))
+    boxes = [predict_boxes(o, g.t, p, x_pred[:, bounds[b] : bounds[b + 1]])
+             for b, o in enumerate(kept)]  # fmt: skip
+    cx, cy, hx, hy = (np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape)
+                                      for b in boxes], axis=1)
+                      for f in ("cx", "cy", "hx", "hy"))  # fmt: skip
+    cat = Boxes(cx, cy, hx, hy, np.concatenate([np.asarray(b.v_end) for b in boxes]))
+    return boxes, _Scene(Surroundings(x, y, vx, vy, ax, length, width), cat, n)
 
 
 def _layout(preps: Sequence[_Prepared], n_h: int) -> tuple[list[int], list[int], list[int]]:

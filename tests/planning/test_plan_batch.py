@@ -428,3 +428,44 @@ def test_cheapest_all_equals_cheapest_per_request(seed: int, sizes: list[int]) -
         if n_feasible:
             assert int(got[2][b]) == lo + int(np.argmin(seg))
     assert cheapest_all(np.array([1.0, np.nan]), np.zeros(2, dtype=bool), [0, 2]) is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1),
+       kinds=st.lists(st.tuples(st.integers(0, 8), st.booleans(), st.booleans()), min_size=1,
+                      max_size=5))  # fmt: skip
+def test_kept_and_columns_equal_per_request(seed: int, kinds: list[tuple[int, bool, bool]]
+                                            ) -> None:  # fmt: skip
+    """The vehicles each request keeps (drop_followers) and the prediction columns (its
+    vehicles, then its follow target, as _predict_all) made for all requests at once are
+    those made request by request (values and dtypes; with and without headings)."""
+    from grdf.planning.batch import _columns, _kept
+    from grdf.planning.lattice import _start_states
+    from grdf.planning.prediction import drop_followers
+
+    rng = np.random.default_rng(seed)
+    p = LatticeParams()
+    reqs = [_request(rng, n, f, False, h) for n, f, h in kinds]
+    for r in reqs[: 1 + len(reqs) // 2]:  # followers close behind in the ego's lane
+        r[2].x[: r[2].x.size // 2] = r[0].s - 3.0
+        r[2].y[: r[2].x.size // 2] = r[0].d
+    starts = [_start_states(r[0], p)[0] for r in reqs]
+    kept = _kept(reqs, starts, p)
+    want = [drop_followers(s, r[2], p) for s, r in zip(starts, reqs)]
+    assert kept.n.tolist() == [w.x.size for w in want]
+    for got_b, want_b in zip(kept.per, want):
+        for a, b in zip(got_b, want_b):
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert a.tobytes() == np.asarray(b, dtype=float).tobytes()
+    (x, vx, ax), bounds, inner = _columns(kept, [r[1] for r in reqs])
+    cols: list[list[np.ndarray]] = [[], [], []]
+    for (_, decision, _), o in zip(reqs, want):
+        f = decision.follow
+        for col, a, fa in zip(cols, (o.x, o.vx, o.ax), ("s", "speed", "accel")):
+            col.append(np.asarray(a) if f is None else np.append(a, getattr(f, fa)))
+    for got_c, want_c in zip((x, vx, ax), cols):
+        w = np.concatenate(want_c)
+        assert got_c.dtype == w.dtype and got_c.tobytes() == w.tobytes()
+    assert bounds == np.cumsum([0] + [c.size for c in cols[0]]).tolist()
+    assert x[inner].tobytes() == np.concatenate([np.asarray(o.x) for o in want]).tobytes()
