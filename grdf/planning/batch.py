@@ -529,37 +529,6 @@ def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, bounds
     return make_pairs_stacked(sc.boxes, k, col, counts, sc.n_veh, flags[0], flags[1], has_ex)
 
 
-class _Loop:
-    """One request's state in :func:`check_rounds` (the locals of
-    :func:`grdf.planning.lattice._check_loop`)."""
-
-    __slots__ = ("order", "base", "total", "checked", "batch", "size", "best")
-
-    def __init__(self, order: np.ndarray, batch: np.ndarray, base: np.ndarray, size: int
-                 ) -> None:  # fmt: skip
-        self.order, self.base = order, base
-        self.total = np.full(base.size, np.inf)
-        self.checked = np.zeros(base.size, dtype=bool)
-        self.batch, self.size, self.best = batch, size, np.inf
-
-    def step(self, terms: tuple[np.ndarray, np.ndarray, np.ndarray], p: LatticeParams) -> bool:
-        """Score the current batch with its collision terms; False when the checks end,
-        else the next batch is set (one pass of _check_loop's loop)."""
-        batch, base = self.batch, self.base
-        self.checked[batch] = True
-        col, risk, headway = terms
-        self.total[batch] = np.where(col, np.inf, base[batch] + p.w_safety * risk
-                                     + p.w_headway * headway)  # fmt: skip
-        self.best = min(self.best, float(self.total[batch].min()))
-        order = self.order
-        rest = order[~self.checked[order]]  # unchecked, cheapest first
-        if rest.size == 0 or base[rest[0]] >= self.best:
-            return False
-        self.size *= 2
-        self.batch = rest[: self.size]
-        return True
-
-
 Inputs = Callable[[list[int], list[np.ndarray]], list[CheckItem]]
 
 
@@ -570,14 +539,58 @@ def check_rounds(starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
     once, bit for bit: ``starts`` gives each its candidates by base cost, cheapest first,
     its first batch and its base costs; ``inputs(keys, batches)`` the check inputs of the
     batches.  Round by round, the current batches of all requests still checking go
-    through one :func:`grdf.planning.checks.collision_terms_batch` call.  Returns each
-    request's (total, checked)."""
-    loops = {b: _Loop(o, bt, base, p.check_batch) for b, (o, bt, base) in starts.items()}
-    live = [b for b in loops if loops[b].batch.size]
-    while live:
-        terms = collision_terms_batch(inputs(live, [loops[b].batch for b in live]), p)
-        live = [b for b, t in zip(live, terms) if loops[b].step(t, p)]
-    return {b: (lp.total, lp.checked) for b, lp in loops.items()}
+    through one :func:`grdf.planning.checks.collision_terms_batch` call, and their totals,
+    best totals and next batches are found for all of them at once (elementwise, minima
+    by segments).  Returns each request's (total, checked)."""
+    keys = list(starts)
+    n = np.array([starts[b][2].size for b in keys], dtype=int)
+    lo = np.concatenate([[0], np.cumsum(n)]).astype(int)
+    base = np.concatenate([starts[b][2] for b in keys] + [np.zeros(0)])
+    order = np.concatenate([starts[b][0] + lo[j] for j, b in enumerate(keys)]
+                           + [np.zeros(0, dtype=int)]).astype(int)  # fmt: skip
+    seg = np.repeat(np.arange(len(keys)), n)  # request of each position in the orders
+    total, checked = np.full(base.size, np.inf), np.zeros(base.size, dtype=bool)
+    best, size = np.full(len(keys), np.inf), np.full(len(keys), p.check_batch)
+    live = np.array([j for j, b in enumerate(keys) if starts[b][1].size], dtype=int)
+    batches = [starts[keys[j]][1] for j in live]
+    while live.size:
+        terms = collision_terms_batch(inputs([keys[j] for j in live], batches), p)
+        rows = np.concatenate([bt + lo[j] for j, bt in zip(live, batches)])
+        checked[rows] = True
+        col, risk, headway = (np.concatenate(t) for t in zip(*terms))
+        total[rows] = np.where(col, np.inf, base[rows] + p.w_safety * risk
+                               + p.w_headway * headway)  # fmt: skip
+        cut = np.cumsum([0] + [bt.size for bt in batches[:-1]])
+        m = np.minimum.reduceat(total[rows], cut)  # (as min(best, total[batch].min()))
+        best[live] = np.where(m < best[live], m, best[live])
+        live, batches = _next_batches(order, seg, lo, checked, base, best, size, live)
+    return {b: (total[lo[j] : lo[j + 1]], checked[lo[j] : lo[j + 1]])
+            for j, b in enumerate(keys)}  # fmt: skip
+
+
+def _next_batches(order: np.ndarray, seg: np.ndarray, lo: np.ndarray, checked: np.ndarray,
+                  base: np.ndarray, best: np.ndarray, size: np.ndarray, live: np.ndarray
+                  ) -> tuple[np.ndarray, list[np.ndarray]]:  # fmt: skip
+    """Of the requests ``live``, those whose checks go on (an unchecked candidate whose
+    base cost is not >= the best total) and their next batches: the ``size`` (doubled,
+    in place) cheapest unchecked, as :func:`grdf.planning.lattice._check_loop`."""
+    u = ~checked[order]  # unchecked, position by position in the orders
+    cu = np.concatenate([[0], np.cumsum(u)])
+    cnt = cu[lo[1:]] - cu[lo[:-1]]  # unchecked of each request
+    rank = cu[1:] - 1 - cu[lo[:-1]][seg]  # rank among its request's unchecked (where u)
+    first = np.zeros(cnt.size, dtype=int)
+    head = (u & (rank == 0)).nonzero()[0]
+    first[seg[head]] = order[head]
+    on = np.zeros(cnt.size, dtype=bool)
+    on[live] = True
+    on &= cnt > 0
+    on[on] = ~(base[first[on]] >= best[on])
+    size[live] *= 2
+    pos = (u & on[seg] & (rank < size[seg])).nonzero()[0]
+    go = on.nonzero()[0]
+    local = order[pos] - lo[seg[pos]]
+    parts = np.split(local, np.cumsum(np.bincount(seg[pos], minlength=cnt.size)[go])[:-1])
+    return go, parts
 
 
 def _check_all(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, c: _Cands,
