@@ -469,3 +469,50 @@ def test_kept_and_columns_equal_per_request(seed: int, kinds: list[tuple[int, bo
         assert got_c.dtype == w.dtype and got_c.tobytes() == w.tobytes()
     assert bounds == np.cumsum([0] + [c.size for c in cols[0]]).tolist()
     assert x[inner].tobytes() == np.concatenate([np.asarray(o.x) for o in want]).tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_req=st.integers(1, 5), batch=st.integers(1, 4))
+def test_check_rounds_equals_check_loop_on_any_terms(seed: int, n_req: int, batch: int) -> None:
+    """check_rounds against _check_loop per request with made-up collision terms (fixed
+    per candidate: collisions, risks and headways in any order, so a later batch's totals
+    may exceed an earlier best), through both functions' own code."""
+    from types import SimpleNamespace
+
+    import grdf.planning.batch as pb
+    import grdf.planning.lattice as la
+
+    rng = np.random.default_rng(seed)
+    p = LatticeParams(check_batch=batch)
+    n_c = rng.integers(0, 30, n_req)
+    bases = [np.round(rng.uniform(0, 3, n), 1) for n in n_c]  # (ties)
+    terms = [(rng.random(n) < 0.3, rng.uniform(0, 1, n), rng.uniform(0, 2, n)) for n in n_c]
+    chks = {}
+    for b, base in enumerate(bases):
+        order = np.argsort(base, kind="stable")
+        first = rng.random(base.size) < 0.1
+        first[order[:batch]] = True
+        chks[b] = SimpleNamespace(order=order, batch=first.nonzero()[0], pr=b)
+
+    def fake_batch(items: list[Any], _p: LatticeParams) -> list[Any]:
+        return [tuple(a[bt] for a in terms[b]) for b, bt in items]
+
+    def fake_terms(b: int, bt: np.ndarray, _l: Any, _pr: Any, _p: LatticeParams) -> Any:
+        return tuple(a[bt] for a in terms[b])
+
+    def fake_inputs(keys: list[int], bts: list[np.ndarray]) -> list[Any]:
+        return list(zip(keys, bts))
+
+    mp = pytest.MonkeyPatch()
+    try:
+        mp.setattr(pb, "collision_terms_batch", fake_batch)
+        mp.setattr(la, "_check_inputs_of", lambda chk, bt: (chk.pr, bt, None))
+        mp.setattr(la, "collision_terms", fake_terms)
+        got = pb.check_rounds({b: (c.order, c.batch, bases[b]) for b, c in chks.items()},
+                              fake_inputs, p)  # fmt: skip
+        want = {b: la._check_loop(c, bases[b], p) for b, c in chks.items()}  # type: ignore[arg-type]
+    finally:
+        mp.undo()
+    for b in chks:
+        for a, w in zip(got[b], want[b]):
+            assert a.dtype == w.dtype and a.shape == w.shape and a.tobytes() == w.tobytes()
