@@ -262,6 +262,7 @@ class _Pattern(NamedTuple):
     rows: tuple[np.ndarray, np.ndarray, np.ndarray]  # lateral, quintic, quartic rows
     T: tuple[np.ndarray, np.ndarray, np.ndarray]  # [s] their horizons
     rows_h: np.ndarray  # horizon index of every row, in row order
+    lat: np.ndarray  # lateral end position of each lateral row (index into lat_d)
 
 
 @functools.lru_cache(maxsize=512)
@@ -275,9 +276,10 @@ def _pattern(T: tuple[float, ...], n_l: int, n_q: int, n_v: int) -> _Pattern:
             (first + n_q + np.arange(n_v)).ravel())
     Ts = (np.repeat(Ta, n_l), np.repeat(Ta, n_q), np.repeat(Ta, n_v))
     rows_h = np.concatenate([np.repeat(hh, n_l), np.repeat(hh, n_m)])
-    for a in (*rows, *Ts, rows_h):
+    lat = np.tile(np.arange(n_l), n_h)  # (as np.tile(lat_d, n_h) in _sample_rows)
+    for a in (*rows, *Ts, rows_h, lat):
         a.setflags(write=False)
-    return _Pattern(rows, Ts, rows_h)
+    return _Pattern(rows, Ts, rows_h, lat)
 
 
 def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: list[int],
@@ -298,7 +300,7 @@ def _coefficients(preps: Sequence[_Prepared], g: _Grid, off: list[int], n_l: lis
     start, end = np.zeros(off[-1]), np.zeros(off[-1])
     c = np.empty((rows[0].size, 6))
     d0, v0, a0 = np.repeat(lat0, counts[0], axis=0).T
-    d1 = np.concatenate([np.tile(q.st.lat_d, g.T.size) for q in preps])
+    d1 = np.concatenate([q.st.lat_d[pt.lat] for q, pt in zip(preps, pats)])
     _quintic_into(c, d0, v0, a0, d1, 0.0, 0.0, Ts[0])
     coeffs[rows[0]], start[rows[0]], end[rows[0]] = c, d0, d1
     c = np.empty((rows[1].size, 6))

@@ -516,3 +516,16 @@ def test_check_rounds_equals_check_loop_on_any_terms(seed: int, n_req: int, batc
     for b in chks:
         for a, w in zip(got[b], want[b]):
             assert a.dtype == w.dtype and a.shape == w.shape and a.tobytes() == w.tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(n_h=st.integers(1, 5), n_l=st.integers(1, 6), seed=st.integers(0, 2**32 - 1))
+def test_pattern_lat_gathers_the_tiled_end_positions(n_h: int, n_l: int, seed: int) -> None:
+    """The lateral rows' end positions gathered by the cached pattern are np.tile's
+    (as _sample_rows builds them)."""
+    from grdf.planning.batch import _pattern
+
+    lat_d = np.random.default_rng(seed).uniform(-2.0, 10.0, n_l)
+    pt = _pattern(tuple(float(h) for h in range(1, n_h + 1)), n_l, 2, 3)
+    got, want = lat_d[pt.lat], np.tile(lat_d, n_h)
+    assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
