@@ -27,6 +27,7 @@ import numpy as np
 
 from grdf.planning.checks import (
     CheckItem,
+    Stacked,
     _Pairs,
     collision_terms_batch,
     dynamics_ok,
@@ -424,7 +425,8 @@ def _paths(sk: _Stack, c: _Cands, n_req: int) -> _CandPaths:
 
 
 def _batch_inputs(cp: _CandPaths, bounds: list[int], pairs: list[_Pairs], keys: list[int],
-                  batches: list[np.ndarray], p: LatticeParams) -> list[CheckItem]:  # fmt: skip
+                  batches: list[np.ndarray], p: LatticeParams
+                  ) -> tuple[list[CheckItem], Stacked]:  # fmt: skip
     """The check inputs (ego box extents, speeds, lane flags, pairs) of the candidates
     ``batches`` of the requests ``keys``, at once: as _check_setup and _check_inputs_of
     make them per request (:func:`ego_extents` and :func:`ego_in_lane` are elementwise;
@@ -450,7 +452,7 @@ def _batch_inputs(cp: _CandPaths, bounds: list[int], pairs: list[_Pairs], keys: 
     cut = np.cumsum([0] + sizes).tolist()
     return [((ext[0][a:z], ext[1][a:z], ext[2][a:z], ext[3][a:z]), s_d[a:z],
              in_lane[a:z] if in_lane is not None and ln else None, pairs[b])
-            for b, ln, a, z in zip(keys, lane, cut[:-1], cut[1:])]  # fmt: skip
+            for b, ln, a, z in zip(keys, lane, cut[:-1], cut[1:])], Stacked(ext, s_d, in_lane)  # fmt: skip
 
 
 def _finish(q: _Prepared, rows: _Rows, li: np.ndarray, mi: np.ndarray, is_follow: np.ndarray,
@@ -531,7 +533,7 @@ def _all_pairs(preps: Sequence[_Prepared], sc: _Scene, paths: _CandPaths, bounds
     return make_pairs_stacked(sc.boxes, k, col, counts, sc.n_veh, flags[0], flags[1], has_ex)
 
 
-Inputs = Callable[[list[int], list[np.ndarray]], list[CheckItem]]
+Inputs = Callable[[list[int], list[np.ndarray]], tuple[list[CheckItem], Stacked | None]]
 
 
 def check_rounds(starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -540,10 +542,11 @@ def check_rounds(starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
     """:func:`grdf.planning.lattice._check_loop` of several requests' checks (by key) at
     once, bit for bit: ``starts`` gives each its candidates by base cost, cheapest first,
     its first batch and its base costs; ``inputs(keys, batches)`` the check inputs of the
-    batches.  Round by round, the current batches of all requests still checking go
-    through one :func:`grdf.planning.checks.collision_terms_batch` call, and their totals,
-    best totals and next batches are found for all of them at once (elementwise, minima
-    by segments).  Returns each request's (total, checked)."""
+    batches (and, or None, them side by side).  Round by round, the current batches of
+    all requests still checking go through one
+    :func:`grdf.planning.checks.collision_terms_batch` call, and their totals, best totals
+    and next batches are found for all of them at once (elementwise, minima by
+    segments).  Returns each request's (total, checked)."""
     keys = list(starts)
     n = np.array([starts[b][2].size for b in keys], dtype=int)
     lo = np.concatenate([[0], np.cumsum(n)]).astype(int)
@@ -556,7 +559,8 @@ def check_rounds(starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]],
     live = np.array([j for j, b in enumerate(keys) if starts[b][1].size], dtype=int)
     batches = [starts[keys[j]][1] for j in live]
     while live.size:
-        terms = collision_terms_batch(inputs([keys[j] for j in live], batches), p)
+        items, stacked = inputs([keys[j] for j in live], batches)
+        terms = collision_terms_batch(items, p, stacked)
         rows = np.concatenate([bt + lo[j] for j, bt in zip(live, batches)])
         checked[rows] = True
         col, risk, headway = (np.concatenate(t) for t in zip(*terms))

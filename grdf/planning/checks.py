@@ -284,12 +284,23 @@ CheckItem = tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndar
                   "np.ndarray | None", _Pairs]  # (ext, s_d, in_lane, pairs) of collision_terms
 
 
-def collision_terms_batch(items: list[CheckItem], p: LatticeParams
+class Stacked(NamedTuple):
+    """The candidates' inputs of several checks already side by side (rows check by check):
+    ego box extents, speeds and (None: no check has them) lane flags, set on every row."""
+
+    ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # (C, K) each
+    s_d: np.ndarray  # (C, K)
+    in_lane: np.ndarray | None  # (C, K)
+
+
+def collision_terms_batch(items: list[CheckItem], p: LatticeParams,
+                          stacked: Stacked | None = None
                           ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
     """:func:`collision_terms` of several checks (each its own candidates against its own
     pairs) at once, bit for bit: every (candidate, pair) entry of every check in one flat
     array, the per-candidate reductions by segments (minima and "any" are exact), the
-    headway's sum per check as :func:`collision_terms` sums it."""
+    headway's sum per check as :func:`collision_terms` sums it.  ``stacked``: the items'
+    inputs side by side, if at hand (they are not concatenated again)."""
     out: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(items)
     live = []
     for j, (ext, s_d, in_lane, pr) in enumerate(items):
@@ -298,7 +309,13 @@ def collision_terms_batch(items: list[CheckItem], p: LatticeParams
         else:
             live.append(j)
     if live:
-        for j, res in zip(live, _terms_flat([items[j] for j in live], p)):
+        if stacked is not None and len(live) < len(items):  # the rows of the live checks
+            keep = np.zeros(len(items), dtype=bool)
+            keep[live] = True
+            rows = np.repeat(keep, [it[1].shape[0] for it in items])
+            stacked = Stacked(tuple(e[rows] for e in stacked.ext), stacked.s_d[rows],  # type: ignore[arg-type]
+                              None if stacked.in_lane is None else stacked.in_lane[rows])
+        for j, res in zip(live, _terms_flat([items[j] for j in live], p, stacked)):
             out[j] = res
     return [r for r in out if r is not None]
 
@@ -363,12 +380,19 @@ def _near_now(items: list[CheckItem], f: _Flat, gap: np.ndarray, creep: np.ndarr
     return near0, np.where(close, near0 - creep_v - p.tolerance, p.margin_lon)
 
 
-def _terms_flat(items: list[CheckItem], p: LatticeParams
+def _terms_flat(items: list[CheckItem], p: LatticeParams, stacked: Stacked | None = None
                 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
     """:func:`collision_terms_batch` of checks that all have candidates and pairs."""
     f = _flat_entries(items)
-    ex_lo, ex_hi, ey_lo, ey_hi = (np.concatenate([it[0][i] for it in items]) for i in range(4))
-    s_d = np.concatenate([it[1] for it in items])
+    lanes = any(it[2] is not None for it in items)
+    if stacked is None or (lanes and stacked.in_lane is None):
+        stacked = Stacked(tuple(np.concatenate([it[0][i] for it in items])  # type: ignore[arg-type]
+                                for i in range(4)), np.concatenate([it[1] for it in items]),
+                          None if not lanes else np.concatenate(
+                              [np.zeros(it[1].shape, dtype=bool) if it[2] is None else it[2]
+                               for it in items]))  # fmt: skip
+    ex_lo, ex_hi, ey_lo, ey_hi = (np.ascontiguousarray(e) for e in stacked.ext)
+    s_d = np.ascontiguousarray(stacked.s_d)
     pair, at = f.pair, f.row * s_d.shape[1] + f.k  # (entry -> flat (candidate, sample))
     front = _cat_pairs(items, "x_lo").take(pair)
     np.subtract(front, ex_hi.ravel().take(at), out=front)
@@ -381,14 +405,13 @@ def _terms_flat(items: list[CheckItem], p: LatticeParams
     lat2 = ey_lo.ravel().take(at)
     np.subtract(lat2, _cat_pairs(items, "y_hi").take(pair), out=lat2)
     far = np.maximum(lat, lat2, out=lat) >= p.margin_lat  # laterally clear
-    if any(it[2] is not None for it in items):
+    if lanes and stacked.in_lane is not None:
+        # (rows of checks without lane flags: their pairs are not flagged behind)
         behind = np.zeros(sum(f.n_p), dtype=bool)
-        in_lane = np.concatenate([np.zeros(it[1].shape, dtype=bool) if it[2] is None
-                                  else it[2] for it in items])  # fmt: skip
         for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
             if it[2] is not None:
                 behind[it[3].behind + o] = True
-        far |= behind.take(pair) & in_lane.ravel().take(at)
+        far |= behind.take(pair) & np.ascontiguousarray(stacked.in_lane).ravel().take(at)
     np.copyto(gap, np.inf, where=far)
     creep = np.zeros(len(items))
     for j, it in enumerate(items):

@@ -171,6 +171,7 @@ def test_near_pairs_batch_equals_near_pairs_per_group() -> None:
 
 def test_collision_terms_batch_equals_collision_terms_per_check() -> None:
     from grdf.planning.checks import (
+        Stacked,
         collision_terms,
         collision_terms_batch,
         ego_extents,
@@ -210,6 +211,13 @@ def test_collision_terms_batch_equals_collision_terms_per_check() -> None:
         in_lane = ego_in_lane(d, p) if behind is not None and pr.behind.size else None
         items.append((ego_extents(s, d, s_d, d_d, p), s_d, in_lane, pr))
     got = collision_terms_batch(items, p)
+    flags = np.concatenate([np.ones(it[1].shape, dtype=bool) if it[2] is None else it[2]
+                            for it in items])  # (rows without lane flags: any value)
+    e0, e1, e2, e3 = (np.concatenate([it[0][i] for it in items]) for i in range(4))
+    stacked = Stacked((e0, e1, e2, e3), np.concatenate([it[1] for it in items]), flags)
+    for a_res, b_res in zip(collision_terms_batch(items, p, stacked), got):
+        for a, b in zip(a_res, b_res):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
     for item, res in zip(items, got):
         want = collision_terms(*item, p)
         n_hits += int(want[0].sum())
@@ -309,9 +317,9 @@ def test_check_rounds_equals_check_loop_per_request(seed: int, n_req: int, batch
                      bool(rng.integers(2)), bool(rng.integers(2))) for _ in range(n_req)]  # fmt: skip
     setups = {b: s for b, s in enumerate(_checking(r, p) for r in reqs) if s is not None}
 
-    def inputs(keys: list[int], batches: list[np.ndarray]) -> list[Any]:
+    def inputs(keys: list[int], batches: list[np.ndarray]) -> tuple[list[Any], None]:
         return [(*_check_inputs_of(setups[b][0], bt), setups[b][0].pr)
-                for b, bt in zip(keys, batches)]  # fmt: skip
+                for b, bt in zip(keys, batches)], None  # fmt: skip
 
     got = check_rounds({b: (s[0].order, s[0].batch, s[1]) for b, s in setups.items()},
                        inputs, p)  # fmt: skip
@@ -389,7 +397,10 @@ def test_batch_inputs_equal_per_request_inputs(seed: int, n_req: int, n_k: int) 
     # (a batch of all candidates is the first, in order: _check_inputs_of takes them as is)
     batches = [rng.permutation(int(n_c[b]))[: int(rng.integers(1, n_c[b] + 1))] for b in keys]
     batches = [np.sort(bt) if bt.size == n_c[b] else bt for b, bt in zip(keys, batches)]
-    got = _batch_inputs(_CandPaths(s, d, s_d, d_d, moving), bounds, pairs, keys, batches, p)
+    got, stacked = _batch_inputs(_CandPaths(s, d, s_d, d_d, moving), bounds, pairs, keys,
+                                 batches, p)  # fmt: skip
+    for x, y in zip((*stacked.ext, stacked.s_d), zip(*((*it[0], it[1]) for it in got))):
+        assert x.tobytes() == np.concatenate(y).tobytes()  # (the items side by side)
     for b, bt, item in zip(keys, batches, got):
         lo, hi = bounds[b], bounds[b + 1]
         ext = ego_extents(s[lo:hi], d[lo:hi], s_d[lo:hi], d_d[lo:hi], p, not moving[b])
@@ -494,14 +505,14 @@ def test_check_rounds_equals_check_loop_on_any_terms(seed: int, n_req: int, batc
         first[order[:batch]] = True
         chks[b] = SimpleNamespace(order=order, batch=first.nonzero()[0], pr=b)
 
-    def fake_batch(items: list[Any], _p: LatticeParams) -> list[Any]:
+    def fake_batch(items: list[Any], _p: LatticeParams, _st: Any = None) -> list[Any]:
         return [tuple(a[bt] for a in terms[b]) for b, bt in items]
 
     def fake_terms(b: int, bt: np.ndarray, _l: Any, _pr: Any, _p: LatticeParams) -> Any:
         return tuple(a[bt] for a in terms[b])
 
-    def fake_inputs(keys: list[int], bts: list[np.ndarray]) -> list[Any]:
-        return list(zip(keys, bts))
+    def fake_inputs(keys: list[int], bts: list[np.ndarray]) -> tuple[list[Any], None]:
+        return list(zip(keys, bts)), None
 
     mp = pytest.MonkeyPatch()
     try:
