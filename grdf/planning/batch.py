@@ -7,8 +7,10 @@ hundred NumPy calls on small arrays (~50-100 trajectory rows of 41 samples), so
 row-wise stages once for all of them: the polynomial coefficients (Werling 2010, the
 quintic / quartic boundary-value solutions of :mod:`grdf.planning.polynomials`), their
 evaluation on the grid, the dynamic stability checker, the combined (lateral) limits, the
-road check and the cost without the collision terms.  Setting (predictions, end states)
-and the collision checks, cheapest first, stay per request.
+road check and the cost without the collision terms.  The settings (kept vehicles,
+predictions, end states) are made for all requests at once too, and the collision checks,
+cheapest first, go round by round: each round's batches of all requests still checking
+in one :func:`grdf.planning.checks.collision_terms_batch` call (:func:`check_rounds`).
 
 Bit for bit: every batched stage is elementwise or reduces along a row's own samples, so
 a row's numbers do not depend on the rows stacked with it; a request's scalars
