@@ -469,6 +469,17 @@ def _segments(items: list[CheckItem], f: _Flat) -> tuple[np.ndarray, np.ndarray,
     return rows, starts, np.concatenate([it[3].k_starts for it in items])[at]
 
 
+def _exempt_minima(exempt: np.ndarray, f: _Flat, gap: np.ndarray, starts: np.ndarray
+                   ) -> np.ndarray:  # fmt: skip
+    """Per segment (first entries ``starts``) the least gap of its entries whose pair is
+    ``exempt`` (inf: none); with that of the other entries, the segment's minimum (minima
+    are exact in any order)."""
+    e = exempt.take(f.pair).nonzero()[0]
+    out = np.full(starts.size, np.inf)
+    np.minimum.at(out, np.searchsorted(starts, e, side="right") - 1, gap[e])
+    return out
+
+
 def _headway(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
              p: LatticeParams) -> list[np.ndarray]:
     """Per check, the headway cost of its candidates (as :func:`collision_terms`)."""
@@ -476,10 +487,12 @@ def _headway(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
         return [np.zeros(n) for n in f.n_c]
     exempt = _cat_pairs(items, "exempt", False).astype(bool)
     rows, starts, k_seg = _segments(items, f)
-    g = np.minimum.reduceat(gap, starts)
     if exempt.any():
-        g_other = np.minimum.reduceat(np.where(exempt[f.pair], np.inf, gap), starts)
+        g_other = np.minimum.reduceat(np.where(exempt.take(f.pair), np.inf, gap), starts)
+        g = np.minimum(g_other, _exempt_minima(exempt, f, gap, starts))  # (of all entries)
         g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
+    else:
+        g = np.minimum.reduceat(gap, starts)
     want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[rows, k_seg], 0.0)
     short = np.maximum(want - g, 0.0)
     out, s0 = [], 0

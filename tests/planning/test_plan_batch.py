@@ -540,3 +540,26 @@ def test_pattern_lat_gathers_the_tiled_end_positions(n_h: int, n_l: int, seed: i
     pt = _pattern(tuple(float(h) for h in range(1, n_h + 1)), n_l, 2, 3)
     got, want = lat_d[pt.lat], np.tile(lat_d, n_h)
     assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(1, 5), min_size=1,
+                                                        max_size=12))
+def test_exempt_minima_with_the_others_give_segment_minima(seed: int, sizes: list[int]
+                                                           ) -> None:  # fmt: skip
+    """The least gap of each segment's exempt entries, with that of its other entries, is
+    the segment's minimum (np.minimum.reduceat over all entries), inf and NaN included."""
+    from grdf.planning.checks import _exempt_minima, _Flat
+
+    rng = np.random.default_rng(seed)
+    n_e = sum(sizes)
+    gap = rng.choice([-1.0, 0.5, 2.0, np.inf, np.nan], n_e, p=[0.2, 0.3, 0.3, 0.15, 0.05])
+    pair = rng.integers(0, 6, n_e)
+    exempt = rng.random(6) < 0.4
+    starts = np.cumsum([0] + sizes[:-1])
+    f = _Flat(np.zeros(n_e, dtype=int), pair, pair, pair, starts, [1], [6])
+    other = np.minimum.reduceat(np.where(exempt[pair], np.inf, gap), starts)
+    with np.errstate(invalid="ignore"):  # (NaN)
+        got = np.minimum(other, _exempt_minima(exempt, f, gap, starts))
+    want = np.minimum.reduceat(gap, starts)
+    assert got.tobytes() == want.tobytes()
