@@ -43,10 +43,12 @@ MAX_EPISODES = 10_000  # [-] per method and run: 10 000 x 40 s episodes is ~1 da
 MAX_WORKERS = 64  # [-] worker processes (or local Ray CPUs)
 BACKENDS = ("local", "ray")
 RECORD_FIELDS = (*METRICS, "duration", "digest")  # every episode record has these
-# Episodes of one method stepped together in one SimulatorBatch: the simulator's step is
-# about a third of an episode's time and a batch of 8 roads costs little more than one
-# (grdf bench sim); more would make the unit of work, and what a Ctrl-C loses, coarser.
-BATCH = 8  # [-]
+# Episodes of one method stepped together in one SimulatorBatch, their controllers planned
+# and tracked together (act_together): the fixed cost of a simulation step and of a planner
+# call is shared.  16 took 9 % less CPU than 8 (GRDF, cut-in, 16 episodes, the two sizes
+# alternating in one process, 2026-12-23); more would make the unit of work, and what a
+# Ctrl-C loses, coarser (100 episodes: 7 batches per method and case for 2 workers).
+BATCH = 16  # [-]
 
 
 @dataclass(frozen=True)
