@@ -240,12 +240,11 @@ class _EndStates(NamedTuple):
     # longest horizon (NaN: no leader)
 
 
-def _velocity_keeping_ends(
-    state: FrenetState, decision: Decision, h_idx: np.ndarray, p: LatticeParams
-) -> np.ndarray:
-    """End speeds (H, Q) of the velocity-keeping quartics: around the reference, the
-    current speed, a stop and, per horizon, the strongest reachable speed change."""
-    n_h = h_idx.size
+def velocity_keeping_samples(state: FrenetState, decision: Decision, t_min: float,
+                             p: LatticeParams) -> tuple[list[float], bool, bool]:  # fmt: skip
+    """The sampled end speeds [m/s] of the velocity-keeping quartics (around the reference,
+    the current speed, a stop), and whether the strongest speed-up / slow-down columns are
+    added: a sampled end speed is out of reach at the shortest horizon ``t_min`` [s]."""
     v0 = min(max(state.s_d, 0.0), p.max_speed)
     v_end = {min(max(decision.ref_speed + o, 0.0), p.max_speed) for o in p.speed_offsets}
     v_end.add(v0)
@@ -253,20 +252,32 @@ def _velocity_keeping_ends(
         v_end.add(0.0)
     samples = sorted(v_end)
     if p.reach_fraction <= 0.0:
+        return samples, False, False
+    up = samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min
+    moving = [v for v in samples if v > 0.0]  # (the stop has its own candidates)
+    down = bool(moving) and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min
+    return samples, up, down
+
+
+def _velocity_keeping_ends(
+    state: FrenetState, decision: Decision, h_idx: np.ndarray, p: LatticeParams
+) -> np.ndarray:
+    """End speeds (H, Q) of the velocity-keeping quartics: around the reference, the
+    current speed, a stop and, per horizon, the strongest reachable speed change."""
+    n_h = h_idx.size
+    T = h_idx * p.dt
+    samples, up, down = velocity_keeping_samples(state, decision, float(T.min()), p)
+    if p.reach_fraction <= 0.0:
         return np.tile(np.array(samples), (n_h, 1))
     # plus, per horizon, the strongest speed change within the limits when a sampled
     # end speed is out of reach at the shortest one (so a CAV far from v_ref, e.g. at
     # standstill, can always speed up or slow down towards it)
-    T = h_idx * p.dt
-    t_min = float(T.min())
-    up = v0 + p.reach_fraction * p.max_accel * T
-    down = v0 - p.reach_fraction * p.max_decel * T
+    v0 = min(max(state.s_d, 0.0), p.max_speed)
     extra = []
-    if samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min:
-        extra.append(np.minimum(up, p.max_speed))
-    moving = [v for v in samples if v > 0.0]  # (the stop has its own candidates)
-    if moving and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min:
-        extra.append(np.maximum(down, 0.0))
+    if up:
+        extra.append(np.minimum(v0 + p.reach_fraction * p.max_accel * T, p.max_speed))
+    if down:
+        extra.append(np.maximum(v0 - p.reach_fraction * p.max_decel * T, 0.0))
     vk_v = np.empty((n_h, len(samples) + len(extra)))
     vk_v[:, : len(samples)] = samples
     for i, e in enumerate(extra):

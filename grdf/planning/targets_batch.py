@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.planning.lattice import _EndStates
+from grdf.planning.lattice import _EndStates, velocity_keeping_samples
 from grdf.planning.prediction import Boxes
 from grdf.planning.types import Decision, FrenetState, LatticeParams
 
@@ -35,24 +35,6 @@ class TargetInputs(NamedTuple):
     centres: Sequence[np.ndarray]  # (B,) lateral target lines (1 or 2, sorted)
 
 
-def _vk_samples(state: FrenetState, decision: Decision, t_min: float,
-                p: LatticeParams) -> tuple[list[float], bool, bool]:  # fmt: skip
-    """The sampled end speeds of :func:`grdf.planning.lattice._velocity_keeping_ends` and
-    whether it adds the strongest speed-up and slow-down columns (same float operations)."""
-    v0 = min(max(state.s_d, 0.0), p.max_speed)
-    v_end = {min(max(decision.ref_speed + o, 0.0), p.max_speed) for o in p.speed_offsets}
-    v_end.add(v0)
-    if p.include_stop:
-        v_end.add(0.0)
-    samples = sorted(v_end)
-    if p.reach_fraction <= 0.0:
-        return samples, False, False
-    up = samples[-1] > v0 + p.reach_fraction * p.max_accel * t_min
-    moving = [v for v in samples if v > 0.0]
-    down = bool(moving) and moving[0] < v0 - p.reach_fraction * p.max_decel * t_min
-    return samples, up, down
-
-
 def velocity_keeping_batch(states: Sequence[FrenetState], decisions: Sequence[Decision],
                            h_idx: np.ndarray, p: LatticeParams) -> list[np.ndarray]:  # fmt: skip
     """End speeds (H, Q_b) of every request's velocity-keeping quartics (as
@@ -67,7 +49,7 @@ def velocity_keeping_batch(states: Sequence[FrenetState], decisions: Sequence[De
     downs: list[tuple[int, int]] = []
     n = 0
     for b, (state, decision) in enumerate(zip(states, decisions)):
-        samples, up, down = _vk_samples(state, decision, t_min, p)
+        samples, up, down = velocity_keeping_samples(state, decision, t_min, p)
         const_c.extend(range(n, n + len(samples)))
         const_v.extend(samples)
         m = n + len(samples)
