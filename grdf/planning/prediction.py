@@ -146,28 +146,6 @@ def near_pairs(
     k, n = np.divmod(flat, hit.shape[1])
     return k, n
 
-def near_pairs_batch(
-    boxes: Sequence[Boxes], s: np.ndarray, d: np.ndarray, s_d: np.ndarray,
-    bounds: Sequence[int], p: LatticeParams,
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """:func:`near_pairs` of each group of paths, rows ``bounds[b]:bounds[b + 1]`` of
-    ``s``, ``d``, ``s_d`` (C, K) against ``boxes[b]``, at once (:func:`near_pairs_stacked`
-    on the groups' boxes side by side); bit for bit :func:`near_pairs` per group.  Every
-    group needs at least one path row and one vehicle."""
-    n_veh = [b.cx.shape[1] for b in boxes]
-    cat = Boxes(*(np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape) for b in boxes],
-                                 axis=1) for f in ("cx", "cy", "hx", "hy")))  # fmt: skip
-    owner = np.repeat(np.arange(len(boxes)), n_veh)
-    k, col, counts = near_pairs_stacked(cat, owner, s, d, s_d, bounds, np.arange(len(boxes)),
-                                        len(boxes), p)  # fmt: skip
-    first = np.cumsum([0] + n_veh[:-1])
-    out, lo = [], 0
-    for b, m in enumerate(counts.tolist()):
-        out.append((k[lo : lo + m], col[lo : lo + m] - first[b]))
-        lo += m
-    return out
-
-
 def near_pairs_stacked(
     cat: Boxes, owner: np.ndarray, s: np.ndarray, d: np.ndarray, s_d: np.ndarray,
     bounds: Sequence[int], groups: np.ndarray, n_g: int, p: LatticeParams,
@@ -211,24 +189,17 @@ def half_extents(
     return 0.5 * length * ac + 0.5 * width * as_, 0.5 * length * as_ + 0.5 * width * ac
 
 
-def predict_boxes_batch(
+def predict_boxes_stacked(
     others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray, bounds: list[int]
-) -> list[Boxes]:
+) -> tuple[list[Boxes], Boxes]:
     """:func:`predict_boxes` of each group of vehicles ``bounds[b]:bounds[b + 1]`` of
-    ``others`` (one group per plan request), computed at once.
+    ``others`` (one group per plan request), computed at once, and all groups' boxes side
+    by side (half extents (K, N), those of an aligned group repeated over the samples).
 
     Elementwise per vehicle, so each group's boxes are bit for bit those of
     :func:`predict_boxes` on the group alone (which keeps a group in which nobody is
     oriented aligned, (N,) half extents; tests compare the two).
     """
-    return predict_boxes_stacked(others, t, p, x_pred, bounds)[0]
-
-
-def predict_boxes_stacked(
-    others: Surroundings, t: np.ndarray, p: LatticeParams, x_pred: np.ndarray, bounds: list[int]
-) -> tuple[list[Boxes], Boxes]:
-    """:func:`predict_boxes_batch`, and all groups' boxes side by side (half extents
-    (K, N), those of an aligned group repeated over the samples: the same numbers)."""
     v_end = np.maximum(others.vx + others.ax * t[-1], 0.0)
     oy, drifting = predict_lateral(others.y, others.vy, t, p)
     off = 0.5 * others.length - p.rear_overhang

@@ -22,7 +22,7 @@ from grdf.planning import (
     predict_boxes,
     predict_constant_accel,
 )
-from grdf.planning.prediction import predict_boxes_batch
+from grdf.planning.prediction import predict_boxes_stacked
 
 PARAMS = (
     LatticeParams(),
@@ -121,7 +121,7 @@ def test_plan_batch_checks_inputs() -> None:
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), sizes=st.lists(st.integers(0, 6), min_size=1,
                                                        max_size=4), heading=st.booleans())
-def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
+def test_predict_boxes_stacked_equals_predict_boxes(seed: int, sizes: list[int],
                                                   heading: bool) -> None:
     """Each group's boxes, predicted together, are predict_boxes of the group alone (groups
     with and without drifting or standing tilted cars, and empty ones)."""
@@ -137,7 +137,7 @@ def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
     t = np.arange(41) * 0.2
     x_pred = predict_constant_accel(cat.x, cat.vx, cat.ax, t)[0]
     bounds = np.cumsum([0, *sizes]).tolist()
-    got = predict_boxes_batch(cat, t, LatticeParams(), x_pred, bounds)
+    got = predict_boxes_stacked(cat, t, LatticeParams(), x_pred, bounds)[0]
     for (lo, hi), boxes in zip(zip(bounds[:-1], bounds[1:]), got):
         alone = predict_boxes(cat.select(np.arange(lo, hi)), t, LatticeParams(), x_pred[:, lo:hi])
         for name, a, b in zip(alone._fields, boxes, alone):
@@ -145,8 +145,28 @@ def test_predict_boxes_batch_equals_predict_boxes(seed: int, sizes: list[int],
             assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
 
 
-def test_near_pairs_batch_equals_near_pairs_per_group() -> None:
-    from grdf.planning.prediction import Boxes, near_pairs, near_pairs_batch
+def _near_pairs_per_group(boxes: list, s: np.ndarray, d: np.ndarray, s_d: np.ndarray,
+                          bounds: list[int], p: LatticeParams) -> list:
+    """near_pairs_stacked on the groups' boxes side by side, split back into (k, n) per
+    group (n counted within the group)."""
+    from grdf.planning.prediction import Boxes, near_pairs_stacked
+
+    n_veh = [b.cx.shape[1] for b in boxes]
+    cat = Boxes(*(np.concatenate([np.broadcast_to(getattr(b, f), b.cx.shape) for b in boxes],
+                                 axis=1) for f in ("cx", "cy", "hx", "hy")))  # fmt: skip
+    owner = np.repeat(np.arange(len(boxes)), n_veh)
+    k, col, counts = near_pairs_stacked(cat, owner, s, d, s_d, bounds, np.arange(len(boxes)),
+                                        len(boxes), p)  # fmt: skip
+    first = np.cumsum([0] + n_veh[:-1])
+    out, lo = [], 0
+    for b, m in enumerate(counts.tolist()):
+        out.append((k[lo : lo + m], col[lo : lo + m] - first[b]))
+        lo += m
+    return out
+
+
+def test_near_pairs_stacked_equals_near_pairs_per_group() -> None:
+    from grdf.planning.prediction import Boxes, near_pairs
 
     rng = np.random.default_rng(4)
     p, k = LatticeParams(), 41
@@ -162,7 +182,7 @@ def test_near_pairs_batch_equals_near_pairs_per_group() -> None:
         groups.append((Boxes(cx, cy, hx, hy), s, d, s_d))
     bounds = np.cumsum([0] + [g[1].shape[0] for g in groups]).tolist()
     s_all, d_all, v_all = (np.concatenate([g[i] for g in groups]) for i in (1, 2, 3))
-    got = near_pairs_batch([g[0] for g in groups], s_all, d_all, v_all, bounds, p)
+    got = _near_pairs_per_group([g[0] for g in groups], s_all, d_all, v_all, bounds, p)
     for (boxes, s, d, s_d), (kk, nn) in zip(groups, got):
         want_k, want_n = near_pairs(boxes, s, d, s_d, p)
         assert 0 < want_k.size < k * boxes.cx.shape[1] or boxes.cx.shape[1] == 1
