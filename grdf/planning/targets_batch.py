@@ -131,6 +131,7 @@ def _end_columns(inp: TargetInputs, pos: np.ndarray, vel: np.ndarray, acc: np.nd
 
     def add(cols: tuple[np.ndarray, np.ndarray, np.ndarray], owners: list[int], per: int
             ) -> None:  # fmt: skip
+        """Append one kind's end columns, ``per`` of each of ``owners``' requests."""
         nonlocal width
         src.append(cols)
         for i, b in enumerate(owners):
