@@ -74,15 +74,15 @@ def act_together(controllers: Sequence[PlatoonController],
     (:func:`drive_together`); any other controller acts alone."""
     out: list[Commands | None] = [None] * len(controllers)
     driven: list[int] = []
+    executions: list[ExecutionController] = []
     for j, (c, inp) in enumerate(zip(controllers, inputs)):
         if not isinstance(c, PhasedController):
             out[j] = c.act(inp)
         elif c.prepare(inp):
             driven.append(j)
+            executions.append(c.execution)
         else:
             out[j] = (np.zeros(0), np.zeros(0))
-    executions = [phased.execution for phased in (controllers[j] for j in driven)
-                  if isinstance(phased, PhasedController)]
     for j, cmd in zip(driven, drive_together(executions, [inputs[j] for j in driven])):
         out[j] = cmd
     done = [c for c in out if c is not None]
