@@ -93,7 +93,9 @@ class PredictionParams:
         for name in ("k_gap", "k_rel", "cruise_speed", "idm_accel", "idm_decel", "idm_delta",
                      "max_accel", "max_decel", "follow_range"):  # fmt: skip
             check_range(name, getattr(self, name), 0.0, 1000.0, low_open=True)
-        check_range("idm_jam", self.idm_jam, 0.0, 50.0)
+        # s0 > 0: with s0 = 0 IDM lets a stopped follower close to contact, which the game's
+        # safety term counts as a collision (T = 0 is a valid, if aggressive, time gap)
+        check_range("idm_jam", self.idm_jam, 0.0, 50.0, low_open=True)
         check_range("idm_time_gap", self.idm_time_gap, 0.0, 10.0)
         check_range("lat_margin", self.lat_margin, 0.0, 2.0)
 

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import ConfigError, check_int, check_range, number_array, params_or_default
-from grdf.pdi.graph import _TIE, PDIParams
+from grdf.pdi.graph import _TIE, PDIParams, check_positions
 from grdf.pdi.solve import _heap_leg
 from grdf.sim.road import lane_index
 
@@ -63,11 +63,10 @@ def _inputs(px: ArrayLike, py: ArrayLike, ox: ArrayLike, oy: ArrayLike, lanes_co
     px_, py_ = number_array("platoon_x", px), number_array("platoon_y", py)
     if px_.ndim != 2 or px_.shape[1] < 1 or py_.shape != px_.shape:
         raise ConfigError("platoon_y", py_.shape, f"(R, n >= 1), the shape of platoon_x {px_.shape}")
-    if not (np.isfinite(px_).all() and np.isfinite(py_).all()):
-        raise ConfigError("platoon_x", "non-finite", "finite positions")
     ox_, oy_ = number_array("others_x", ox), number_array("others_y", oy)
     if ox_.shape != oy_.shape or ox_.ndim != 2 or ox_.shape[0] != px_.shape[0]:
         raise ConfigError("others_y", oy_.shape, f"(R, M), the shape of others_x {ox_.shape}")
+    check_positions(px_, py_, ox_, oy_)
     return px_, py_, ox_, oy_
 
 

@@ -56,7 +56,8 @@ from grdf.errors import (
 )
 from grdf.sim.road import lane_index
 
-__all__ = ["NODE_FREE", "NODE_OTHER", "NODE_PLATOON", "PDIGraph", "PDIParams", "build_pdi_graph"]
+__all__ = ["NODE_FREE", "NODE_OTHER", "NODE_PLATOON", "PDIGraph", "PDIParams", "build_pdi_graph",
+           "check_positions"]
 
 NODE_FREE = 0  # free road node
 NODE_PLATOON = 1  # occupied by a platoon vehicle (feasible)
@@ -215,12 +216,26 @@ def _checked_inputs(
     px, py = _as_vec("platoon_x", platoon_x), _as_vec("platoon_y", platoon_y)
     if px.size < 1 or py.shape != px.shape:
         raise ConfigError("platoon_y", py.shape, f"non-empty, same shape as platoon_x {px.shape}")
-    if not (np.isfinite(px).all() and np.isfinite(py).all()):
-        raise ConfigError("platoon_x", "non-finite", "finite positions")
     ox, oy = _as_vec("others_x", others_x), _as_vec("others_y", others_y)
     if oy.shape != ox.shape:
         raise ConfigError("others_y", oy.shape, f"same shape as others_x {ox.shape}")
+    check_positions(px, py, ox, oy)
     return px, py, ox, oy
+
+
+def check_positions(px: NDArray[np.float64], py: NDArray[np.float64], ox: NDArray[np.float64],
+                    oy: NDArray[np.float64]) -> None:
+    """ConfigError naming the first bad position array: the platoon's must be finite; an other
+    vehicle's x may be +-inf (outside every window, so not in the graph) but not NaN, and its
+    y must be finite (it picks the lane)."""
+    if not np.isfinite(px).all():
+        raise ConfigError("platoon_x", "non-finite", "finite positions [m]")
+    if not np.isfinite(py).all():
+        raise ConfigError("platoon_y", "non-finite", "finite positions [m]")
+    if np.isnan(ox).any():
+        raise ConfigError("others_x", "NaN", "numbers [m] (+-inf: a vehicle outside the window)")
+    if not np.isfinite(oy).all():
+        raise ConfigError("others_y", "non-finite", "finite positions [m]")
 
 
 def _window(px: NDArray[np.float64], prm: PDIParams) -> _Window:

@@ -362,6 +362,10 @@ class SimConfig:
         if self.platoon.lane >= self.road.lanes_count:
             raise ConfigError("platoon.lane", self.platoon.lane,
                               f"an integer in [0, {self.road.lanes_count - 1}]")
+        hb_top = self.hard_brake.final_speed_range[1]
+        if self.hard_brake.enabled and hb_top > self.platoon.speed:  # it must brake, not speed up
+            raise ConfigError("hard_brake.final_speed_range", self.hard_brake.final_speed_range,
+                              f"speeds in [0, platoon.speed = {self.platoon.speed:g}] m/s")
         if self.traffic.capacity < self.platoon.size + 1:
             raise ConfigError("capacity", self.traffic.capacity, ">= platoon.size + 1")
         b_max = self.drivers.emergency_decel

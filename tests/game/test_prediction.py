@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from joint_scene import every_joint_action
 
+from grdf.errors import ConfigError
 from grdf.game.actions import action_set
 from grdf.game.communication import ChannelParams
 from grdf.game.prediction import PredictionParams, lateral_paths, predict_joint, predict_others
@@ -152,3 +153,14 @@ def test_joint_prediction_equals_a_scalar_brute_force(seed: int) -> None:
     assert np.allclose(got[..., 2][finite], w[..., 2][finite], rtol=1e-12, atol=1e-9)
     assert np.allclose(got[..., 3][finite], w[..., 3][finite], rtol=1e-12, atol=1e-9)
     assert np.array_equal(got[..., 4].astype(bool), w[..., 4].astype(bool))
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("idm_jam", 0.0), ("idm_jam", -1.0), ("idm_time_gap", -0.1), ("horizon", 0.0),
+    ("dt", 20.0), ("lat_margin", float("nan")), ("cruise_speed", 0.0), ("idm_accel", float("inf")),
+])
+def test_bad_prediction_params_name_their_field(field: str, value: float) -> None:
+    """One ConfigError naming the field (IDM's jam distance s0 must be positive)."""
+    with pytest.raises(ConfigError, match=f"^{field}="):
+        PredictionParams(**{field: value})
+    assert PredictionParams(idm_time_gap=0.0, lat_margin=0.0).idm_time_gap == 0.0

@@ -69,3 +69,32 @@ def test_errors() -> None:
     with pytest.raises(ConfigError, match="platoon_x"):
         pdi_rows([[np.nan, 2.0]], [[0.0, 0.0]], np.zeros((1, 0)), np.zeros((1, 0)), 3)
     assert pdi_rows([[5.0]], [[0.0]], np.zeros((1, 0)), np.zeros((1, 0)), 3).tolist() == [0.0]
+
+
+@pytest.mark.parametrize(("field", "ox", "oy"), [
+    ("others_x", [[np.nan]], [[6.0]]), ("others_y", [[95.0]], [[np.nan]]),
+    ("others_y", [[95.0]], [[np.inf]]), ("platoon_y", [[95.0]], [[6.0]]),
+])
+def test_non_finite_positions_name_their_field(field: str, ox: list[list[float]],
+                                               oy: list[list[float]]) -> None:
+    """NaN in an other vehicle's position is an error in both entry points (it used to drop
+    the vehicle silently, a PDI of 12.4 instead of 12.08 m for this layout)."""
+    px, py = np.array([[100.0, 90.0, 80.0]]), np.array([[2.0, 2.0, 6.0]])
+    if field == "platoon_y":
+        py = np.array([[2.0, np.inf, 6.0]])
+    with pytest.raises(ConfigError, match=f"^{field}="):
+        pdi_rows(px, py, ox, oy, 3)
+    with pytest.raises(ConfigError, match=f"^{field}="):
+        build_pdi_graph(px[0], py[0], ox[0], oy[0], 3)
+
+
+def test_an_other_vehicle_at_infinite_x_is_outside_the_window() -> None:
+    """x = +-inf is allowed and means the vehicle is not in the graph: the same PDI as none."""
+    px, py = np.array([[100.0, 90.0, 80.0]]), np.array([[2.0, 2.0, 6.0]])
+    none = pdi_rows(px, py, np.zeros((1, 0)), np.zeros((1, 0)), 3)
+    inner = pdi_rows(px, py, [[95.0]], [[6.0]], 3)
+    assert inner[0] != none[0]  # the vehicle at 95 m is in the way
+    for x in (np.inf, -np.inf):
+        assert pdi_rows(px, py, [[x]], [[6.0]], 3).tolist() == none.tolist()
+        g = build_pdi_graph(px[0], py[0], [x], [6.0], 3)
+        assert pdi_dijkstra(g).value == none[0]

@@ -105,6 +105,11 @@ def _traffic(**kw: object) -> TrafficConfig:
          "hard_brake.decel_range"),
         (lambda: HardBrakeConfig(final_speed_range=3.0),  # type: ignore[arg-type]
          "hard_brake.final_speed_range"),
+        # the braking car brakes down to a speed at most the platoon's (25 m/s by default)
+        (lambda: SimConfig(hard_brake=HardBrakeConfig(enabled=True, final_speed_range=(30.0, 40.0))),
+         "hard_brake.final_speed_range"),
+        (lambda: SimConfig(platoon=PlatoonConfig(speed=5.0),
+                           hard_brake=HardBrakeConfig(enabled=True)), "hard_brake.final_speed_range"),
         # the platoon: an integer lane, a finite non-negative clearance
         *[(lambda la=la: PlatoonConfig(lane=la), "platoon.lane")
           for la in (1.5, True, NAN, "1", None, -1)],
