@@ -14,19 +14,28 @@ cd "$(dirname "$0")/.."
 STEPS="${1:-61440}"
 WORKERS="${2:-2}"
 OUT="${OUT:-runs/policies}"
+mkdir -p "$OUT"
 run() {
   local method="$1" workers="$2"
   grdf train --method "$method" --scenario cut-in,hard-brake --steps "$STEPS" --envs 8 \
     --workers "$workers" --seed 0 --eval-every 20480 --eval-episodes 5 \
     --checkpoint-every 10240 --out "$OUT/$method" --quiet
+}
+# Copy into the package only when every run has finished: a run exporting while another's
+# files were already copied would record a modified tree (git_dirty) in its JSON.
+ship() {
+  local method="$1"
   mkdir -p grdf/rl/policies
   cp "$OUT/$method/policy.npz" "grdf/rl/policies/$method.npz"
   cp "$OUT/$method/policy.json" "grdf/rl/policies/$method.json"
   cp "$OUT/$method/learning_curve.png" "docs/figures/learning_curve_$method.png"
 }
+METHODS=(grdf grdf-gt rrl)
 if [[ "${PARALLEL:-0}" == "1" ]]; then
-  for m in grdf grdf-gt rrl; do run "$m" 1 > "$OUT.$m.log" 2>&1 & done
-  wait
+  pids=()
+  for m in "${METHODS[@]}"; do run "$m" 1 > "$OUT.$m.log" 2>&1 & pids+=($!); done
+  for p in "${pids[@]}"; do wait "$p"; done  # set -e: a failed run stops the script here
 else
-  for m in grdf grdf-gt rrl; do run "$m" "$WORKERS"; done
+  for m in "${METHODS[@]}"; do run "$m" "$WORKERS"; done
 fi
+for m in "${METHODS[@]}"; do ship "$m"; done
