@@ -2,7 +2,8 @@
 of one method (e.g. the shipped one against a longer training run) in both cases.
 
     python benchmarks/policy_compare.py --method grdf --policy runs/long/grdf/policy \
-        [--against shipped | --against OTHER_STEM] [--episodes 100] [--workers 2] [--out runs/compare]
+        [--against shipped | --against OTHER_STEM] [--cases cut-in,hard-brake] [--episodes 100]
+        [--workers 2] [--out runs/compare]
 
 Runs ``grdf evaluate --method M@A,M@B`` (``shipped`` = the method's shipped policy) on seeds
 0..N-1 of ``cut-in`` and ``hard-brake`` (resumable, one directory per case under ``--out``) and
@@ -61,6 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--method", required=True, choices=("grdf", "grdf-gt", "rrl"))
     ap.add_argument("--policy", required=True, help="stem of a policy.npz + policy.json")
     ap.add_argument("--against", default="shipped", help="'shipped' or another policy stem")
+    ap.add_argument("--cases", default=",".join(CASES), help="comma-separated, of " + ", ".join(CASES))
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="runs/compare")
@@ -70,7 +72,10 @@ def main(argv: list[str] | None = None) -> None:
     out = Path(args.out)
     lines = [f"| case | metric | {a} | {b} | paired test (two-sided) | p |",
              "|---|---|---|---|---|---|"]
-    for case in CASES:
+    cases = args.cases.split(",")
+    if not cases or any(c not in CASES for c in cases):
+        ap.error(f"--cases: comma-separated, each one of {', '.join(CASES)}")
+    for case in cases:
         lines += case_rows(case, run_case(case, [a, b], args.episodes, args.workers, out), a, b)
     print("\n".join(lines))
 
