@@ -77,7 +77,9 @@ def config_from_draw(d: dict[str, Any]) -> SimConfig:
     platoon = PlatoonConfig(size=size, lane=d["platoon_lane"], start_x=d["start_x"],
                             speed=d["platoon_speed"])
     return SimConfig(road=road, traffic=traffic, platoon=platoon,
-                     hard_brake=HardBrakeConfig(enabled=d["hard_brake"]), drivers=drivers,
+                     # the braking car brakes down to at most the platoon's speed
+                     hard_brake=HardBrakeConfig(enabled=d["hard_brake"], final_speed_range=(
+                         0.0, min(8.0, d["platoon_speed"]))), drivers=drivers,
                      frequency=d["frequency"], duration=d["duration"])
 
 
