@@ -16,14 +16,16 @@ for formation), without a multiple-testing correction (the rows are read one by 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from grdf.cli import main as grdf_main
 from grdf.eval.claims import Claim, claim_test
 from grdf.eval.report import LABELS, summarise_records
+from grdf.eval.reproduce import CASES as REPRODUCE_CASES
+from grdf.eval.runner import RECORD_FIELDS
+from grdf.eval.state import read_records
 
-CASES = ("cut-in", "hard-brake")
+CASES = tuple(c.scenario for c in REPRODUCE_CASES)
 METRICS = ("collision", "avg_speed", "min_ttc", "avg_distance", "formation_success",
            "formation_time")
 
@@ -36,7 +38,7 @@ def run_case(case: str, methods: list[str], episodes: int, workers: int, out: Pa
                       "--quiet"])  # fmt: skip
     if code != 0:
         raise SystemExit(code)
-    return [json.loads(line) for line in (d / "episodes.jsonl").read_text().splitlines() if line]
+    return read_records(d, RECORD_FIELDS)
 
 
 def _f(x: float | None) -> str:
@@ -73,7 +75,7 @@ def main(argv: list[str] | None = None) -> None:
     lines = [f"| case | metric | {a} | {b} | paired test (two-sided) | p |",
              "|---|---|---|---|---|---|"]
     cases = args.cases.split(",")
-    if not cases or any(c not in CASES for c in cases):
+    if any(c not in CASES for c in cases):
         ap.error(f"--cases: comma-separated, each one of {', '.join(CASES)}")
     for case in cases:
         lines += case_rows(case, run_case(case, [a, b], args.episodes, args.workers, out), a, b)

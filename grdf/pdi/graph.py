@@ -49,6 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 from grdf.errors import (
     ConfigError,
     check_bool_fields,
+    check_finite,
     check_int,
     check_range,
     number_array,
@@ -228,14 +229,10 @@ def check_positions(px: NDArray[np.float64], py: NDArray[np.float64], ox: NDArra
     """ConfigError naming the first bad position array: the platoon's must be finite; an other
     vehicle's x may be +-inf (outside every window, so not in the graph) but not NaN, and its
     y must be finite (it picks the lane)."""
-    if not np.isfinite(px).all():
-        raise ConfigError("platoon_x", "non-finite", "finite positions [m]")
-    if not np.isfinite(py).all():
-        raise ConfigError("platoon_y", "non-finite", "finite positions [m]")
+    check_finite(("platoon_x", px), ("platoon_y", py), allowed="finite positions [m]")
     if np.isnan(ox).any():
         raise ConfigError("others_x", "NaN", "numbers [m] (+-inf: a vehicle outside the window)")
-    if not np.isfinite(oy).all():
-        raise ConfigError("others_y", "non-finite", "finite positions [m]")
+    check_finite(("others_y", oy), allowed="finite positions [m]")
 
 
 def _window(px: NDArray[np.float64], prm: PDIParams) -> _Window:

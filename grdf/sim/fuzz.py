@@ -58,6 +58,13 @@ def random_draw(rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
+def _hard_brake(enabled: bool, platoon_speed: float) -> HardBrakeConfig:
+    """The default hard brake, its final speeds capped at the platoon's (it must brake)."""
+    lo, hi = HardBrakeConfig().final_speed_range
+    return HardBrakeConfig(enabled=enabled, final_speed_range=(min(lo, platoon_speed),
+                                                               min(hi, platoon_speed)))
+
+
 def config_from_draw(d: dict[str, Any]) -> SimConfig:
     """A valid :class:`SimConfig` from plain drawn parameters."""
     lanes = tuple(LaneTraffic(density=den, speed_mean=sp)
@@ -77,9 +84,7 @@ def config_from_draw(d: dict[str, Any]) -> SimConfig:
     platoon = PlatoonConfig(size=size, lane=d["platoon_lane"], start_x=d["start_x"],
                             speed=d["platoon_speed"])
     return SimConfig(road=road, traffic=traffic, platoon=platoon,
-                     # the braking car brakes down to at most the platoon's speed
-                     hard_brake=HardBrakeConfig(enabled=d["hard_brake"], final_speed_range=(
-                         0.0, min(8.0, d["platoon_speed"]))), drivers=drivers,
+                     hard_brake=_hard_brake(d["hard_brake"], d["platoon_speed"]), drivers=drivers,
                      frequency=d["frequency"], duration=d["duration"])
 
 

@@ -33,3 +33,9 @@ def test_cut_in_with_the_platoon_anywhere(start_x: float, seed: int) -> None:
     cfg = cfg.__class__(**{**cfg.__dict__,
                            "platoon": cfg.platoon.__class__(start_x=start_x)})
     assert not check_episode(cfg, seed)
+
+
+def test_a_drawn_hard_brake_behind_a_slow_platoon_is_valid() -> None:
+    """The drawn hard brake ends at most at the platoon's speed (SimConfig rejects more)."""
+    draw = {**random_draw(np.random.default_rng(0)), "hard_brake": True, "platoon_speed": 1.5}
+    assert config_from_draw(draw).hard_brake.final_speed_range == (0.0, 1.5)
