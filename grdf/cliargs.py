@@ -112,9 +112,11 @@ def real(low: float | None = None, high: float | None = None, *,
 
 
 def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
-          also: str = "") -> Callable[[str], tuple[str, ...]]:
+          also: str = "", refusal: Callable[[str], str | None] | None = None
+          ) -> Callable[[str], tuple[str, ...]]:  # fmt: skip
     """Argument type: a comma-separated list of distinct names out of ``choices`` (or that
-    ``accept`` accepts; ``also`` says which in the refusal), at least one."""
+    ``accept`` accepts; ``also`` says which in the refusal), at least one.  ``refusal``, when
+    it returns a text for a refused name, says instead what is wrong with that name."""
     known = ", ".join(choices) + (f", or {also}" if also else "")
 
     def parse(text: str) -> tuple[str, ...]:
@@ -123,7 +125,9 @@ def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
             _refuse(text, f"a comma-separated list of one or more of {known}")
         for item in items:
             if item not in choices and not (accept is not None and accept(item)):
-                _refuse(text, f"one of {known}" if item == text else
+                why = refusal(item) if refusal is not None and item else None
+                _refuse(text, (why if item == text else f"{item!r}: {why}") if why else
+                        f"one of {known}" if item == text else
                         f"{item!r} is not one of {known}" if item else "an empty name "
                         f"in the list; give one or more of {known}, separated by commas")
         dup = sorted({s for s in items if items.count(s) > 1})
@@ -136,13 +140,16 @@ def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
 
 
 def name(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
-         also: str = "") -> Callable[[str], str]:
-    """Argument type: one name out of ``choices`` (or that ``accept`` accepts)."""
+         also: str = "", refusal: Callable[[str], str | None] | None = None
+         ) -> Callable[[str], str]:  # fmt: skip
+    """Argument type: one name out of ``choices`` (or that ``accept`` accepts); ``refusal``
+    as in :func:`names`."""
     known = ", ".join(choices) + (f", or {also}" if also else "")
 
     def parse(text: str) -> str:
         if text not in choices and not (accept is not None and accept(text)):
-            _refuse(text, f"one of {known}")
+            why = refusal(text) if refusal is not None else None
+            _refuse(text, why or f"one of {known}")
         return text
 
     parse.__name__ = "name"

@@ -97,6 +97,24 @@ def policy_method(name: str) -> tuple[str, str] | None:
     return method, stem
 
 
+def missing_policy(name: str) -> str | None:
+    """What is missing when ``name`` is ``method@policy`` of a trained method whose policy
+    files do not exist (one line for a refusal); None for any other name."""
+    method, sep, stem = name.partition(POLICY_SEP)
+    if not sep or method not in METHODS or not stem:
+        return None
+    missing = [str(p) for p in policy_paths(stem) if not p.is_file()]
+    if not missing:
+        return None
+    return (f"{method}{POLICY_SEP}<policy> with an existing policy; no file "
+            f"{' and no file '.join(missing)}")
+
+
+def method_refusal(name: str) -> str:
+    """Why ``name`` is not a method: its missing policy files, or the names allowed."""
+    return missing_policy(name) or f"one of {', '.join(method_names())}, or {POLICY_HELP}"
+
+
 def is_method(name: str) -> bool:
     """Whether ``make_controller`` builds ``name``: a registry name or ``method@policy``."""
     return name in _registry() or policy_method(name) is not None
@@ -113,5 +131,5 @@ def make_controller(name: str, cfg: SimConfig) -> PlatoonController:
         controller.name = name
         return controller
     if name not in reg:
-        raise ConfigError("method", name, f"one of {', '.join(reg)}, or {POLICY_HELP}")
+        raise ConfigError("method", name, method_refusal(name))
     return reg[name](cfg)

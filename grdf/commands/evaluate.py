@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from grdf.baselines.registry import POLICY_HELP, is_method, method_names
+from grdf.baselines.registry import POLICY_HELP, is_method, method_names, missing_policy
 from grdf.cliargs import integer, names, out_dir, prepare_out_dir, real, seed, text
 from grdf.eval.runner import BACKENDS, MAX_EPISODES, MAX_WORKERS
 from grdf.sim.config import SCENARIOS
@@ -61,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "paper's metrics (95 % intervals), summary.json and the plots.")
     e.add_argument("--scenario", default="cut-in", choices=SCENARIOS,
                    help="the traffic scenario (cut-in: Case 1, hard-brake: Case 2)")
-    e.add_argument("--method", type=names(known, is_method, POLICY_HELP),
+    e.add_argument("--method", type=names(known, is_method, POLICY_HELP, missing_policy),
                    default=("siplc", "suplc", "keep-lane"),
                    help=f"comma-separated methods, each once, out of: {', '.join(known)}; "
                    f"or {POLICY_HELP} (default: siplc,suplc,keep-lane)")

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from grdf.baselines.registry import POLICY_HELP, is_method, method_names
+from grdf.baselines.registry import POLICY_HELP, is_method, method_names, missing_policy
 from grdf.cliargs import distinct_outputs, name, out_file, prepare_out_file, real, seed
 from grdf.commands.evaluate import add_duration_option
 from grdf.errors import ConfigError
@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--scenario", default="cut-in", choices=SCENARIOS,
                    help="the traffic scenario (cut-in: Case 1, hard-brake: Case 2)")
     s.add_argument("--method", default="keep-lane",
-                   type=name(method_names(), is_method, POLICY_HELP),
+                   type=name(method_names(), is_method, POLICY_HELP, missing_policy),
                    help=f"the method driving the platoon: {', '.join(method_names())}; or "
                    f"{POLICY_HELP}")
     s.add_argument("--seed", type=seed, default=0, help="[-] the episode's seed")

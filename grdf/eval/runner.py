@@ -28,10 +28,10 @@ from typing import Any
 from tqdm import tqdm
 
 from grdf.baselines.registry import (
-    POLICY_HELP,
     is_method,
     make_controller,
     method_names,
+    method_refusal,
     policy_method,
 )
 from grdf.control.together import act_together
@@ -118,7 +118,7 @@ def check_methods(methods: list[str]) -> None:
         raise ConfigError("method", "", f"one or more of {', '.join(known)}")
     for m in methods:
         if not is_method(m):
-            raise ConfigError("method", m, f"one of {', '.join(known)}, or {POLICY_HELP}")
+            raise ConfigError("method", m, method_refusal(m))
     if len(set(methods)) != len(methods):
         raise ConfigError("method", ",".join(methods), "each method once")
 

@@ -75,3 +75,18 @@ def test_the_cli_refuses_a_missing_policy_naming_the_option(tmp_path: Path,
                  str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("grdf evaluate: error: argument --method") and "<policy>" in err[-1]
+    # the line names the files that are missing, not the list of every method
+    assert f"no file {tmp_path / 'none.npz'} and no file {tmp_path / 'none.json'}" in err[-1]
+    assert "siplc" not in err[-1]
+
+
+def test_a_policy_with_one_of_its_two_files_missing_is_refused_naming_that_file(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    stem = _copy_policy("rrl", tmp_path / "half")
+    policy_paths(stem)[1].unlink()  # the .json
+    assert main(["simulate", "--method", f"rrl@{stem}", "--duration", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("grdf simulate: error: argument --method")
+    assert err[0].endswith(f"no file {stem}.json")
+    with pytest.raises(ConfigError, match=f"no file {stem}.json"):
+        check_methods(["siplc", f"rrl@{stem}"])
