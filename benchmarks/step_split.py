@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -49,16 +50,51 @@ def timed(fn: Callable[..., Any], key: str, acc: dict[str, float]) -> Callable[.
     return wrapper
 
 
-def wrap_parts(acc: dict[str, float]) -> None:
-    """Replace the loop's parts by timed versions (for the rest of this process)."""
-    parts = ((ReorganisingController, "prepare", "lower layer"),
-             (together, "plan_together", "planner"),
-             (rl_env, "track_together", "tracking"),
-             (SimulatorBatch, "step_driven", "simulator"),
-             (ReorgDriver, "observe", "observation"),
-             (ReorgDriver, "score", "reward"))  # fmt: skip
-    for owner, name, key in parts:
-        setattr(owner, name, timed(getattr(owner, name), key, acc))
+PARTS = (  # (owner, attribute, part): the public calls one vector-env step makes
+    (ReorganisingController, "prepare", "lower layer"),
+    (together, "plan_together", "planner"),
+    (rl_env, "track_together", "tracking"),
+    (SimulatorBatch, "step_driven", "simulator"),
+    (ReorgDriver, "observe", "observation"),
+    (ReorgDriver, "score", "reward"),
+)
+
+
+@contextmanager
+def timed_parts() -> Iterator[dict[str, float]]:
+    """The loop's parts replaced by timed versions while the block runs; yields the dict
+    of CPU seconds per part they add to (the originals are back after the block)."""
+    acc: dict[str, float] = {}
+    saved = [(owner, name, owner.__dict__[name]) for owner, name, _ in PARTS]
+    try:
+        for owner, name, key in PARTS:
+            setattr(owner, name, timed(getattr(owner, name), key, acc))
+        yield acc
+    finally:
+        for owner, name, original in saved:
+            setattr(owner, name, original)
+
+
+def split(envs: int, steps: int, warmup: int, config: ReorgEnvConfig, seed: int
+          ) -> tuple[float, dict[str, float]]:  # fmt: skip
+    """[s] CPU time of ``steps`` steps of ``envs`` envs with random configurations (after
+    ``warmup`` steps), and the CPU seconds of each part, "rest" included."""
+    with timed_parts() as acc:
+        env = PlatoonReorgVectorEnv(envs, config)
+        env.reset(seed=seed)
+        space = env.single_action_space
+        assert isinstance(space, Discrete)
+        rng = np.random.default_rng(0)
+        for _ in range(warmup):
+            env.step(rng.integers(0, int(space.n), envs))
+        acc.clear()
+        t = time.process_time()
+        for _ in range(steps):
+            env.step(rng.integers(0, int(space.n), envs))
+        total = time.process_time() - t
+        parts = dict(acc)
+    parts["rest"] = total - sum(parts.values())
+    return total, parts
 
 
 def main() -> None:
@@ -72,29 +108,13 @@ def main() -> None:
     ap.add_argument("--lower", default="grdf", help="grdf, grdf-gt or rrl")
     ap.add_argument("--seed", type=int, default=5, help="[-] reset seed")
     args = ap.parse_args()
-    acc: dict[str, float] = {}
-    wrap_parts(acc)
-    env = PlatoonReorgVectorEnv(args.envs, ReorgEnvConfig(lower=args.lower,
-                                                          scenario=args.scenario))
-    env.reset(seed=args.seed)
-    rng = np.random.default_rng(0)
-    space = env.single_action_space
-    assert isinstance(space, Discrete)
-    n = int(space.n)
-    for _ in range(args.warmup):
-        env.step(rng.integers(0, n, args.envs))
-    acc.clear()
-    t = time.process_time()
-    for _ in range(args.steps):
-        env.step(rng.integers(0, n, args.envs))
-    total = time.process_time() - t
+    config = ReorgEnvConfig(lower=args.lower, scenario=args.scenario)
+    total, parts = split(args.envs, args.steps, args.warmup, config, args.seed)
     per = args.steps * args.envs
     print(f"{args.envs} envs, {args.scenario}, lower layer {args.lower}: "
           f"{total / per * 1e3:.2f} ms CPU per env step")
-    acc["rest"] = total - sum(acc.values())
-    for key, v in acc.items():
+    for key, v in parts.items():
         print(f"  {key:12s} {v / per * 1e3:6.2f} ms  {v / total:5.1%}")
-
 
 if __name__ == "__main__":
     main()
