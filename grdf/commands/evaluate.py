@@ -36,7 +36,7 @@ def add_run_options(p: argparse.ArgumentParser, *, episodes: int, out: str) -> N
 def add_duration_option(p: argparse.ArgumentParser, default: str = "the scenario's, 40 s"
                         ) -> None:
     """The episode-length option of the commands that run episodes."""
-    p.add_argument("--duration", type=real(), default=None,
+    p.add_argument("--duration", type=real(0.0, 3600.0, low_open=True), default=None,
                    help=f"[s] episode length, at least one simulation step (1/15 s at "
                    f"15 Hz), at most 3600 (default: {default})")
 
