@@ -125,11 +125,7 @@ def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
             _refuse(text, f"a comma-separated list of one or more of {known}")
         for item in items:
             if item not in choices and not (accept is not None and accept(item)):
-                why = refusal(item) if refusal is not None and item else None
-                _refuse(text, (why if item == text else f"{item!r}: {why}") if why else
-                        f"one of {known}" if item == text else
-                        f"{item!r} is not one of {known}" if item else "an empty name "
-                        f"in the list; give one or more of {known}, separated by commas")
+                _refuse(text, _unknown_item(item, text, known, refusal))
         dup = sorted({s for s in items if items.count(s) > 1})
         if dup:
             _refuse(text, f"each name once ({', '.join(dup)} repeated)")
@@ -137,6 +133,17 @@ def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
 
     parse.__name__ = "names"
     return parse
+
+
+def _unknown_item(item: str, text: str, known: str,
+                  refusal: Callable[[str], str | None] | None) -> str:
+    """The refusal of one unknown ``item`` of the list ``text``: ``refusal``'s reason when it
+    has one, else which names are allowed (an empty item: how to write the list)."""
+    if not item:
+        return f"an empty name in the list; give one or more of {known}, separated by commas"
+    why = refusal(item) if refusal is not None else None
+    reason = why or (f"one of {known}" if item == text else f"is not one of {known}")
+    return reason if item == text else f"{item!r}{':' if why else ''} {reason}"
 
 
 def name(choices: Sequence[str], accept: Callable[[str], bool] | None = None,

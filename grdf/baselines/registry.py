@@ -86,27 +86,30 @@ def method_names() -> tuple[str, ...]:
     return tuple(_registry())
 
 
+def _policy_name(name: str) -> tuple[str, str] | None:
+    """(method, policy stem) of a name of the form ``method@policy`` with one of the trained
+    methods and a non-empty stem, whether its files exist or not; None otherwise."""
+    method, sep, stem = name.partition(POLICY_SEP)
+    return (method, stem) if sep and method in METHODS and stem else None
+
+
 def policy_method(name: str) -> tuple[str, str] | None:
     """(method, policy stem) of a name ``method@policy`` naming one of the trained methods
     and an existing policy (.npz + .json); None for any other name."""
-    method, sep, stem = name.partition(POLICY_SEP)
-    if not sep or method not in METHODS or not stem:
+    parts = _policy_name(name)
+    if parts is None or not all(p.is_file() for p in policy_paths(parts[1])):
         return None
-    if not all(p.is_file() for p in policy_paths(stem)):
-        return None
-    return method, stem
+    return parts
 
 
 def missing_policy(name: str) -> str | None:
     """What is missing when ``name`` is ``method@policy`` of a trained method whose policy
     files do not exist (one line for a refusal); None for any other name."""
-    method, sep, stem = name.partition(POLICY_SEP)
-    if not sep or method not in METHODS or not stem:
+    parts = _policy_name(name)
+    missing = [] if parts is None else [str(p) for p in policy_paths(parts[1]) if not p.is_file()]
+    if parts is None or not missing:
         return None
-    missing = [str(p) for p in policy_paths(stem) if not p.is_file()]
-    if not missing:
-        return None
-    return (f"{method}{POLICY_SEP}<policy> with an existing policy; no file "
+    return (f"{parts[0]}{POLICY_SEP}<policy> with an existing policy; no file "
             f"{' and no file '.join(missing)}")
 
 

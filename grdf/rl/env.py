@@ -34,7 +34,7 @@ from grdf.errors import ConfigError, check_int, check_range, shown
 from grdf.planning.batch import Request
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
-from grdf.sim.config import SimConfig
+from grdf.sim.config import MAX_DURATION, SimConfig
 from grdf.sim.interface import ControlInput
 from grdf.sim.scenarios import SCENARIOS, scenario_config
 from grdf.sim.simulator import Simulator
@@ -60,7 +60,7 @@ class PlatoonEnvConfig:
             raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)}")
         if self.action_type not in ACTION_TYPES:
             raise ConfigError("action_type", self.action_type, f"one of {', '.join(ACTION_TYPES)}")
-        check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
+        check_range("duration", self.duration, 0.0, MAX_DURATION, low_open=True)
         check_int("decision_period", self.decision_period, 1, 150)
         for name, cls in (("observation", ObservationParams), ("reward", RewardParams)):
             if not isinstance(getattr(self, name), cls):

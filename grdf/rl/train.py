@@ -56,6 +56,7 @@ from grdf.rl.checkpoint import (
 )
 from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
+from grdf.sim.config import MAX_DURATION
 from grdf.sim.scenarios import SCENARIOS
 
 LOG_COLUMNS = ("update", "timesteps", "wall_s", "steps_per_s", "ep_rew_mean", "ep_len_mean",
@@ -126,7 +127,7 @@ class TrainConfig:
         for s in self.scenarios:
             if s not in SCENARIOS:
                 raise ConfigError("scenario", s, f"one or more of {', '.join(SCENARIOS)}")
-        check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
+        check_range("duration", self.duration, 0.0, MAX_DURATION, low_open=True)
         check_range("steps", self.steps, 1, 10**9)
         check_range("envs", self.envs, len(self.scenarios), 1024)
         check_range("workers", self.workers, 1, min(self.envs, 64))

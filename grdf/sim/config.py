@@ -17,6 +17,7 @@ import numpy as np
 from grdf.errors import ConfigError, check_bool_fields, check_int, check_range, is_real
 
 SCENARIOS = ("cut-in", "hard-brake", "free")
+MAX_DURATION = 3600.0  # [s] the longest episode any config or option accepts
 STYLE_COUNT = 3  # [-] driving styles: defensive, normal, aggressive (index 2 = aggressive)
 
 
@@ -352,10 +353,10 @@ class SimConfig:
                           ("drivers", DriverModel)):
             check_instance(name, getattr(self, name), cls)
         check_range("frequency", self.frequency, 2.0, 200.0)
-        check_range("duration", self.duration, 0.0, 3600.0, low_open=True)
+        check_range("duration", self.duration, 0.0, MAX_DURATION, low_open=True)
         if self.duration < 1.0 / self.frequency:  # round(duration * frequency) would be 0 steps
             raise ConfigError("duration", self.duration, f"at least one simulation step, "
-                              f"1 / frequency = {1.0 / self.frequency:g} s (up to 3600 s)")
+                              f"1 / frequency = {1.0 / self.frequency:g} s (up to {MAX_DURATION:g} s)")
         if len(self.traffic.lanes) != self.road.lanes_count:
             raise ConfigError("traffic.lanes", len(self.traffic.lanes),
                               f"exactly lanes_count={self.road.lanes_count} entries")

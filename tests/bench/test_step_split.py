@@ -4,7 +4,6 @@ overlap (they add up to at most the total) and are all undone after the block.""
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -20,7 +19,6 @@ def _script() -> ModuleType:
     spec = importlib.util.spec_from_file_location("step_split", SCRIPT)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("step_split", module)
     spec.loader.exec_module(module)
     return module
 
