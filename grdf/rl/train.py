@@ -104,7 +104,7 @@ class PPOParams:
 class TrainConfig:
     """A training run: method, traffic, budget, layout, seeds, evaluation, checkpoints."""
 
-    method: str = "platoon-lanes"  # a grdf.rl.tasks name
+    method: str = "grdf"  # a grdf.rl.tasks name: the paper's method by default
     scenarios: tuple[str, ...] = ("cut-in",)  # envs split into equal contiguous blocks
     duration: float = 40.0  # [s] episode length
     steps: int = 1_000_000  # [-] env steps (Table DPL); rounded up to whole rollouts

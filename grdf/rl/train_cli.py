@@ -14,6 +14,8 @@ import shlex
 import sys
 from typing import Any
 
+from grdf.cliargs import count
+
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 
@@ -23,12 +25,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "train", help="train the upper layer's PPO policy (stable-baselines3)",
         description="PPO with the paper's hyper-parameters (Table DPL) as defaults. "
         "Rerunning a command with the same --out resumes from its last checkpoint.")
-    t.add_argument("--method", default="platoon-lanes",
+    t.add_argument("--method", default="grdf",
                    help="what to train: grdf, grdf-gt, rrl (the paper's methods on "
                    "grdf/PlatoonReorg-v0), platoon-lanes or platoon-continuous (grdf.rl.tasks)")
     t.add_argument("--scenario", default="cut-in",
                    help="comma-separated scenarios; the envs are split among them")
-    t.add_argument("--steps", type=int, default=1_000_000, help="env steps (default 1e6)")
+    t.add_argument("--steps", type=count, default=1_000_000,
+                   help="env steps (default 1e6; 1e6 and 1_000_000 are read as 1000000)")
     t.add_argument("--envs", type=int, default=8, help="envs stepped together (K)")
     t.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                    help="processes stepping the envs, this one included (same result for any)")
@@ -46,9 +49,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--net-arch", default="256,256", help="hidden widths of actor and critic")
     t.add_argument("--normalize", action="store_true",
                    help="VecNormalize observations and rewards")
-    t.add_argument("--eval-every", type=int, default=50_000, help="env steps between evaluations")
+    t.add_argument("--eval-every", type=count, default=50_000, help="env steps between evaluations")
     t.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes per scenario")
-    t.add_argument("--checkpoint-every", type=int, default=20_000,
+    t.add_argument("--checkpoint-every", type=count, default=20_000,
                    help="env steps between checkpoints")
     t.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads")
     t.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -21,9 +21,9 @@ from grdf.rl.train import PPOParams, TrainConfig, train  # noqa: E402
 # Tiny but complete: 2 envs, 2.4 s episodes (12 decisions), rollouts of 2 x 8 steps (so
 # checkpoints fall mid-episode), 4 updates; a checkpoint after every update, evaluations
 # after updates 2 and 4.
-TINY = TrainConfig(steps=64, envs=2, workers=1, duration=2.4, eval_every=32, eval_episodes=1,
-                   checkpoint_every=16, ppo=PPOParams(n_steps=8, batch_size=8, n_epochs=2,
-                                                      net_arch=(32, 32)))
+TINY = TrainConfig(method="platoon-lanes", steps=64, envs=2, workers=1, duration=2.4,
+                   eval_every=32, eval_episodes=1, checkpoint_every=16,
+                   ppo=PPOParams(n_steps=8, batch_size=8, n_epochs=2, net_arch=(32, 32)))
 
 
 def _params(out: Path) -> dict[str, np.ndarray]:
@@ -96,7 +96,8 @@ def test_grdf_train_killed_mid_run_resumes_to_the_unstopped_result(tmp_path: Pat
     from grdf.rl.checkpoint import load_checkpoint
 
     def argv(out: Path) -> list[str]:
-        return [sys.executable, "-m", "grdf.cli", "train", "--steps", "320", "--envs", "2",
+        return [sys.executable, "-m", "grdf.cli", "train", "--method", "platoon-lanes",
+                "--steps", "320", "--envs", "2",
                 "--workers", "2", "--n-steps", "16", "--batch-size", "16", "--n-epochs", "2",
                 "--net-arch", "32,32", "--duration", "3", "--eval-episodes", "1",
                 "--eval-every", "64", "--checkpoint-every", "32", "--quiet", "--out", str(out)]
@@ -161,6 +162,10 @@ def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) ->
     (["--net-arch", "256,x"], "net_arch"),
     (["--gamma", "1.5"], "gamma"),
     (["--workers", "9"], "workers"),
+    (["--steps", "1.5e0"], "--steps"),
+    (["--steps", "nan"], "--steps"),
+    (["--steps", "2e9"], "steps"),
+    (["--eval-every", "1e-3"], "--eval-every"),
 ])
 def test_bad_train_options_give_one_line_and_exit_2(argv: list[str], field: str,
                                                     capsys: pytest.CaptureFixture[str],
@@ -174,13 +179,13 @@ def test_grdf_train_runs_and_resumes_from_the_command_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["train", "--steps", "32", "--envs", "2", "--workers", "1", "--n-steps", "16",
             "--batch-size", "16", "--n-epochs", "1", "--net-arch", "16", "--duration", "2",
-            "--eval-episodes", "1", "--out", str(tmp_path), "--quiet"]
+            "--eval-episodes", "1", "--out", str(tmp_path), "--quiet", "--method", "platoon-lanes"]
     assert main(argv) == 0
     assert "32 env steps, 1 PPO updates" in capsys.readouterr().out
     doc = json.loads((tmp_path / "policy.json").read_text())
     assert doc["training"]["command"].startswith("grdf train ")
     assert "--net-arch 16" in doc["training"]["command"]
-    assert main([*argv[:2], "64", *argv[3:]]) == 0  # a larger budget goes on from 32
+    assert main([*argv[:2], "6.4e1", *argv[3:]]) == 0  # a larger budget goes on from 32
     assert "resumed from 32 steps, 64 env steps" in capsys.readouterr().out
 
 
@@ -232,3 +237,18 @@ def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
     want = vars(args)
     assert {k: again[k] for k in args.recorded} == {k: want[k] for k in args.recorded}
     assert len(args.recorded) == 22 and "steps" in args.recorded and "quiet" not in args.recorded
+
+
+@pytest.mark.parametrize("text, steps", [("1e6", 1_000_000), ("2.5e5", 250_000),
+                                         ("1_000_000", 1_000_000), (" 64 ", 64)])
+def test_step_budgets_may_be_written_as_1e6_and_the_default_method_is_grdf(
+        text: str, steps: int) -> None:
+    # The help says "default 1e6": the budget options read it as the integer it names.
+    from grdf.cli import build_parser
+    from grdf.rl.train_cli import config_from_args
+
+    args = build_parser().parse_args(["train", "--steps", text, "--eval-every", text,
+                                      "--checkpoint-every", text])
+    config = config_from_args(args)
+    assert (config.steps, config.eval_every, config.checkpoint_every) == (steps,) * 3
+    assert config.method == args.method == "grdf" and TrainConfig().method == "grdf"
