@@ -43,9 +43,12 @@ Y_LIM = 1.5  # [m] Eq. 20 lateral limit between consecutive members
 
 
 def lane_of(y: ArrayLike, lane_width: float = 4.0) -> NDArray[np.int64]:
-    """Lane index of lateral positions: nearest lane centre (grdf.sim.road.lane_index)."""
+    """Lane index of lateral positions: nearest lane centre (grdf.sim.road.lane_index);
+    a NaN or infinite y has no lane (``ConfigError``)."""
     check_range("lane_width", lane_width, 0.0, None, low_open=True)
-    return lane_index(y, lane_width)
+    ys = number_array("y", y)
+    check_finite(("y", ys), allowed="finite lateral positions [m]")
+    return lane_index(ys, lane_width)
 
 
 def _vec(name: str, value: ArrayLike | None, n: int | None = None) -> NDArray[np.float64]:

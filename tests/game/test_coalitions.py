@@ -41,6 +41,13 @@ def test_lateral_offset_1_6_m_splits() -> None:
     assert detect_subplatoons(X, [4.0, 4.0, 5.4]) == ((0, 1, 2),)  # 1.4 m < 1.5 m
 
 
+@pytest.mark.parametrize("y", [float("nan"), float("inf"), [0.0, -float("inf")], "left"])
+def test_lane_of_refuses_a_position_without_a_lane(y: object) -> None:
+    # before: NaN was cast to int64's minimum (-9223372036854775808) with a RuntimeWarning
+    with pytest.raises(ConfigError, match="y="):
+        lane_of(y)  # type: ignore[arg-type]
+
+
 def test_gap_31_m_splits_29_m_does_not() -> None:
     assert detect_subplatoons([100.0, 69.0, 59.0], Y) == ((0,), (1, 2))
     assert detect_subplatoons([100.0, 71.0, 61.0], Y) == ((0, 1, 2),)
