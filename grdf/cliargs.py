@@ -82,16 +82,16 @@ def integer(low: int, high: int) -> Callable[[str], int]:
 def count(text: str) -> int:
     """Argument type: a budget of steps, an integer also written as ``1e6`` or ``1_000_000``
     (its range is the config's check, which names the field)."""
-    value: float | int
     try:
-        value = int(text.strip())
+        return int(text.strip())
     except ValueError:
-        try:
-            value = float(text)
-        except ValueError:
-            _refuse(text, "an integer (1e6 and 1_000_000 allowed)")
-        if not (math.isfinite(value) and value.is_integer()):
-            _refuse(text, "an integer (1e6 and 1_000_000 allowed)")
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value.is_integer()):
+        _refuse(text, "an integer (1e6 and 1_000_000 allowed)")
     return int(value)
 
 
