@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import gymnasium
 import numpy as np
@@ -28,6 +30,16 @@ def test_gymnasium_env_checker_passes(action_type: str) -> None:
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray) and frame.ndim == 3 and frame.shape[2] == 3
+
+
+@pytest.mark.parametrize("code", [
+    "import grdf, gymnasium; gymnasium.make('grdf/PlatoonReorg-v0').reset(seed=0)",
+    "import gymnasium; gymnasium.make('grdf:grdf/Platoon-v0').reset(seed=0)",
+])
+def test_importing_grdf_alone_registers_the_envs(code: str) -> None:
+    """As ``import highway_env`` does: a fresh interpreter, no ``import grdf.rl``."""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-500:]
 
 
 def _rollout(seed: int, steps: int = 12) -> tuple[list[np.ndarray], list[float]]:
