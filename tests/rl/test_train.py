@@ -241,7 +241,7 @@ def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
 
 @pytest.mark.parametrize("text, steps", [("1e6", 1_000_000), ("2.5e5", 250_000),
                                          ("1_000_000", 1_000_000), (" 64 ", 64)])
-def test_step_budgets_may_be_written_as_1e6_and_the_default_method_is_grdf(
+def test_step_budgets_may_be_written_as_1e6(
         text: str, steps: int) -> None:
     # The help says "default 1e6": the budget options read it as the integer it names.
     from grdf.cli import build_parser
@@ -251,4 +251,12 @@ def test_step_budgets_may_be_written_as_1e6_and_the_default_method_is_grdf(
                                       "--checkpoint-every", text])
     config = config_from_args(args)
     assert (config.steps, config.eval_every, config.checkpoint_every) == (steps,) * 3
-    assert config.method == args.method == "grdf" and TrainConfig().method == "grdf"
+
+
+def test_the_default_method_is_the_papers_grdf() -> None:
+    from grdf.cli import build_parser
+    from grdf.rl.train_cli import config_from_args
+
+    args = build_parser().parse_args(["train"])
+    assert config_from_args(args).method == args.method == "grdf"
+    assert TrainConfig().method == "grdf"
