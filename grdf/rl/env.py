@@ -20,7 +20,7 @@ the traffic and the observation noise, so a seed fixes the episode bit for bit.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +28,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from grdf.config_dict import config_of
 from grdf.control.platoon import ExecutionController, track_together
 from grdf.control.together import plan_and_take
 from grdf.errors import ConfigError, check_int, check_range, shown
@@ -259,10 +260,11 @@ class PlatoonEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
     driver_class: type[PlatoonDriver] = PlatoonDriver  # a subclass may drive otherwise
+    config_class: type[PlatoonEnvConfig] = PlatoonEnvConfig  # what ``config`` must be
 
-    def __init__(self, config: PlatoonEnvConfig | None = None,
+    def __init__(self, config: PlatoonEnvConfig | Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> None:
-        self.config = config if config is not None else PlatoonEnvConfig()
+        self.config = config_of(config, self.config_class)  # a dict: its fields (config_dict)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError("render_mode", render_mode, "None or 'rgb_array'")
         self.render_mode = render_mode

@@ -21,6 +21,7 @@ results as lone envs (tests/rl/test_reorg_env.py).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -275,15 +276,13 @@ class PlatoonReorgEnv(PlatoonEnv):
     """Gymnasium env of the upper layer (module doc)."""
 
     driver_class = ReorgDriver
+    config_class = ReorgEnvConfig
 
-    def __init__(self, config: ReorgEnvConfig | None = None,
+    def __init__(self, config: ReorgEnvConfig | Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> None:
-        config = config if config is not None else ReorgEnvConfig()
-        if not isinstance(config, ReorgEnvConfig):
-            raise ConfigError("config", type(config).__name__, "a ReorgEnvConfig")
-        super().__init__(config, render_mode)
+        super().__init__(config, render_mode)  # self.config: a ReorgEnvConfig (config_class)
         n = self.sim.config.platoon.size
-        rows = n + config.observation.k_nearest + 1
+        rows = n + self.config.observation.k_nearest + 1
         self.obs_shape = (rows, len(FEATURES))
         self.observation_space = spaces.Box(-1.0, 1.0, self.obs_shape, np.float32)
         self.n_configurations = n_configurations(n)  # [-] 2^(n-1), the action space's size
@@ -295,7 +294,6 @@ class PlatoonReorgVectorEnv(PlatoonVectorEnv):
 
     env_class = PlatoonReorgEnv
 
-    def __init__(self, num_envs: int, config: ReorgEnvConfig | None = None,
+    def __init__(self, num_envs: int, config: ReorgEnvConfig | Mapping[str, Any] | None = None,
                  autoreset_mode: Any = "NextStep") -> None:
-        super().__init__(num_envs, config if config is not None else ReorgEnvConfig(),
-                         autoreset_mode)
+        super().__init__(num_envs, config, autoreset_mode)

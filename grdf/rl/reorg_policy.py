@@ -17,18 +17,20 @@ from typing import Any
 
 import numpy as np
 
+from grdf.config_dict import from_mapping
 from grdf.control.reorganise import ReorganisingController
 from grdf.errors import ConfigError, InputError
 from grdf.game.configurations import n_configurations
-from grdf.rl.observation import FEATURES, ObservationParams
+from grdf.rl.observation import FEATURES
 from grdf.rl.policy import NumpyPolicy, load_policy, policy_paths
 from grdf.rl.reorg_env import ReorgEnvConfig, UpperObserver, reorganiser_for
-from grdf.rl.reorg_reward import ReorgRewardParams
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
 
 POLICY_DIR = Path(__file__).parent / "policies"  # the shipped policies
 METHODS = ("grdf", "grdf-gt", "rrl")  # one shipped policy each
+# the ReorgEnvConfig fields that shape what a policy sees and what its action does
+POLICY_INPUT_FIELDS = ("decision_period", "lower", "decide_every", "observation", "reorg")
 
 
 def shipped_policy(method: str) -> Path:
@@ -49,10 +51,11 @@ def env_config_of(policy: NumpyPolicy, scenario: str = "cut-in") -> ReorgEnvConf
     doc: dict[str, Any] = next(iter(per_scenario.values()), {})
     if not isinstance(doc, dict) or "lower" not in doc:
         raise ConfigError("policy.env_config", "no 'lower'", "a grdf/PlatoonReorg-v0 policy")
-    return ReorgEnvConfig(scenario=scenario, decision_period=int(doc["decision_period"]),
-                          lower=str(doc["lower"]), decide_every=int(doc["decide_every"]),
-                          observation=ObservationParams(**doc["observation"]),
-                          reorg=ReorgRewardParams(**doc["reorg"]))
+    missing = [k for k in POLICY_INPUT_FIELDS if k not in doc]
+    if missing:
+        raise ConfigError(f"policy.env_config.{missing[0]}", "missing", "the training env's value")
+    return from_mapping(ReorgEnvConfig, {**{k: doc[k] for k in POLICY_INPUT_FIELDS},
+                                         "scenario": scenario}, "policy.env_config")
 
 
 def check_policy_fits(policy: NumpyPolicy, env_cfg: ReorgEnvConfig, cfg: SimConfig,

@@ -20,6 +20,7 @@ the same actions again gives env ``b``'s current state bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from grdf.config_dict import config_of
 from grdf.errors import ConfigError, check_int
 from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands
 from grdf.sim.batch import SimulatorBatch
@@ -38,12 +40,12 @@ class PlatoonVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
     env_class: type[PlatoonEnv] = PlatoonEnv  # the lone env whose episodes these are
 
-    def __init__(self, num_envs: int, config: PlatoonEnvConfig | None = None,
+    def __init__(self, num_envs: int, config: PlatoonEnvConfig | Mapping[str, Any] | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP) -> None:
         check_int("num_envs", num_envs, 1, None)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.config = config if config is not None else PlatoonEnvConfig()
+        self.config = config_of(config, self.env_class.config_class)
         self.num_envs = int(num_envs)
         single = self.env_class(self.config)  # the spaces of one episode
         self.single_observation_space = single.observation_space
