@@ -15,6 +15,7 @@ directory and prove it is writable.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -93,6 +94,23 @@ def count(text: str) -> int:
     if not (math.isfinite(value) and value.is_integer()):
         _refuse(text, "an integer (1e6 and 1_000_000 allowed)")
     return int(value)
+
+
+def json_object(text: str) -> dict[str, Any]:
+    """Argument type: a JSON object, written out or in a ``.json`` file named by the text."""
+    source = text
+    if text.strip().endswith(".json") and not text.lstrip().startswith("{"):
+        try:
+            source = Path(text.strip()).read_text()
+        except OSError as exc:
+            _refuse(text, f"a JSON object or a readable .json file ({exc.strerror})")
+    try:
+        value = json.loads(source)
+    except ValueError as exc:
+        _refuse(text, f"a JSON object ({exc})")
+    if not isinstance(value, dict):
+        _refuse(text, f"a JSON object {{...}}, not a {type(value).__name__}")
+    return value
 
 
 def seed(text: str) -> int:

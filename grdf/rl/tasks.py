@@ -18,14 +18,19 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
+from grdf.config_dict import from_mapping
 from grdf.errors import ConfigError
 from grdf.rl import ENV_ID, FEATURES, REORG_ENV_ID
 from grdf.rl.env import PlatoonEnvConfig
 from grdf.rl.reorg_env import STATE_ROW, ReorgEnvConfig
 
-EnvKwargs = Callable[[str, float], dict[str, Any]]
+C = TypeVar("C", bound=PlatoonEnvConfig)
+EnvKwargs = Callable[[str, float, Mapping[str, Any]], dict[str, Any]]
+# the env-config fields grdf train's own options set (not to be changed by --env-config)
+SET_BY_OPTIONS = {"scenario": "--scenario", "duration": "--duration", "lower": "--method",
+                  "action_type": "--method"}
 
 
 @dataclass(frozen=True)
@@ -34,7 +39,7 @@ class TrainTask:
 
     name: str
     env_id: str
-    env_kwargs: EnvKwargs  # (scenario, episode duration [s]) -> the env's constructor kwargs
+    env_kwargs: EnvKwargs  # (scenario, episode duration [s], env-config changes) -> env kwargs
     describe: Callable[[Mapping[str, Any]], dict[str, Any]]  # kwargs -> env_config, observation_layout
     summary: str  # one line for --help
 
@@ -54,6 +59,19 @@ def get_task(name: str) -> TrainTask:
     return TASKS[name]
 
 
+def env_config(cls: type[C], fixed: Mapping[str, Any], changes: Mapping[str, Any]) -> C:
+    """The env configuration ``cls`` of ``fixed`` (scenario, duration, method's fields) with
+    ``changes`` (``grdf train --env-config``: fields to change, nested as the config is);
+    ConfigError naming ``env_config.<field>`` for a bad change or one of ``fixed``'s."""
+    if not isinstance(changes, Mapping):
+        raise ConfigError("env_config", changes, "a mapping of env configuration fields")
+    for key in changes:
+        if key in fixed:
+            raise ConfigError(f"env_config.{key}", changes[key],
+                              f"not changed here: {SET_BY_OPTIONS.get(key, 'the task')} sets it")
+    return from_mapping(cls, {**changes, **fixed}, "env_config")
+
+
 def platoon_layout(config: PlatoonEnvConfig, platoon_size: int) -> dict[str, Any]:
     """The rows and columns of a ``PlatoonEnv`` observation (for the policy's JSON)."""
     rows = (["platoon 0 (leader; absolute)"]
@@ -65,9 +83,9 @@ def platoon_layout(config: PlatoonEnvConfig, platoon_size: int) -> dict[str, Any
 
 
 def _platoon_task(action_type: str) -> TrainTask:
-    def kwargs(scenario: str, duration: float) -> dict[str, Any]:
-        return {"config": PlatoonEnvConfig(scenario=scenario, duration=duration,
-                                           action_type=action_type)}
+    def kwargs(scenario: str, duration: float, changes: Mapping[str, Any]) -> dict[str, Any]:
+        fixed = {"scenario": scenario, "duration": duration, "action_type": action_type}
+        return {"config": env_config(PlatoonEnvConfig, fixed, changes)}
 
     def describe(kw: Mapping[str, Any]) -> dict[str, Any]:
         cfg: PlatoonEnvConfig = kw["config"]
@@ -84,8 +102,9 @@ register_task(_platoon_task("continuous"))
 
 
 def _reorg_task(lower: str, summary: str) -> TrainTask:
-    def kwargs(scenario: str, duration: float) -> dict[str, Any]:
-        return {"config": ReorgEnvConfig(scenario=scenario, duration=duration, lower=lower)}
+    def kwargs(scenario: str, duration: float, changes: Mapping[str, Any]) -> dict[str, Any]:
+        fixed = {"scenario": scenario, "duration": duration, "lower": lower}
+        return {"config": env_config(ReorgEnvConfig, fixed, changes)}
 
     def describe(kw: Mapping[str, Any]) -> dict[str, Any]:
         cfg: ReorgEnvConfig = kw["config"]

@@ -39,6 +39,7 @@ import dataclasses
 import io
 import json
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -118,6 +119,9 @@ class TrainConfig:
     eval_seed: int = 1_000_000  # [-] held-out seeds eval_seed ... (training uses seed + b)
     checkpoint_every: int = 20_000  # [env steps] between checkpoints
     torch_threads: int = 1  # [-] see the module doc
+    # the env configuration's fields to change, nested as it is (grdf train --env-config):
+    # e.g. {"reorg": {"w_frequency": 0.6}}; scenario, duration and the method's own are fixed
+    env_config: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_bool_fields(self)
@@ -137,6 +141,7 @@ class TrainConfig:
         check_range("eval_seed", self.eval_seed, 0, 2**31 - 1 - self.eval_episodes)
         check_range("checkpoint_every", self.checkpoint_every, 1, None)
         check_range("torch_threads", self.torch_threads, 1, 64)
+        self.scenario_kwargs()  # a bad env_config change is refused here, naming its field
 
     @property
     def task(self) -> TrainTask:
@@ -149,7 +154,7 @@ class TrainConfig:
 
     def scenario_kwargs(self) -> list[dict[str, Any]]:
         """The env kwargs of each scenario."""
-        return [self.task.env_kwargs(s, self.duration) for s in self.scenarios]
+        return [self.task.env_kwargs(s, self.duration, self.env_config) for s in self.scenarios]
 
     def blocks(self) -> list[EnvBlock]:
         """The K envs as one block per scenario (equal shares, in order)."""
@@ -162,6 +167,8 @@ class TrainConfig:
         d = dataclasses.asdict(self)
         for k in ("steps", "workers"):
             d.pop(k)
+        if not d["env_config"]:  # no changes: the identity of runs made before the option
+            d.pop("env_config")
         return json.loads(json.dumps(d))
 
 

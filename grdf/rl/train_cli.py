@@ -9,12 +9,13 @@ with the same ``--out`` resumes from the last checkpoint.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import sys
 from typing import Any
 
-from grdf.cliargs import count
+from grdf.cliargs import count, json_object
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -53,6 +54,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes per scenario")
     t.add_argument("--checkpoint-every", type=count, default=20_000,
                    help="env steps between checkpoints")
+    t.add_argument("--env-config", type=json_object, default={},
+                   help="the env configuration's fields to change, as JSON or a .json file, "
+                   "nested as the config is: '{\"reorg\": {\"w_frequency\": 0.6}}' "
+                   "(fields: grdf.rl.ReorgEnvConfig, PlatoonEnvConfig)")
     t.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     declared = vars(t.parse_args([]))  # every option's dest, before the defaults below
@@ -85,7 +90,7 @@ def config_from_args(args: argparse.Namespace) -> Any:
                        steps=args.steps, envs=args.envs, workers=args.workers, seed=args.seed,
                        ppo=ppo, normalize=args.normalize, eval_every=args.eval_every,
                        eval_episodes=args.eval_episodes, checkpoint_every=args.checkpoint_every,
-                       torch_threads=args.torch_threads)
+                       torch_threads=args.torch_threads, env_config=args.env_config)
 
 
 def command_of(args: argparse.Namespace) -> str:
@@ -96,6 +101,8 @@ def command_of(args: argparse.Namespace) -> str:
         flag = "--" + key.replace("_", "-")
         if isinstance(value, bool):
             parts += [flag] if value else []
+        elif isinstance(value, dict):
+            parts += [flag, json.dumps(value, sort_keys=True)]
         else:
             parts += [flag, str(value)]
     return shlex.join(parts)

@@ -166,11 +166,19 @@ def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) ->
     (["--steps", "nan"], "--steps"),
     (["--steps", "2e9"], "steps"),
     (["--eval-every", "1e-3"], "--eval-every"),
+    (["--env-config", "{"], "--env-config"),
+    (["--env-config", "[1, 2]"], "--env-config"),
+    (["--env-config", "missing.json"], "--env-config"),
+    (["--env-config", '{"reorg": {"w_freq": 1}}'], "env_config.reorg.w_freq"),
+    (["--env-config", '{"scenario": "free"}'], "env_config.scenario"),
+    (["--method", "platoon-lanes", "--env-config", '{"action_type": "continuous"}'],
+     "env_config.action_type"),
 ])
 def test_bad_train_options_give_one_line_and_exit_2(argv: list[str], field: str,
                                                     capsys: pytest.CaptureFixture[str],
                                                     tmp_path: Path) -> None:
-    assert main(["train", "--out", str(tmp_path), *argv]) == 2
+    # a tiny budget first (argv may override it): a refusal that fails trains for seconds
+    assert main(["train", "--out", str(tmp_path), "--steps", "16", "--quiet", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and field in err[0] and "Traceback" not in err[0]
 
@@ -228,7 +236,8 @@ def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
     from grdf.rl.train_cli import command_of
 
     argv = ["train", "--method", "grdf", "--scenario", "cut-in,hard-brake", "--steps", "777",
-            "--normalize", "--lr", "0.001", "--quiet"]
+            "--normalize", "--lr", "0.001", "--quiet",
+            "--env-config", '{"reorg": {"w_frequency": 0.6}, "decide_every": 2}']
     args = build_parser().parse_args(argv)
     words = shlex.split(command_of(args))
     assert words[:2] == ["grdf", "train"] and "--quiet" not in words
@@ -236,7 +245,7 @@ def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
     again = vars(build_parser().parse_args(words[1:]))
     want = vars(args)
     assert {k: again[k] for k in args.recorded} == {k: want[k] for k in args.recorded}
-    assert len(args.recorded) == 22 and "steps" in args.recorded and "quiet" not in args.recorded
+    assert len(args.recorded) == 23 and "steps" in args.recorded and "quiet" not in args.recorded
 
 
 @pytest.mark.parametrize("text, steps", [("1e6", 1_000_000), ("2.5e5", 250_000),
@@ -260,3 +269,42 @@ def test_the_default_method_is_the_papers_grdf() -> None:
     args = build_parser().parse_args(["train"])
     assert config_from_args(args).method == args.method == "grdf"
     assert TrainConfig().method == "grdf"
+
+
+def test_env_config_changes_reach_every_scenarios_env_and_nothing_else(tmp_path: Path) -> None:
+    from grdf.cli import build_parser
+    from grdf.rl import ReorgEnvConfig
+    from grdf.rl.observation import ObservationParams
+    from grdf.rl.reorg_reward import ReorgRewardParams
+    from grdf.rl.train_cli import config_from_args
+
+    changes = '{"observation": {"k_nearest": 4}, "reorg": {"w_frequency": 0.6}}'
+    (tmp_path / "env.json").write_text(changes)
+    for given in (changes, str(tmp_path / "env.json")):
+        args = build_parser().parse_args(["train", "--method", "grdf-gt", "--duration", "8",
+                                          "--scenario", "cut-in,hard-brake",
+                                          "--env-config", given])
+        got = [kw["config"] for kw in config_from_args(args).scenario_kwargs()]
+        assert got == [ReorgEnvConfig(scenario=s, duration=8.0, lower="grdf-gt",
+                                      observation=ObservationParams(k_nearest=4),
+                                      reorg=ReorgRewardParams(w_frequency=0.6))
+                       for s in ("cut-in", "hard-brake")]
+    # without changes, a run's identity is what it was before the option (old runs resume)
+    assert "env_config" not in TrainConfig().identity()
+    assert TrainConfig(env_config={"decide_every": 2}).identity()["env_config"] == {
+        "decide_every": 2}
+
+
+def test_a_policy_trained_with_env_changes_is_evaluated_with_them(tmp_path: Path) -> None:
+    from grdf.rl.reorg_policy import check_policy_fits, env_config_of
+    from grdf.sim.scenarios import scenario_config
+
+    cfg = TrainConfig(**{**TINY.__dict__, "method": "grdf", "steps": 16, "eval_episodes": 0,
+                         "env_config": {"observation": {"k_nearest": 4}, "decide_every": 2}})
+    train(cfg, tmp_path, progress=False)
+    pol = load_policy(tmp_path / "policy")
+    env_cfg = env_config_of(pol, "hard-brake")
+    assert (env_cfg.observation.k_nearest, env_cfg.decide_every, env_cfg.scenario) == (
+        4, 2, "hard-brake")
+    assert pol.observation_shape == (3 + 4 + 1, 10)
+    check_policy_fits(pol, env_cfg, scenario_config("hard-brake"), tmp_path / "policy")
