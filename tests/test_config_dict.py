@@ -15,6 +15,7 @@ from grdf.config_dict import config_of, from_mapping
 from grdf.errors import ConfigError
 from grdf.rl import REORG_ENV_ID, ReorgEnvConfig
 from grdf.rl.observation import ObservationParams
+from grdf.rl.reorg_env import PlatoonReorgEnv, PlatoonReorgVectorEnv
 from grdf.rl.reorg_reward import ReorgRewardParams
 from grdf.sim.config import SimConfig
 from grdf.sim.fuzz import config_from_draw, random_draw
@@ -84,7 +85,9 @@ def test_gymnasium_make_takes_a_dict_config_as_highway_env_does() -> None:
                                                    "observation": {"k_nearest": 4}})
     as_object = gymnasium.make(REORG_ENV_ID, config=ReorgEnvConfig(
         scenario="hard-brake", duration=4.0, observation=ObservationParams(k_nearest=4)))
-    assert as_dict.unwrapped.config == as_object.unwrapped.config
+    one, other = as_dict.unwrapped, as_object.unwrapped
+    assert isinstance(one, PlatoonReorgEnv) and isinstance(other, PlatoonReorgEnv)
+    assert one.config == other.config
     a, _ = as_dict.reset(seed=3)
     b, _ = as_object.reset(seed=3)
     assert a.shape == (3 + 4 + 1, 10) and np.array_equal(a, b)
@@ -95,6 +98,7 @@ def test_gymnasium_make_takes_a_dict_config_as_highway_env_does() -> None:
 
 def test_make_vec_takes_a_dict_config() -> None:
     env = gymnasium.make_vec(REORG_ENV_ID, num_envs=2, config={"lower": "rrl", "duration": 2.0})
+    assert isinstance(env.unwrapped, PlatoonReorgVectorEnv)
     assert env.unwrapped.config == ReorgEnvConfig(lower="rrl", duration=2.0)
     obs, _ = env.reset(seed=0)
     assert obs.shape == (2, 3 + 6 + 1, 10)

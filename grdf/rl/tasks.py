@@ -2,7 +2,9 @@
 
 Each :class:`TrainTask` names a Gymnasium id with a vector entry point (the training
 loop makes its envs with ``gymnasium.make_vec``, :class:`grdf.rl.shards.EnvBlock`) and
-builds that env's constructor arguments for a scenario.  Today: the platoon env
+builds that env's constructor arguments for a scenario, an episode duration and the
+``--env-config`` changes (``env_kwargs(scenario, duration, changes)``; :func:`env_config`
+applies the changes and refuses those to the fields the task fixes).  Today: the platoon env
 ``grdf/Platoon-v0`` with lane actions (``platoon-lanes``) or continuous ones
 (``platoon-continuous``), and the paper's methods on the reorganisation env
 ``grdf/PlatoonReorg-v0`` (action: the configuration): ``grdf`` (coalition game with J_tr),

@@ -14,7 +14,9 @@ spare over never-split.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -39,8 +41,8 @@ def _config() -> ReorgEnvConfig:
                           reorg=ReorgRewardParams(w_incentive=3.0))
 
 
-def _kwargs(scenario: str, duration: float) -> dict:
-    del scenario, duration
+def _kwargs(scenario: str, duration: float, changes: Mapping[str, Any]) -> dict:
+    del scenario, duration, changes
     return {"config": _config()}
 
 
@@ -60,7 +62,7 @@ def test_a_short_ppo_run_beats_never_split_and_random(tmp_path: Path) -> None:
     res = train(config, tmp_path / "run", progress=False)
     assert res.finished and res.policy is not None
     policy = load_policy(res.policy)
-    kw = [_kwargs("hard-brake", DURATION)]
+    kw = [_kwargs("hard-brake", DURATION, {})]
     rng = np.random.default_rng(0)
     episodes, first = 16, 5000  # held out: training used seeds 0..7 and their successors
 
