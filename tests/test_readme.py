@@ -1,0 +1,35 @@
+"""The README's Python examples run as written, and the results their comments state hold."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+
+
+def test_the_readme_has_its_examples() -> None:
+    assert len(BLOCKS) >= 4  # the batch simulator, both envs and the lower layer
+
+
+@pytest.mark.parametrize("block", BLOCKS, ids=[b.splitlines()[0][:40] for b in BLOCKS])
+def test_every_python_example_runs(block: str) -> None:
+    exec(compile(block, str(README), "exec"), {})
+
+
+def test_the_lower_layer_example_decides_what_its_comment_says() -> None:
+    block = next(b for b in BLOCKS if "make_lower_layer" in b)
+    namespace: dict = {}
+    exec(compile(block, str(README), "exec"), namespace)
+    d = namespace["d"]
+    comment = next(line for line in block.splitlines() if line.startswith("d.target_lane"))
+    lanes, refs, phase, joint = re.match(
+        r".*#\s*\[([-\d ]+)\],\s*\[([-\d ]+)\],\s*'(\w+)',\s*\(([\d, ]+)\)", comment).groups()
+    np.testing.assert_array_equal(d.target_lane, [int(v) for v in lanes.split()])
+    np.testing.assert_array_equal(d.reference, [int(v) for v in refs.split()])
+    assert d.phase == phase
+    assert tuple(d.joint_action) == tuple(int(v) for v in joint.split(","))
