@@ -27,8 +27,10 @@ def test_the_lower_layer_example_decides_what_its_comment_says() -> None:
     exec(compile(block, str(README), "exec"), namespace)
     d = namespace["d"]
     comment = next(line for line in block.splitlines() if line.startswith("d.target_lane"))
-    lanes, refs, phase, joint = re.match(
-        r".*#\s*\[([-\d ]+)\],\s*\[([-\d ]+)\],\s*'(\w+)',\s*\(([\d, ]+)\)", comment).groups()
+    stated = re.match(
+        r".*#\s*\[([-\d ]+)\],\s*\[([-\d ]+)\],\s*'(\w+)',\s*\(([\d, ]+)\)", comment)
+    assert stated is not None, comment
+    lanes, refs, phase, joint = stated.groups()
     np.testing.assert_array_equal(d.target_lane, [int(v) for v in lanes.split()])
     np.testing.assert_array_equal(d.reference, [int(v) for v in refs.split()])
     assert d.phase == phase
