@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from functools import cache
 from typing import Any, TypeVar
 
-from grdf.errors import ConfigError
+from grdf.errors import ConfigError, a_
 
 __all__ = ["config_of", "from_mapping"]
 
@@ -68,7 +68,7 @@ def from_mapping(cls: type[T], data: Any, field: str = "config") -> T:
     if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
         raise TypeError(f"{cls!r} is not a dataclass")
     if not isinstance(data, Mapping):
-        raise ConfigError(field, type(data).__name__, f"a {cls.__name__} or a mapping of its fields")
+        raise ConfigError(field, type(data).__name__, f"{a_(cls.__name__)} or a mapping of its fields")
     hints = _hints(cls)
     unknown = [k for k in data if k not in hints]
     if unknown:

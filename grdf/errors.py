@@ -119,8 +119,14 @@ def params_or_default(params: P | None, cls: type[P]) -> P:
     if params is None:
         return cls()
     if not isinstance(params, cls):
-        raise ConfigError("params", type(params).__name__, f"a {cls.__name__} or None")
+        raise ConfigError("params", type(params).__name__, f"{a_(cls.__name__)} or None")
     return params
+
+
+def a_(name: str) -> str:
+    """``name`` with its indefinite article, as a refusal says what is allowed: "a SimConfig",
+    "an ObservationParams"."""
+    return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
 
 
 def shown(value: object) -> object:

@@ -99,3 +99,13 @@ def test_number_array_check_finite_and_shown() -> None:
     with pytest.raises(ConfigError, match=r"^b='non-finite' is not allowed: finite positions$"):
         check_finite(("a", np.zeros(3)), ("b", np.array([1.0, np.nan])), allowed="finite positions")
     assert shown(np.array([1, 2])) == [1, 2] and shown(3) == 3
+
+
+def test_refusals_name_the_type_with_its_article() -> None:
+    from grdf.errors import a_
+    from grdf.rl import ReorgEnvConfig
+
+    assert (a_("SimConfig"), a_("ObservationParams"), a_("int")) == (
+        "a SimConfig", "an ObservationParams", "an int")
+    with pytest.raises(ConfigError, match="not allowed: an ObservationParams$"):
+        ReorgEnvConfig(observation=3)  # type: ignore[arg-type]

@@ -31,7 +31,7 @@ from gymnasium import spaces
 from grdf.config_dict import config_of
 from grdf.control.platoon import ExecutionController, track_together
 from grdf.control.together import plan_and_take
-from grdf.errors import ConfigError, check_int, check_range, shown
+from grdf.errors import ConfigError, a_, check_int, check_range, shown
 from grdf.planning.batch import Request
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
@@ -65,7 +65,7 @@ class PlatoonEnvConfig:
         check_int("decision_period", self.decision_period, 1, 150)
         for name, cls in (("observation", ObservationParams), ("reward", RewardParams)):
             if not isinstance(getattr(self, name), cls):
-                raise ConfigError(name, getattr(self, name), f"a {cls.__name__}")
+                raise ConfigError(name, getattr(self, name), a_(cls.__name__))
         if self.sim is not None and not isinstance(self.sim, SimConfig):
             raise ConfigError("sim", self.sim, "a SimConfig or None")
         if self.sim is None:  # the scenario's own checks (duration of one step at least)

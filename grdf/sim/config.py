@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from grdf.errors import ConfigError, check_bool_fields, check_int, check_range, is_real
+from grdf.errors import ConfigError, a_, check_bool_fields, check_int, check_range, is_real
 
 SCENARIOS = ("cut-in", "hard-brake", "free")
 MAX_DURATION = 3600.0  # [s] the longest episode any config or option accepts
@@ -47,7 +47,7 @@ def check_instance(field: str, value: object, cls: type, count: int | None = Non
     many ``cls``, or of at least one if ``count`` is 0)."""
     if count is None:
         if not isinstance(value, cls):
-            raise ConfigError(field, value, f"a {cls.__name__}")
+            raise ConfigError(field, value, a_(cls.__name__))
         return
     ok = (isinstance(value, tuple) and all(isinstance(x, cls) for x in value)
           and (len(value) == count if count else len(value) >= 1))
