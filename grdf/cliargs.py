@@ -35,8 +35,8 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionH
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if "default" in text or action.default is argparse.SUPPRESS:
-            return text
+        if "default" in text or action.default is argparse.SUPPRESS or not action.option_strings:
+            return text  # (positionals and subcommands have no default to show)
         if action.nargs == 0:
             return f"{text} (default: off)"
         if action.default is None:

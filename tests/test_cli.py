@@ -30,6 +30,29 @@ def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert capsys.readouterr().out.strip() == f"grdf {__version__}"
 
 
+def test_python_dash_m_grdf_is_the_grdf_command() -> None:
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-m", "grdf", "--version"], capture_output=True,
+                        text=True, timeout=60)
+    assert (ok.returncode, ok.stdout.strip()) == (0, f"grdf {__version__}")
+    bad = subprocess.run([sys.executable, "-m", "grdf", "simulate", "--seed", "-1"],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name, parser", parsers(build_parser()), ids=lambda v: str(v)[:30])
+def test_subcommands_and_positionals_show_no_default(name: str,
+                                                     parser: argparse.ArgumentParser) -> None:
+    # "(default: ...)" belongs to options; a subcommand's line is its summary only
+    text = parser.format_help()
+    for action in parser._actions:
+        if not action.option_strings and action.help:
+            assert f"{action.help} (default" not in text, (name, action.dest)
+    assert "not set)" not in text.split("options:")[0], name
+
+
 def test_every_option_says_what_it_does_its_default_and_unit() -> None:
     all_parsers = parsers(build_parser())
     assert {n for n, _ in all_parsers} >= {"grdf simulate", "grdf evaluate", "grdf reproduce",
