@@ -13,6 +13,11 @@ builds the dataclass back from such data, or from a partial dict of the fields t
   element;
 * every other value goes to the dataclass as it is, whose own checks refuse a bad one.
 
+With ``base`` (an instance of the class), the fields the mapping leaves out are ``base``'s
+instead of the class defaults, nested fields too: ``from_mapping(SimConfig, {"traffic":
+{"spawn_gap": 20.0}}, base=scenario_config("cut-in"))`` is the cut-in configuration with
+that one value changed.
+
 So ``from_mapping(SimConfig, json.loads(cfg.to_json())) == cfg`` for every configuration.
 """
 
@@ -21,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
 from typing import Any, TypeVar
 
@@ -39,17 +44,20 @@ def _hints(cls: type) -> dict[str, Any]:
     return {f.name: hints[f.name] for f in dataclasses.fields(cls) if f.init}
 
 
-def _convert(hint: Any, value: Any, path: str) -> Any:
-    """``value`` shaped for a field annotated ``hint`` (nested dataclasses, tuples)."""
+def _convert(hint: Any, value: Any, path: str, base: Any = None) -> Any:
+    """``value`` shaped for a field annotated ``hint`` (nested dataclasses, tuples); ``base``:
+    the field's current value, the defaults of a nested mapping."""
     if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-        return from_mapping(hint, value, path) if isinstance(value, Mapping) else value
+        if not isinstance(value, Mapping):
+            return value
+        return from_mapping(hint, value, path, base if isinstance(base, hint) else None)
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):  # X | None: the first arm that fits
         if value is None:
             return None
         for arm in args:
             if arm is not type(None):
-                converted = _convert(arm, value, path)
+                converted = _convert(arm, value, path, base)
                 if converted is not value:
                     return converted
         return value
@@ -62,9 +70,10 @@ def _convert(hint: Any, value: Any, path: str) -> Any:
     return value
 
 
-def from_mapping(cls: type[T], data: Any, field: str = "config") -> T:
-    """The dataclass ``cls`` with the fields in ``data`` (a mapping), defaults elsewhere;
-    :class:`ConfigError` naming ``field`` (or ``field.key``) for anything else."""
+def from_mapping(cls: type[T], data: Any, field: str = "config", base: T | None = None) -> T:
+    """The dataclass ``cls`` with the fields in ``data`` (a mapping), ``base``'s (or the
+    defaults) elsewhere; :class:`ConfigError` naming ``field`` (or ``field.key``) for
+    anything else."""
     if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
         raise TypeError(f"{cls!r} is not a dataclass")
     if not isinstance(data, Mapping):
@@ -74,18 +83,21 @@ def from_mapping(cls: type[T], data: Any, field: str = "config") -> T:
     if unknown:
         raise ConfigError(f"{field}.{unknown[0]}", data[unknown[0]],
                           f"a field of {cls.__name__}: one of {', '.join(hints)}")
-    kwargs = {k: _convert(hints[k], v, f"{field}.{k}") for k, v in data.items()}
+    kept = {} if base is None else {k: getattr(base, k) for k in hints}
+    kwargs = {**kept, **{k: _convert(hints[k], v, f"{field}.{k}", kept.get(k))
+                         for k, v in data.items()}}
     try:
         return cls(**kwargs)
     except TypeError as exc:  # a field without a default left out
         raise ConfigError(field, sorted(data), f"the fields {cls.__name__} needs ({exc})") from None
 
 
-def config_of(config: Any, cls: type[T], field: str = "config") -> T:
-    """``config`` as a ``cls``: itself if it is one, ``cls()`` for None, built by
-    :func:`from_mapping` from a mapping; :class:`ConfigError` otherwise."""
+def config_of(config: Any, cls: type[T], field: str = "config",
+              build: Callable[[type[T], Any, str], T] = from_mapping) -> T:
+    """``config`` as a ``cls``: itself if it is one, ``cls()`` for None, else ``build(cls,
+    config, field)`` (:func:`from_mapping`: :class:`ConfigError` unless a mapping)."""
     if config is None:
         return cls()
     if isinstance(config, cls):
         return config
-    return from_mapping(cls, config, field)
+    return build(cls, config, field)

@@ -58,6 +58,22 @@ def test_a_partial_dict_changes_only_the_fields_it_names() -> None:
     assert got.reward == ReorgEnvConfig().reward and got.decision_period == 6
 
 
+def test_with_a_base_the_fields_left_out_are_the_bases_nested_ones_too() -> None:
+    base = scenario_config("cut-in")
+    got = from_mapping(SimConfig, {"frequency": 10.0, "traffic": {"spawn_gap": 20.0}}, base=base)
+    assert got == dataclasses.replace(base, frequency=10.0,
+                                      traffic=dataclasses.replace(base.traffic, spawn_gap=20.0))
+    assert got.traffic.lanes == base.traffic.lanes and got.road == base.road
+
+
+def test_an_envs_sim_dict_changes_its_scenarios_simulator_not_the_defaults() -> None:
+    env = gymnasium.make(REORG_ENV_ID, config={"scenario": "hard-brake", "duration": 6.0,
+                                               "sim": {"frequency": 10.0}})
+    assert isinstance(env.unwrapped, PlatoonReorgEnv)
+    want = dataclasses.replace(scenario_config("hard-brake", duration=6.0), frequency=10.0)
+    assert env.unwrapped.config.sim == want and env.unwrapped.sim.config == want
+
+
 def test_config_of_passes_instances_and_none_through() -> None:
     cfg = ReorgEnvConfig(lower="grdf-gt")
     assert config_of(cfg, ReorgEnvConfig) is cfg

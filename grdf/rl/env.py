@@ -19,16 +19,17 @@ the traffic and the observation noise, so a seed fixes the episode bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from grdf.config_dict import config_of
+from grdf.config_dict import config_of, from_mapping
 from grdf.control.platoon import ExecutionController, track_together
 from grdf.control.together import plan_and_take
 from grdf.errors import ConfigError, a_, check_int, check_range, shown
@@ -76,6 +77,21 @@ class PlatoonEnvConfig:
         if self.sim is not None:
             return self.sim
         return scenario_config(self.scenario, duration=self.duration)
+
+
+C = TypeVar("C", bound=PlatoonEnvConfig)
+
+
+def env_config_from(cls: type[C], data: Any, field: str = "config") -> C:
+    """The env configuration ``cls`` of a mapping of its fields
+    (:func:`grdf.config_dict.from_mapping`), where a ``sim`` mapping changes the scenario's
+    own simulator configuration (``scenario_config(scenario, duration)``), not SimConfig's
+    defaults: ``{"scenario": "hard-brake", "sim": {"frequency": 10.0}}`` is Case 2 at 10 Hz."""
+    if isinstance(data, Mapping) and isinstance(data.get("sim"), Mapping):
+        plain = from_mapping(cls, {k: v for k, v in data.items() if k != "sim"}, field)
+        sim = from_mapping(SimConfig, data["sim"], f"{field}.sim", base=plain.sim_config())
+        return dataclasses.replace(plain, sim=sim)
+    return from_mapping(cls, data, field)
 
 
 def lanes_action(action: Any, n: int, field: str = "action") -> np.ndarray:
@@ -264,7 +280,7 @@ class PlatoonEnv(gymnasium.Env):
 
     def __init__(self, config: PlatoonEnvConfig | Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> None:
-        self.config = config_of(config, self.config_class)  # a dict: its fields (config_dict)
+        self.config = config_of(config, self.config_class, build=env_config_from)  # or a dict
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError("render_mode", render_mode, "None or 'rgb_array'")
         self.render_mode = render_mode

@@ -22,10 +22,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from grdf.config_dict import from_mapping
 from grdf.errors import ConfigError
 from grdf.rl import ENV_ID, FEATURES, REORG_ENV_ID
-from grdf.rl.env import PlatoonEnvConfig
+from grdf.rl.env import PlatoonEnvConfig, env_config_from
 from grdf.rl.reorg_env import STATE_ROW, ReorgEnvConfig
 
 C = TypeVar("C", bound=PlatoonEnvConfig)
@@ -71,7 +70,7 @@ def env_config(cls: type[C], fixed: Mapping[str, Any], changes: Mapping[str, Any
         if key in fixed:
             raise ConfigError(f"env_config.{key}", changes[key],
                               f"not changed here: {SET_BY_OPTIONS.get(key, 'the task')} sets it")
-    return from_mapping(cls, {**changes, **fixed}, "env_config")
+    return env_config_from(cls, {**changes, **fixed}, "env_config")
 
 
 def platoon_layout(config: PlatoonEnvConfig, platoon_size: int) -> dict[str, Any]:

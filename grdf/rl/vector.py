@@ -30,7 +30,7 @@ from gymnasium.vector.utils import batch_space
 
 from grdf.config_dict import config_of
 from grdf.errors import ConfigError, check_int
-from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands
+from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands, env_config_from
 from grdf.sim.batch import SimulatorBatch
 
 
@@ -45,7 +45,7 @@ class PlatoonVectorEnv(VectorEnv):
         check_int("num_envs", num_envs, 1, None)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.config = config_of(config, self.env_class.config_class)
+        self.config = config_of(config, self.env_class.config_class, build=env_config_from)
         self.num_envs = int(num_envs)
         single = self.env_class(self.config)  # the spaces of one episode
         self.single_observation_space = single.observation_space

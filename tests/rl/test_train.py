@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -277,6 +278,7 @@ def test_env_config_changes_reach_every_scenarios_env_and_nothing_else(tmp_path:
     from grdf.rl.observation import ObservationParams
     from grdf.rl.reorg_reward import ReorgRewardParams
     from grdf.rl.train_cli import config_from_args
+    from grdf.sim.scenarios import scenario_config
 
     changes = '{"observation": {"k_nearest": 4}, "reorg": {"w_frequency": 0.6}}'
     (tmp_path / "env.json").write_text(changes)
@@ -289,6 +291,13 @@ def test_env_config_changes_reach_every_scenarios_env_and_nothing_else(tmp_path:
                                       observation=ObservationParams(k_nearest=4),
                                       reorg=ReorgRewardParams(w_frequency=0.6))
                        for s in ("cut-in", "hard-brake")]
+    # a sim change applies to each scenario's own simulator configuration
+    args = build_parser().parse_args(["train", "--scenario", "cut-in,hard-brake", "--env-config",
+                                      '{"sim": {"traffic": {"spawn_gap": 25.0}}}'])
+    for kw, s in zip(config_from_args(args).scenario_kwargs(), ("cut-in", "hard-brake")):
+        base = scenario_config(s)
+        assert kw["config"].sim == dataclasses.replace(
+            base, traffic=dataclasses.replace(base.traffic, spawn_gap=25.0))
     # without changes, a run's identity is what it was before the option (old runs resume)
     assert "env_config" not in TrainConfig().identity()
     assert TrainConfig(env_config={"decide_every": 2}).identity()["env_config"] == {
