@@ -38,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "or .svg file")
     s.add_argument("--gif", type=out_file(".gif"), default=None,
                    help="write an animated GIF of the episode to this file")
+    s.add_argument("--trajectories", type=out_file(".csv"), default=None,
+                   help="write every vehicle's state at every step to this .csv file (as "
+                   "SUMO's FCD output; columns: grdf.sim.trajectories)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.set_defaults(run=run)
 
@@ -57,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
                           "(the episode's duration)")
     if args.png_time is not None and args.png is None:
         raise ConfigError("--png-time", args.png_time, "only together with --png")
-    outputs = {"--png": args.png, "--slices": args.slices, "--gif": args.gif}
+    outputs = {"--png": args.png, "--slices": args.slices, "--gif": args.gif,
+               "--trajectories": args.trajectories}
     distinct_outputs(outputs)
     for option, path in outputs.items():
         if path is not None:
@@ -92,4 +96,9 @@ def run(args: argparse.Namespace) -> int:
         from grdf.viz.episode import animation_gif
 
         print(f"animation written to {animation_gif(args.gif, cfg.road, log, aggressive)}")
+    if args.trajectories:
+        from grdf.sim.trajectories import write_trajectories
+
+        styles = [st.name for st in cfg.traffic.styles]
+        print(f"trajectories written to {write_trajectories(args.trajectories, log, styles)}")
     return 0
