@@ -35,3 +35,31 @@ def test_the_lower_layer_example_decides_what_its_comment_says() -> None:
     np.testing.assert_array_equal(d.reference, [int(v) for v in refs.split()])
     assert d.phase == phase
     assert tuple(d.joint_action) == tuple(int(v) for v in joint.split(","))
+
+
+STATED = re.compile(r"^(?P<expr>[^#\n]+?)\s+# -> (?P<want>.+)$", re.M)
+
+
+def _agrees(got: object, want: object) -> bool:
+    """``got`` as the README states it: a float to the digits shown (22.2981: within
+    5e-5), the rest exactly, tuples element by element."""
+    if isinstance(want, tuple):
+        return (isinstance(got, tuple) and len(got) == len(want)
+                and all(_agrees(g, w) for g, w in zip(got, want)))
+    if isinstance(want, float) and not isinstance(got, bool):
+        shown = repr(want).partition(".")[2].partition("e")[0]
+        return isinstance(got, (int, float)) and abs(got - want) <= 0.5 * 10.0 ** -len(shown) + 1e-12
+    return type(got) is type(want) and got == want
+
+
+@pytest.mark.parametrize("block", [b for b in BLOCKS if STATED.search(b)],
+                         ids=lambda b: b.splitlines()[0][:40])
+def test_every_stated_result_holds(block: str) -> None:
+    import ast
+
+    namespace: dict = {}
+    exec(compile(block, str(README), "exec"), namespace)
+    for m in STATED.finditer(block):
+        got = eval(m["expr"], namespace)
+        want = ast.literal_eval(m["want"].strip())
+        assert _agrees(got, want), f"{m['expr']} gives {got!r}, the README says {want!r}"
