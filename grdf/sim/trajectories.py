@@ -10,7 +10,11 @@ slots are reused, ids are not); ``role`` (``cav`` or ``hdv``); ``member`` (the C
 index, 0 = the leader; -1 for HDVs); ``style`` (the HDV's driver style name, empty for
 CAVs); ``x_m``, ``y_m`` (rear-axle centre, road frame: x along the road, y = lane index x
 lane width); ``heading_rad``; ``speed_mps``; ``accel_mps2``; ``lane``, ``target_lane``;
-``crashed`` (0/1); ``length_m``.  Floats are written in Python's shortest round-trip form,
+``crashed`` (0/1); ``length_m``; for the CAVs of a reorganising method (GRDF, GRDF-GT,
+RRL, the game splits), ``configuration`` and ``phase``: the configuration the method had asked
+for by then (``(0)(1,2)``) and the lower layer's phase (hold, split, merge), from the log's
+``extra["configurations"]`` (:func:`grdf.viz.episode.keep_configurations`), empty
+otherwise.  Floats are written in Python's shortest round-trip form,
 so reading the file back gives the recorded numbers bit for bit.
 """
 
@@ -29,7 +33,7 @@ from grdf.sim.state import CAV
 __all__ = ["COLUMNS", "trajectory_table", "write_trajectories"]
 
 COLUMNS = ("time_s", "id", "role", "member", "style", "x_m", "y_m", "heading_rad", "speed_mps",
-           "accel_mps2", "lane", "target_lane", "crashed", "length_m")
+           "accel_mps2", "lane", "target_lane", "crashed", "length_m", "configuration", "phase")
 _RECORDED = {"id": "vid", "x_m": "x", "y_m": "y", "heading_rad": "heading", "speed_mps": "speed",
              "accel_mps2": "accel", "lane": "lane", "target_lane": "target_lane",
              "crashed": "crashed", "length_m": "length"}
@@ -55,7 +59,21 @@ def trajectory_table(log: EpisodeLog, style_names: Sequence[str]) -> dict[str, n
     for column, recorded in _RECORDED.items():
         table[column] = a[recorded][step, slot]
     table["crashed"] = table["crashed"].astype(np.int64)
+    table["configuration"], table["phase"] = _decided(log, table["time_s"], is_cav)
     return {c: table[c] for c in COLUMNS}
+
+
+def _decided(log: EpisodeLog, times: np.ndarray, is_cav: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Per row: the configuration and phase last decided at or before its time (CAV rows of
+    a method that decides them; "" elsewhere)."""
+    rows = list(log.extra.get("configurations", ()))  # (time, name, phase) per decision
+    decided_at = np.array([r[0] for r in rows], dtype=np.float64)
+    last = np.searchsorted(decided_at, times + 1e-9, side="right") - 1  # -1: none yet
+    names = np.array([*(r[1] for r in rows), ""], dtype=object)  # index -1: ""
+    phases = np.array([*(r[2] for r in rows), ""], dtype=object)
+    last = np.where(is_cav, last, -1)
+    return names[last], phases[last]
 
 
 def write_trajectories(path: str | Path, log: EpisodeLog, style_names: Sequence[str]) -> Path:

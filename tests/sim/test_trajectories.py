@@ -79,3 +79,26 @@ def test_grdf_simulate_writes_them(tmp_path: Path, capsys: pytest.CaptureFixture
     rows = _read(out)
     assert rows and {r["time_s"] for r in rows} >= {"0.0", "1.0"}
     assert main(["simulate", "--trajectories", str(tmp_path / "t.txt")]) == 2
+
+
+def test_a_reorganising_methods_rows_carry_what_it_decided(tmp_path: Path) -> None:
+    from grdf.baselines.registry import make_controller
+    from grdf.viz.episode import configuration_at, keep_configurations
+
+    cfg = scenario_config("cut-in", duration=8.0)
+    controller = make_controller("grdf", cfg)
+    log = keep_configurations(run_episode(Simulator(cfg), controller, seed=3), controller)
+    rows = _read(write_trajectories(tmp_path / "t.csv", log, [s.name for s in cfg.traffic.styles]))
+    cav = [r for r in rows if r["role"] == "cav"]
+    # the picture's label at each time (viz) is what the CSV says for every member
+    for r in cav:
+        assert f"{r['configuration']} {r['phase']}" == configuration_at(log, float(r["time_s"]))
+    assert {r["configuration"] for r in cav} >= {"(0,1,2)", "(0)(1,2)"}  # seed 3 splits at 7.2 s
+    assert {(r["configuration"], r["phase"]) for r in rows if r["role"] == "hdv"} == {("", "")}
+
+
+def test_a_method_that_decides_no_configuration_leaves_the_columns_empty(
+        episode: tuple[EpisodeLog, list[str]], tmp_path: Path) -> None:
+    log, styles = episode
+    rows = _read(write_trajectories(tmp_path / "t.csv", log, styles))
+    assert {(r["configuration"], r["phase"]) for r in rows} == {("", "")}
