@@ -284,6 +284,7 @@ class PlatoonEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError("render_mode", render_mode, "None or 'rgb_array'")
         self.render_mode = render_mode
+        self.ended = False  # the episode has terminated or been truncated (reset starts anew)
         self.sim = Simulator(self.config.sim_config())
         n = self.sim.config.platoon.size
         rows = n + self.config.observation.k_nearest
@@ -309,10 +310,15 @@ class PlatoonEnv(gymnasium.Env):
             seed = int(seed)  # Gymnasium wants a Python int (np.int64 too is fine here)
         super().reset(seed=seed)
         self.driver.reset(self.sim.reset(self.np_random), self.np_random)
+        self.ended = False
         return self.driver.first_observation(self.np_random), self.driver.info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Apply ``action`` for one decision period."""
+        """Apply ``action`` for one decision period; RuntimeError once the episode has ended
+        (Gymnasium: after terminated or truncated, call reset)."""
+        if self.ended:
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
+                               "before step()")
         sim, driver = self.sim, self.driver
         driver.begin(action)
         collided, steps = False, 0
@@ -328,6 +334,7 @@ class PlatoonEnv(gymnasium.Env):
         obs = driver.observe(inp, steps, self.np_random)
         reward, terminated, truncated, info = driver.score(
             collided, sim.step_count >= sim.config.steps)
+        self.ended = terminated or truncated
         return obs, reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

@@ -166,3 +166,18 @@ def test_upper_observer_keeps_the_leaders_ttc_of_the_input_it_was_asked_about() 
     obs = upper.observe(later, np.random.default_rng(0))
     cap = SHORT.observation.ttc_cap
     assert obs[-1, -1] == np.float32(min(leader_ttc(later), cap) / cap)
+
+
+@pytest.mark.parametrize("env_id, config", [
+    ("grdf/PlatoonReorg-v0", {"duration": 0.8}),  # 2 decisions of 0.4 s, then truncated
+    ("grdf/Platoon-v0", {"duration": 0.4}),  # 2 env steps of 0.2 s
+])
+def test_stepping_an_ended_episode_is_refused_until_reset(env_id: str, config: dict) -> None:
+    env = gymnasium.make(env_id, config=config)
+    env.reset(seed=1)
+    ends = [env.step(env.action_space.sample())[3] for _ in range(2)]
+    assert ends == [False, True]
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(env.action_space.sample())
+    env.reset(seed=1)  # a new episode steps again, from its start
+    assert env.step(env.action_space.sample())[3] is False
