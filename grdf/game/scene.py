@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.errors import ConfigError, check_range
+from grdf.errors import ConfigError, check_int, check_range
 from grdf.sim.interface import ControlInput
 
 __all__ = ["Car", "make_scene", "random_scene"]
@@ -31,6 +31,21 @@ class Car(NamedTuple):
     vy: float = 0.0  # [m/s] lateral speed (+ = towards higher lane indices, i.e. right)
     accel: float = 0.0  # [m/s^2] along the heading
     crashed: bool = False
+
+
+def _check_car(name: str, car: Car, lanes_count: int) -> None:
+    """ConfigError naming ``name.field`` unless ``car`` has finite numbers and sits on the
+    carriageway (its lane within the outer lanes' edges); a target lane is any integer (one
+    off the road is what a lower layer must refuse to steer to)."""
+    if not isinstance(car, Car):
+        raise ConfigError(name, car, "a Car")
+    check_range(f"{name}.x", car.x)
+    check_range(f"{name}.lane", car.lane, -0.5, lanes_count - 0.5)
+    check_range(f"{name}.speed", car.speed, 0.0, None)
+    check_range(f"{name}.vy", car.vy)
+    check_range(f"{name}.accel", car.accel)
+    if car.target_lane is not None:
+        check_int(f"{name}.target_lane", car.target_lane)
 
 
 def make_scene(
@@ -52,6 +67,9 @@ def make_scene(
         raise ConfigError("platoon", len(platoon), "at least one car")
     check_range("lanes_count", lanes_count, 1, 8)
     check_range("lane_width", lane_width, 0.0, None, low_open=True)
+    for group, given in (("platoon", platoon), ("others", others)):
+        for k, car in enumerate(given):
+            _check_car(f"{group}[{k}]", car, lanes_count)
     cars = list(others) + list(platoon)
     n_all = len(cars)
     x = np.array([c.x for c in cars], dtype=float)
