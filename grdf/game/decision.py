@@ -34,7 +34,7 @@ from grdf.game.coalitions import subplatoons_of
 from grdf.game.configurations import Partition, configuration_from_index
 from grdf.game.prediction import references
 from grdf.game.view import GameView, LeaderInbox
-from grdf.sim.interface import ControlInput
+from grdf.sim.interface import ControlInput, check_control_input
 
 __all__ = [
     "PHASES",
@@ -154,6 +154,7 @@ class InboxLayer:
 
     def reset(self, inp: ControlInput, rng: np.random.Generator) -> None:
         """New episode: a fresh LLPF channel."""
+        check_control_input(inp)
         self.inbox.reset(inp, rng)
 
     def observe(self, inp: ControlInput) -> None:
@@ -161,7 +162,9 @@ class InboxLayer:
         self.inbox.send(inp)
 
     def decide(self, inp: ControlInput, configuration: int) -> LowerDecision:
-        """Decide for ``configuration`` on what the channel and the sensors deliver."""
+        """Decide for ``configuration`` on what the channel and the sensors deliver
+        (ConfigError naming the field of a non-finite or inconsistent ``inp``)."""
+        check_control_input(inp)
         n = int(np.asarray(inp.platoon).size)
         view = self.inbox.view(inp, configuration_from_index(n, configuration))
         flags = ("missing_messages",) if np.count_nonzero(view.missing) else ()

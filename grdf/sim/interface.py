@@ -14,6 +14,8 @@ from typing import Protocol
 
 import numpy as np
 
+from grdf.errors import ConfigError
+
 
 @dataclass(frozen=True, kw_only=True, slots=True)
 class ControlInput:
@@ -51,6 +53,24 @@ class ControlInput:
     rear_overhang: float  # [m] rear bumper to rear axle
     wheelbase: float  # [m] CAV wheelbase of the kinematic bicycle
     vid: np.ndarray | None = None  # int id of the vehicle in each slot (a slot is reused)
+
+
+def check_control_input(inp: ControlInput) -> None:
+    """:class:`~grdf.errors.ConfigError` naming ``inp.<field>`` unless the active vehicles'
+    states are finite and ``platoon`` lists active slots (for a ControlInput built outside
+    the simulator, e.g. from another one, before a controller or lower layer uses it)."""
+    active = np.asarray(inp.active, dtype=bool)
+    n = active.size
+    for name in ("x", "y", "heading", "speed", "accel"):
+        values = np.asarray(getattr(inp, name), dtype=float)
+        if values.shape != (n,):
+            raise ConfigError(f"inp.{name}", values.shape, f"one value per slot ({n})")
+        if not np.isfinite(values[active]).all():
+            raise ConfigError(f"inp.{name}", "non-finite", "finite values for the active vehicles")
+    platoon = np.asarray(inp.platoon)
+    if platoon.dtype.kind not in "iu" or platoon.size == 0 or not (
+            (platoon >= 0) & (platoon < n)).all() or not active[platoon].all():
+        raise ConfigError("inp.platoon", platoon.tolist(), f"slots of active vehicles in [0, {n})")
 
 
 class PlatoonController(Protocol):

@@ -183,3 +183,55 @@ def test_a_target_lane_off_the_road_is_not_continued(kind: str) -> None:
     # member 1 reports a target lane right of the rightmost lane (a bad message)
     d = decide(kind, [Car(100.0, 2), Car(90.0, 2, target_lane=3)], [], 0)
     assert d.target_lane.tolist() == [2, 2]
+
+
+def _scene_with(field: str, slot: int, value: object) -> object:
+    import dataclasses
+
+    inp = make_scene([Car(100.0, 1), Car(90.0, 1), Car(80.0, 1)], [CUT_IN, Car(300.0, 0)])
+    arr = getattr(inp, field).copy()
+    arr[slot] = value
+    return dataclasses.replace(inp, **{field: arr})
+
+
+@pytest.mark.parametrize("kind", ["grdf", "grdf-gt", "rrl"])
+@pytest.mark.parametrize("field, slot, value, named", [
+    ("x", 2, np.nan, "inp.x"),  # the leader (slots: the two others, then the platoon)
+    ("y", 0, np.inf, "inp.y"),  # the cutting-in HDV
+    ("speed", 3, np.nan, "inp.speed"),
+    ("heading", 4, -np.inf, "inp.heading"),
+    ("accel", 1, np.nan, "inp.accel"),
+    ("active", 3, False, "inp.platoon"),  # a member's slot not in use
+])
+def test_a_non_finite_or_inconsistent_input_is_refused_naming_the_field(
+        kind: str, field: str, slot: int, value: object, named: str) -> None:
+    good = make_scene([Car(100.0, 1), Car(90.0, 1), Car(80.0, 1)], [CUT_IN, Car(300.0, 0)])
+    layer = make_lower_layer(kind, SimConfig())
+    layer.reset(good, np.random.default_rng(0))
+    layer.observe(good)
+    bad = _scene_with(field, slot, value)
+    with pytest.raises(ConfigError) as err:
+        layer.decide(bad, 1)  # type: ignore[arg-type]
+    assert err.value.field == named
+    with pytest.raises(ConfigError):
+        make_lower_layer(kind, SimConfig()).reset(bad, np.random.default_rng(0))  # type: ignore[arg-type]
+
+
+def test_an_inactive_slots_leftovers_do_not_matter() -> None:
+    import dataclasses
+
+    inp = make_scene([Car(100.0, 1), Car(90.0, 1), Car(80.0, 1)], [CUT_IN, Car(300.0, 0)])
+    active, x = inp.active.copy(), inp.x.copy()
+    active[1], x[1] = False, np.nan  # the far HDV's slot is free, its x stale
+    parked = dataclasses.replace(inp, active=active, x=x)
+    without = make_scene([Car(100.0, 1), Car(90.0, 1), Car(80.0, 1)], [CUT_IN])
+    got, want = (_decide_on(kind_inp) for kind_inp in (parked, without))
+    np.testing.assert_array_equal(got.target_lane, want.target_lane)
+    assert got.phase == want.phase and got.joint_action == want.joint_action
+
+
+def _decide_on(inp: object) -> LowerDecision:
+    layer = make_lower_layer("grdf", SimConfig())
+    layer.reset(inp, np.random.default_rng(0))  # type: ignore[arg-type]
+    layer.observe(inp)  # type: ignore[arg-type]
+    return layer.decide(inp, 1)  # type: ignore[arg-type]
