@@ -56,7 +56,7 @@ from grdf.planning.types import (
     PlanResult,
     Surroundings,
 )
-from grdf.sim.interface import ControlInput
+from grdf.sim.interface import ControlInput, check_control_input
 
 
 @dataclass(frozen=True)
@@ -349,7 +349,9 @@ class ExecutionController:
     def act(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """Acceleration [m/s^2] and steering [rad] for each platoon CAV: the phases
         :meth:`plan_requests` -> :func:`plan_batch` -> :meth:`take_plans` -> :meth:`track`
-        (a vector env runs them for many controllers with one planner call)."""
+        (a vector env runs them for many controllers with one planner call); ConfigError
+        naming the field of a non-finite or inconsistent ``inp`` (check_control_input)."""
+        check_control_input(inp)
         if self.needs_plan(inp):
             self._replan(inp)
         return self.track(inp)

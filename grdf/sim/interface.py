@@ -55,21 +55,29 @@ class ControlInput:
     vid: np.ndarray | None = None  # int id of the vehicle in each slot (a slot is reused)
 
 
+_STATE_FIELDS = ("x", "y", "heading", "speed", "accel")  # what check_control_input checks
+
+
 def check_control_input(inp: ControlInput) -> None:
     """:class:`~grdf.errors.ConfigError` naming ``inp.<field>`` unless the active vehicles'
     states are finite and ``platoon`` lists active slots (for a ControlInput built outside
     the simulator, e.g. from another one, before a controller or lower layer uses it)."""
     active = np.asarray(inp.active, dtype=bool)
     n = active.size
-    for name in ("x", "y", "heading", "speed", "accel"):
-        values = np.asarray(getattr(inp, name), dtype=float)
+    states = [np.asarray(getattr(inp, name), dtype=float) for name in _STATE_FIELDS]
+    for name, values in zip(_STATE_FIELDS, states):
         if values.shape != (n,):
             raise ConfigError(f"inp.{name}", values.shape, f"one value per slot ({n})")
-        if not np.isfinite(values[active]).all():
-            raise ConfigError(f"inp.{name}", "non-finite", "finite values for the active vehicles")
+    # one isfinite over all five (it runs at every decision); on a failure, find the field
+    finite = np.isfinite(np.stack(states))
+    if not finite.all():
+        for name, ok in zip(_STATE_FIELDS, finite):
+            if not ok[active].all():
+                raise ConfigError(f"inp.{name}", "non-finite",
+                                  "finite values for the active vehicles")
     platoon = np.asarray(inp.platoon)
-    if platoon.dtype.kind not in "iu" or platoon.size == 0 or not (
-            (platoon >= 0) & (platoon < n)).all() or not active[platoon].all():
+    slots = platoon.tolist() if platoon.dtype.kind in "iu" and platoon.ndim == 1 else None
+    if not slots or not all(0 <= k < n and active[k] for k in slots):
         raise ConfigError("inp.platoon", platoon.tolist(), f"slots of active vehicles in [0, {n})")
 
 

@@ -178,3 +178,21 @@ def test_set_decisions_validates_length() -> None:
         c.set_decisions([1], [-1])
     with pytest.raises(ConfigError):
         ExecutionParams(plan_every=0)
+
+
+@pytest.mark.parametrize("field, slot", [("x", 0), ("y", 0), ("speed", 2), ("heading", 1)])
+def test_a_non_finite_input_is_refused_naming_the_field(field: str, slot: int) -> None:
+    # slot 0 is the HDV ahead: its NaN x used to drop it from the surroundings silently
+    import dataclasses
+
+    from grdf.game.scene import Car, make_scene
+
+    inp = make_scene([Car(100.0, 1), Car(90.0, 1), Car(80.0, 1)],
+                     [Car(96.0, 2, 24.0, target_lane=1, vy=-1.2)])
+    values = getattr(inp, field).copy()
+    values[slot] = np.nan
+    controller = ExecutionController()
+    controller.reset(inp, np.random.default_rng(0))
+    with pytest.raises(ConfigError) as err:
+        controller.act(dataclasses.replace(inp, **{field: values}))
+    assert err.value.field == f"inp.{field}"
