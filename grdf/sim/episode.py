@@ -18,6 +18,9 @@ RECORDED = ("active", "kind", "vid", "x", "y", "heading", "speed", "accel", "lan
             "crashed", "style", "length", "target_speed")
 
 
+DECISIONS = "configurations"  # EpisodeLog.extra key: (time [s], configuration name, phase) rows
+
+
 @dataclass
 class EpisodeLog:
     """Per-step arrays of every slot (shape (T+1, capacity)) and the event list."""
@@ -41,6 +44,17 @@ class EpisodeLog:
     def platoon_series(self, name: str) -> np.ndarray:
         """(T+1, n) array of one recorded quantity for the platoon vehicles."""
         return self.arrays[name][:, self.platoon]
+
+
+def decided_at(log: EpisodeLog, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The configuration name and phase a reorganising method had decided last at or before
+    each of ``times`` (from ``log.extra[DECISIONS]``); "" where it had decided none yet."""
+    rows = list(log.extra.get(DECISIONS, ()))
+    decided = np.array([r[0] for r in rows], dtype=np.float64)
+    last = np.searchsorted(decided, np.asarray(times, dtype=np.float64) + 1e-9, side="right") - 1
+    names = np.array([*(r[1] for r in rows), ""], dtype=object)  # index -1: none yet
+    phases = np.array([*(r[2] for r in rows), ""], dtype=object)
+    return names[last], phases[last]
 
 
 class _Recorder:

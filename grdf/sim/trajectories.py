@@ -13,8 +13,8 @@ lane width); ``heading_rad``; ``speed_mps``; ``accel_mps2``; ``lane``, ``target_
 ``crashed`` (0/1); ``length_m``; for the CAVs of a reorganising method (GRDF, GRDF-GT,
 RRL, the game splits), ``configuration`` and ``phase``: the configuration the method had asked
 for by then (``(0)(1,2)``) and the lower layer's phase (hold, split, merge), from the log's
-``extra["configurations"]`` (:func:`grdf.viz.episode.keep_configurations`), empty
-otherwise.  Floats are written in Python's shortest round-trip form,
+``extra`` (:func:`grdf.sim.episode.decided_at`, stored by
+:func:`grdf.viz.episode.keep_configurations`), empty otherwise.  Floats are written in Python's shortest round-trip form,
 so reading the file back gives the recorded numbers bit for bit.
 """
 
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from grdf.errors import ConfigError
-from grdf.sim.episode import EpisodeLog
+from grdf.sim.episode import EpisodeLog, decided_at
 from grdf.sim.state import CAV
 
 __all__ = ["COLUMNS", "trajectory_table", "write_trajectories"]
@@ -59,21 +59,10 @@ def trajectory_table(log: EpisodeLog, style_names: Sequence[str]) -> dict[str, n
     for column, recorded in _RECORDED.items():
         table[column] = a[recorded][step, slot]
     table["crashed"] = table["crashed"].astype(np.int64)
-    table["configuration"], table["phase"] = _decided(log, table["time_s"], is_cav)
+    names, phases = decided_at(log, table["time_s"])
+    table["configuration"] = np.where(is_cav, names, "")
+    table["phase"] = np.where(is_cav, phases, "")
     return {c: table[c] for c in COLUMNS}
-
-
-def _decided(log: EpisodeLog, times: np.ndarray, is_cav: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Per row: the configuration and phase last decided at or before its time (CAV rows of
-    a method that decides them; "" elsewhere)."""
-    rows = list(log.extra.get("configurations", ()))  # (time, name, phase) per decision
-    decided_at = np.array([r[0] for r in rows], dtype=np.float64)
-    last = np.searchsorted(decided_at, times + 1e-9, side="right") - 1  # -1: none yet
-    names = np.array([*(r[1] for r in rows), ""], dtype=object)  # index -1: ""
-    phases = np.array([*(r[2] for r in rows), ""], dtype=object)
-    last = np.where(is_cav, last, -1)
-    return names[last], phases[last]
 
 
 def write_trajectories(path: str | Path, log: EpisodeLog, style_names: Sequence[str]) -> Path:

@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 from grdf.figures import png_writer
 from grdf.sim.config import RoadConfig
-from grdf.sim.episode import EpisodeLog
+from grdf.sim.episode import DECISIONS, EpisodeLog, decided_at
 from grdf.viz.snapshot import LEGEND, RoadView, draw_frame
 
 
@@ -36,16 +36,16 @@ def _x_extent(log: EpisodeLog, window: tuple[float, float]) -> tuple[float, floa
 def keep_configurations(log: EpisodeLog, controller: object) -> EpisodeLog:
     """Store what a reorganising controller asked for in ``log.extra["configurations"]``
     ((time, configuration name, phase) per decision), for the pictures' labels."""
-    log.extra["configurations"] = [(d.time, d.name, d.phase)
-                                   for d in getattr(controller, "decisions", [])]
+    log.extra[DECISIONS] = [(d.time, d.name, d.phase)
+                            for d in getattr(controller, "decisions", [])]
     return log
 
 
 def configuration_at(log: EpisodeLog, t: float) -> str:
     """The configuration the method had asked for at ``t`` and the lower layer's phase
     (from ``log.extra["configurations"]``: (time, name, phase) rows), or "" without them."""
-    rows = [r for r in log.extra.get("configurations", ()) if r[0] <= t + 1e-9]
-    return f"{rows[-1][1]} {rows[-1][2]}" if rows else ""
+    names, phases = decided_at(log, np.array([t]))
+    return f"{names[0]} {phases[0]}" if names[0] else ""
 
 
 def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
