@@ -13,9 +13,10 @@ import json
 import os
 import shlex
 import sys
+from pathlib import Path
 from typing import Any
 
-from grdf.cliargs import count, json_object
+from grdf.cliargs import count, json_object, prepare_out_dir
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -51,7 +52,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--normalize", action="store_true",
                    help="VecNormalize observations and rewards")
     t.add_argument("--eval-every", type=count, default=50_000, help="env steps between evaluations")
-    t.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes per scenario")
+    t.add_argument("--eval-episodes", type=int, default=10, help="held-out episodes per scenario (0: no periodic evaluation)")
     t.add_argument("--checkpoint-every", type=count, default=20_000,
                    help="env steps between checkpoints")
     t.add_argument("--env-config", type=json_object, default={},
@@ -120,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
     from grdf.rl.train import train
 
     config = config_from_args(args)
+    prepare_out_dir(Path(args.out), "--out")
     res = train(config, args.out, progress=not args.quiet, command=command_of(args))
     how = f"resumed from {res.resumed_from} steps, " if res.resumed_from is not None else ""
     print(f"{how}{res.timesteps} env steps, {res.updates} PPO updates in {res.wall_s:.0f} s "

@@ -184,6 +184,20 @@ def test_bad_train_options_give_one_line_and_exit_2(argv: list[str], field: str,
     assert len(err) == 1 and field in err[0] and "Traceback" not in err[0]
 
 
+@pytest.mark.parametrize("where, why", [
+    ("a_file", "an existing file"),
+    ("a_file/run", "a writable directory"),  # a directory cannot be made under a file
+])
+def test_an_out_that_cannot_be_a_directory_gives_one_line_and_exit_2(
+        where: str, why: str, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    (tmp_path / "a_file").write_text("not a run\n")
+    out = tmp_path / where
+    assert main(["train", "--out", str(out), "--steps", "16", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0] and why in err[0]
+    assert (tmp_path / "a_file").read_text() == "not a run\n"
+
+
 def test_grdf_train_runs_and_resumes_from_the_command_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["train", "--steps", "32", "--envs", "2", "--workers", "1", "--n-steps", "16",
