@@ -49,7 +49,7 @@ def check_backend(args: argparse.Namespace) -> None:
     if args.address is not None and args.backend != "ray":
         raise ConfigError("--address", args.address, "only together with --backend ray")
     if args.backend == "ray":
-        check_ray()
+        check_ray(args.address)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -250,7 +250,7 @@ def evaluate(
     if backend not in BACKENDS:
         raise ConfigError("backend", backend, f"one of {', '.join(BACKENDS)}")
     if backend == "ray":
-        check_ray()
+        check_ray(address)
     done = check_state(cfg, out)
     sim = json.loads(cfg.to_json())
     write_config(out, sim, {"methods": methods, "episodes": episodes, "seed": seed})
