@@ -16,25 +16,37 @@ For every scenario (``cut-in``, ``hard-brake``, ``free``) over seeds 0..N-1:
   (the baselines' one-car gap rule): a collision that moving would have avoided.
 
     grdf bench traffic [--seeds 100] [--workers 2] [--scenarios cut-in free]
-                       [--methods keep-lane siplc suplc] [--batch 10]
+                       [--methods keep-lane siplc suplc] [--batch 10] [--out DIR]
+
+With ``--out`` every episode's record is appended to ``DIR/<scenario>/episodes.jsonl`` as
+it ends (beside the scenario's ``config.json``, :mod:`grdf.eval.state`), and the tables go
+to ``DIR/TRAFFIC.md`` as well; rerunning the command there runs only the episodes missing
+(a larger ``--seeds`` adds episodes; another configuration is refused).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import math
 import multiprocessing as mp
+import os
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from grdf.baselines.registry import make_controller
 from grdf.baselines.trigger import GapParams, gap_is_safe
 from grdf.bench import standalone
-from grdf.cliargs import Distinct, integer
-from grdf.sim.config import SCENARIOS, SimConfig
+from grdf.cliargs import Distinct, integer, out_dir, prepare_out_dir, real
+from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
+from grdf.eval.stats import t_interval, wilson_interval
+from grdf.sim.config import MAX_DURATION, SCENARIOS, SimConfig
 from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
 from grdf.sim.interface import ControlInput
@@ -109,56 +121,105 @@ def method_record(log: EpisodeLog, cfg: SimConfig) -> Record:
 
 
 # -------------------------------------------------------------------- running
-def _traffic_chunk(args: tuple[str, list[int]]) -> list[Record]:
-    scenario, seeds = args
-    return measure_traffic(scenario_config(scenario), seeds, batch=len(seeds))
+TRAFFIC = "traffic"  # the "method" of a traffic record (the reference controller, to 40 s)
+Job = tuple[str, str, tuple[int, ...], float | None]  # (scenario, method, seeds, duration)
 
 
-def _method_job(args: tuple[str, str, int]) -> Record:
-    scenario, method, seed = args
-    cfg = scenario_config(scenario)
+def _config(scenario: str, duration: float | None) -> SimConfig:
+    return scenario_config(scenario, **({} if duration is None else {"duration": duration}))
+
+
+def _job(job: Job) -> list[Record]:
+    """The records of one job: a batch of traffic episodes or one method episode."""
+    scenario, method, seeds, duration = job
+    cfg = _config(scenario, duration)
+    if method == TRAFFIC:
+        return [r | {"method": TRAFFIC} for r in measure_traffic(cfg, seeds, batch=len(seeds))]
+    (seed,) = seeds
     log = run_episode(Simulator(cfg), make_controller(method, cfg), seed)
-    return method_record(log, cfg) | {"method": method}
+    return [method_record(log, cfg) | {"method": method}]
 
 
-def _map(fn: Callable[[Any], Any], jobs: Sequence[Any], workers: int) -> list[Any]:
-    """``fn`` over ``jobs`` in order, on ``workers`` processes."""
-    if workers <= 1:
-        return [fn(j) for j in jobs]
-    with mp.get_context("spawn").Pool(workers) as pool:
-        return pool.map(fn, jobs, chunksize=1)
+def plan_jobs(scenario: str, methods: Sequence[str], seeds: Sequence[int], batch: int,
+              duration: float | None, have: set[tuple[str, int]],
+              traffic: bool = True) -> list[Job]:
+    """The jobs still to run: traffic episodes (if ``traffic``) in batches of ``batch``
+    seeds, then one job per (method, seed), leaving out the (method, seed) pairs in
+    ``have``."""
+    todo = [s for s in seeds if traffic and (TRAFFIC, s) not in have]
+    jobs: list[Job] = [(scenario, TRAFFIC, tuple(todo[i:i + batch]), duration)
+                       for i in range(0, len(todo), batch)]
+    return jobs + [(scenario, m, (s,), duration) for m in methods for s in seeds
+                   if (m, s) not in have]
 
 
-def run_traffic(scenario: str, seeds: Sequence[int], workers: int, batch: int) -> list[Record]:
-    """Traffic records of ``seeds`` (in order)."""
-    chunks = [(scenario, list(seeds[i:i + batch])) for i in range(0, len(seeds), batch)]
-    return [r for part in _map(_traffic_chunk, chunks, workers) for r in part]
+def stream(jobs: Sequence[Job], workers: int) -> Iterator[list[Record]]:
+    """Each job's records as it finishes, on ``workers`` processes (any order)."""
+    if workers <= 1 or len(jobs) <= 1:
+        yield from map(_job, jobs)
+        return
+    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
+        yield from pool.imap_unordered(_job, jobs, chunksize=1)
 
 
-def run_methods(scenario: str, methods: Sequence[str], seeds: Sequence[int],
-                workers: int) -> list[Record]:
-    """Method records of every (method, seed)."""
-    return _map(_method_job, [(scenario, m, s) for m in methods for s in seeds], workers)
+def _saved_records(out: Path | None, cfg: SimConfig) -> list[Record]:
+    """The records already in ``out`` (none without ``out``), after checking that it
+    holds a run of ``cfg`` (:mod:`grdf.eval.state`); records this run's configuration."""
+    if out is None:
+        return []
+    out.mkdir(parents=True, exist_ok=True)
+    sim = json.loads(cfg.to_json())
+    check_config(out, sim)
+    done = read_records(out, ())
+    write_config(out, sim, {"bench": "traffic"})
+    return done
+
+
+def run_scenario(scenario: str, methods: Sequence[str], seeds: Sequence[int], *,
+                 workers: int = 1, batch: int = 10, duration: float | None = None,
+                 out: Path | None = None, progress: bool = False,
+                 traffic: bool = True) -> list[Record]:
+    """Traffic (if ``traffic``) and method records of ``seeds`` in one scenario. With
+    ``out``, every record is appended to ``out/episodes.jsonl`` as it finishes, and a rerun
+    runs only what is missing there."""
+    done = _saved_records(out, _config(scenario, duration))
+    jobs = plan_jobs(scenario, methods, seeds, batch, duration,
+                     {(r["method"], int(r["seed"])) for r in done}, traffic)
+    new: list[Record] = []
+    with contextlib.ExitStack() as stack:
+        fh = stack.enter_context((out / EPISODES).open("a")) if out is not None else None
+        bar = stack.enter_context(tqdm(total=sum(len(j[2]) for j in jobs), unit="ep",
+                                       desc=scenario, disable=not progress))
+        for recs in stream(jobs, workers):
+            for rec in recs:
+                if fh is not None:
+                    fh.write(record_line(rec))
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            new += recs
+            bar.update(len(recs))
+    wanted = set(seeds)
+    return [r for r in done + new if int(r["seed"]) in wanted
+            and ((traffic and r["method"] == TRAFFIC) or r["method"] in methods)]
+
+
+def of_method(records: Sequence[Record], method: str) -> list[Record]:
+    """The records of ``method`` (or TRAFFIC), in seed order."""
+    return sorted((r for r in records if r["method"] == method), key=lambda r: int(r["seed"]))
 
 
 # ---------------------------------------------------------------- statistics
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score 95 % interval of a proportion k / n."""
-    if n == 0:
-        return float("nan"), float("nan")
-    p = k / n
-    d = 1.0 + z * z / n
-    centre = (p + z * z / (2 * n)) / d
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return centre - half, centre + half
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """Wilson score 95 % interval of a proportion k / n (:func:`grdf.eval.stats.wilson_interval`)."""
+    w = wilson_interval(k, n)
+    return w.low, w.high
 
 
 def mean_ci(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and normal 95 % half-width over episodes."""
-    v = np.asarray(values, dtype=float)
-    if v.size < 2:
-        return float(v.mean()) if v.size else float("nan"), float("nan")
-    return float(v.mean()), float(1.96 * v.std(ddof=1) / math.sqrt(v.size))
+    """Mean and Student-t 95 % half-width over episodes (:func:`grdf.eval.stats.t_interval`;
+    NaN half-width with fewer than two)."""
+    t = t_interval(values)
+    return t.mean, (t.high - t.low) / 2
 
 
 # ------------------------------------------------------------------- tables
@@ -224,6 +285,14 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     choices=SCENARIOS, help="scenarios to measure")
     ap.add_argument("--methods", nargs="*", action=Distinct, default=list(METHODS),
                     choices=METHODS, help="platoon methods (none: traffic only)")
+    ap.add_argument("--duration", type=real(0.0, MAX_DURATION, low_open=True), default=None,
+                    help=f"[s] episode length, at most {MAX_DURATION:g} (default: the "
+                    "scenario's, 40 s)")
+    ap.add_argument("--out", type=out_dir, default=None,
+                    help="directory for the records (DIR/<scenario>/episodes.jsonl, written "
+                    "as each episode ends) and TRAFFIC.md; rerunning the same command "
+                    "there resumes (default: print only)")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -231,23 +300,36 @@ def main(argv: list[str] | None = None) -> None:
     standalone(__name__, argv)
 
 
+def scenario_tables(scenario: str, records: Sequence[Record], methods: Sequence[str],
+                    cfg: SimConfig, seeds: int) -> list[str]:
+    """The Markdown lines of one scenario's traffic and platoon tables."""
+    lines = [f"## {scenario}: traffic (reference controller, {cfg.duration:g} s, seeds "
+             f"0-{seeds - 1})", "", "| figure | value |", "|---|---|"]
+    lines += [f"| {fig} | {val} |" for fig, val in
+              traffic_rows(scenario, of_method(records, TRAFFIC), cfg.road.lanes_count)]
+    if methods:
+        lines += ["", f"## {scenario}: platoon (episodes end at the first platoon collision)",
+                  "", "| method | collision rate [Wilson 95 %] | platoon speed [m/s] | "
+                  "collisions by kind | room to move 2 s before |", "|---|---|---|---|---|"]
+        lines += ["| " + " | ".join(row) + " |" for row in method_rows(records, methods)]
+    return lines + [""]
+
+
 def run(args: argparse.Namespace) -> None:
-    """Run and print the traffic and method tables."""
+    """Run (or resume) and print the traffic and method tables; with --out, also write them
+    to DIR/TRAFFIC.md."""
+    out = prepare_out_dir(args.out, "--out") if args.out is not None else None
     seeds = list(range(args.seeds))
+    doc: list[str] = []
     for sc in args.scenarios:
-        cfg = scenario_config(sc)
-        print(f"\n## {sc}: traffic (reference controller, {cfg.duration:g} s, seeds 0-{args.seeds - 1})")
-        print("| figure | value |\n|---|---|")
-        for fig, val in traffic_rows(sc, run_traffic(sc, seeds, args.workers, args.batch),
-                                     cfg.road.lanes_count):
-            print(f"| {fig} | {val} |")
-        if args.methods:
-            print(f"\n## {sc}: platoon (episodes end at the first platoon collision)")
-            print("| method | collision rate [Wilson 95 %] | platoon speed [m/s] | "
-                  "collisions by kind | room to move 2 s before |\n|---|---|---|---|---|")
-            for row in method_rows(run_methods(sc, args.methods, seeds, args.workers),
-                                   args.methods):
-                print("| " + " | ".join(row) + " |")
+        recs = run_scenario(sc, args.methods, seeds, workers=args.workers, batch=args.batch,
+                            duration=args.duration, out=None if out is None else out / sc,
+                            progress=not args.quiet)
+        lines = scenario_tables(sc, recs, args.methods, _config(sc, args.duration), args.seeds)
+        print("\n" + "\n".join(lines), flush=True)
+        doc += lines
+    if out is not None:
+        (out / "TRAFFIC.md").write_text("# grdf bench traffic\n\n" + "\n".join(doc))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ from grdf.baselines.cooperative import (
 )
 from grdf.baselines.registry import make_controller, method_names
 from grdf.baselines.trigger import GapParams, TriggerParams, evaluate_trigger
-from grdf.bench.traffic import run_methods
+from grdf.bench.traffic import run_scenario
 from grdf.errors import ConfigError
 from grdf.sim.config import HardBrakeConfig, LaneTraffic
 from grdf.sim.episode import run_episode
@@ -228,7 +228,7 @@ def test_keep_lane_in_cut_in_over_100_seeds() -> None:
     """Issue 9: the emergency is real (keep-lane collides in a clear share of episodes,
     measured 0.15 [0.09, 0.23]), mostly where the far lane had room (12 of 15), and the
     braking platoon still averages >= 18 m/s (measured 19.5)."""
-    recs = run_methods("cut-in", ["keep-lane"], list(range(100)), workers=2)
+    recs = run_scenario("cut-in", ["keep-lane"], list(range(100)), workers=2, traffic=False)
     rate = np.mean([r["collision"] for r in recs])
     room = [x for r in recs for x in r["room"]]
     assert 0.08 <= rate <= 0.4
