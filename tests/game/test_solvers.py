@@ -153,10 +153,8 @@ def stable_rows_by_deviation(codes: np.ndarray, profits: np.ndarray, groups) -> 
     return stable
 
 
-@settings(max_examples=150, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 6), cfg=st.integers(0, 202),
-       density=st.sampled_from([0.1, 0.3, 0.7, 1.0]), grid=st.booleans())
-def test_milp_matches_enumeration_and_a_row_scan(seed, n, cfg, density, grid) -> None:
+def check_milp_against_enumeration_and_row_scan(seed: int, n: int, cfg: int, density: float,
+                                                grid: bool) -> None:
     """The linear-size MILP: same equilibrium flag and total as the enumeration, a stable row."""
     groups = configuration_from_index(n, cfg % n_configurations(n))
     codes, profits = random_table(seed, n, density, grid)
@@ -170,21 +168,37 @@ def test_milp_matches_enumeration_and_a_row_scan(seed, n, cfg, density, grid) ->
         assert milp.total == pytest.approx(max(float(profits[r].sum()) for r in stable), abs=1e-9)
 
 
-def test_milp_eight_cavs_one_coalition_is_fast() -> None:
-    """3^8 joint actions in one coalition: the stability rows are linear in the table size
-    (the old dense (3^k)^2 blocks made HiGHS fail), so HiGHS solves it in well under 1 s."""
-    import time
+TABLES = dict(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 6), cfg=st.integers(0, 202),
+              density=st.sampled_from([0.1, 0.3, 0.7, 1.0]), grid=st.booleans())
 
+
+@settings(max_examples=40, deadline=None)
+@given(**TABLES)
+def test_milp_matches_enumeration_and_a_row_scan(seed, n, cfg, density, grid) -> None:
+    """40 random tables in the default suite (the row scan is quadratic in the rows)."""
+    check_milp_against_enumeration_and_row_scan(seed, n, cfg, density, grid)
+
+
+@pytest.mark.slow
+@settings(max_examples=400, deadline=None)
+@given(**TABLES)
+def test_milp_matches_enumeration_and_a_row_scan_on_many_tables(seed, n, cfg, density,
+                                                                grid) -> None:
+    """The same on 400 tables."""
+    check_milp_against_enumeration_and_row_scan(seed, n, cfg, density, grid)
+
+
+def test_milp_solves_eight_cavs_in_one_coalition() -> None:
+    """3^8 joint actions in one coalition: the stability rows are linear in the table size
+    (the old dense (3^k)^2 blocks made HiGHS fail), and the MILP picks the enumeration's row.
+    (Its speed is measured by ``grdf bench game``, not here.)"""
     codes = joint_actions(8)
     rng = np.random.default_rng(0)
     for groups in (((0, 1, 2, 3, 4, 5, 6, 7),), ((0, 1, 2, 3), (4, 5, 6, 7))):
         profits = rng.normal(size=codes.shape)
-        t0 = time.perf_counter()
         milp = solve_milp(codes, profits, groups)
-        elapsed = time.perf_counter() - t0
         enum = solve_enumeration(codes, profits, groups)
         assert (milp.row, milp.equilibrium) == (enum.row, enum.equilibrium)
-        assert elapsed < 1.0
 
 
 def test_stability_rows_equal_the_worst_deviation_coefficient() -> None:
