@@ -3,7 +3,9 @@
 :func:`pdi_rows` gives, for every row r of (R, n) platoon and (R, M) other-vehicle arrays,
 exactly ``pdi_dijkstra(build_pdi_graph(row r)).value`` (the same doubles: every node, edge and
 weight is computed by the same operations as :mod:`grdf.pdi.graph`, and the shortest legs by
-the same heap Dijkstra).  The R graphs are built as one graph of R disconnected components:
+the same heap Dijkstra; one difference: a member more than a lane width off the road,
+which ``build_pdi_graph`` refuses, is clipped to the edge lane here, since the game's
+predicted positions are not user input).  The R graphs are built as one graph of R disconnected components:
 
 * the anchors of every row (its occupied nodes and its free window ends, in the order
   :func:`grdf.pdi.graph.build_pdi_graph` lists them) are flattened row after row and sorted by

@@ -221,7 +221,21 @@ def _checked_inputs(
     if oy.shape != ox.shape:
         raise ConfigError("others_y", oy.shape, f"same shape as others_x {ox.shape}")
     check_positions(px, py, ox, oy)
+    check_members_on_road(py, lanes_count, lane_width)
     return px, py, ox, oy
+
+
+def check_members_on_road(py: NDArray[np.float64], lanes_count: int, lane_width: float) -> None:
+    """ConfigError unless every member's y lies on the road or within one lane width beyond
+    its edge lanes' centres, y in [-lane_width, lanes_count * lane_width] (lane k's centre at
+    k * lane_width); such a y is then clipped to the nearest lane of the road."""
+    lo, hi = -lane_width, lanes_count * lane_width
+    off = np.flatnonzero((py < lo) | (py > hi))
+    if off.size:
+        k = int(off[0])
+        raise ConfigError(f"platoon_y[{k}]", float(py[k]),
+                          f"on the road or one lane beside it, in [{lo:g}, {hi:g}] m for "
+                          f"{lanes_count} lanes of {lane_width:g} m")
 
 
 def check_positions(px: NDArray[np.float64], py: NDArray[np.float64], ox: NDArray[np.float64],
@@ -372,7 +386,8 @@ def build_pdi_graph(
     """Build the PDI node graph; platoon arrays in platoon order (index 0 = leader).
 
     ``others_*`` are node positions of background vehicles (rear axle) and obstacles (centre);
-    those outside the window or off the road are ignored.  Platoon lanes are clipped to the road.
+    those outside the window or off the road are ignored.  Platoon members must be on the road
+    or at most one lane beside it (ConfigError otherwise); their lanes are clipped to the road.
     """
     prm = params_or_default(params, PDIParams)
     px, py, ox, oy = _checked_inputs(platoon_x, platoon_y, others_x, others_y, lanes_count,

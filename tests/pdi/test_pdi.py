@@ -316,6 +316,21 @@ def test_wrong_argument_types_are_config_errors() -> None:
         pdi_milp(None)  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("y, lane", [(-4.0, 0), (-2.5, 0), (10.5, 2), (12.0, 2)])
+def test_a_member_beside_the_road_counts_in_its_edge_lane(y: float, lane: int) -> None:
+    # 3 lanes of 4 m (centres 0, 4, 8): a member on a shoulder is clipped to the edge lane,
+    # so the PDI equals that of the member in the lane: 10 m / D + k_l |dL| away from lane 1
+    on_lane = compute_pdi([0.0, -10.0], [4.0, 4.0 * lane], None, None, 3).value
+    assert compute_pdi([0.0, -10.0], [4.0, y], None, None, 3).value == on_lane
+    assert on_lane == pytest.approx(1.0 + 10.0 * abs(lane - 1), abs=0.5)
+
+
+@pytest.mark.parametrize("y", [-4.01, 12.01, 100.0, -1e9])
+def test_a_member_off_the_road_is_refused_naming_it(y: float) -> None:
+    with pytest.raises(ConfigError, match=r"^platoon_y\[1\]=.*in \[-4, 12\] m for 3 lanes"):
+        compute_pdi([0.0, -10.0, -20.0], [4.0, y, 4.0], None, None, 3)
+
+
 @pytest.mark.parametrize("limit", [-1.0, 0.0, math.nan, math.inf, "a", None])
 def test_milp_time_limit_must_be_finite_and_positive(limit: object) -> None:
     g = build_pdi_graph([0.0, -10.0, -20.0], [4.0] * 3, None, None, 3)
