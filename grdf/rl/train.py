@@ -57,7 +57,7 @@ from grdf.rl.checkpoint import (
 )
 from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
-from grdf.sim.config import MAX_DURATION
+from grdf.sim.config import MAX_DURATION, check_instance
 from grdf.sim.scenarios import SCENARIOS
 
 LOG_COLUMNS = ("update", "timesteps", "wall_s", "steps_per_s", "ep_rew_mean", "ep_len_mean",
@@ -131,10 +131,17 @@ class TrainConfig:
         for s in self.scenarios:
             if s not in SCENARIOS:
                 raise ConfigError("scenario", s, f"one or more of {', '.join(SCENARIOS)}")
+        if len(set(self.scenarios)) != len(self.scenarios):
+            raise ConfigError("scenario", ",".join(self.scenarios),
+                              "each scenario once (the envs are split equally among them)")
         check_range("duration", self.duration, 0.0, MAX_DURATION, low_open=True)
         check_range("steps", self.steps, 1, 10**9)
         check_range("envs", self.envs, len(self.scenarios), 1024)
         check_range("workers", self.workers, 1, min(self.envs, 64))
+        check_instance("ppo", self.ppo, PPOParams)
+        if self.ppo.batch_size > self.rollout():  # SB3 would take the rollout as one batch
+            raise ConfigError("batch_size", self.ppo.batch_size, f"at most one rollout, n_steps "
+                              f"x envs = {self.ppo.n_steps} x {self.envs} = {self.rollout()}")
         check_range("seed", self.seed, 0, 2**31 - 1 - self.envs)
         check_range("eval_every", self.eval_every, 1, None)
         check_range("eval_episodes", self.eval_episodes, 0, 1000)

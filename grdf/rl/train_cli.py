@@ -31,7 +31,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="what to train: grdf, grdf-gt, rrl (the paper's methods on "
                    "grdf/PlatoonReorg-v0), platoon-lanes or platoon-continuous (grdf.rl.tasks)")
     t.add_argument("--scenario", default="cut-in",
-                   help="comma-separated scenarios; the envs are split among them")
+                   help="comma-separated scenarios, each once; the envs are split among them")
     t.add_argument("--steps", type=count, default=1_000_000,
                    help="env steps (default 1e6; 1e6 and 1_000_000 are read as 1000000)")
     t.add_argument("--envs", type=int, default=8, help="envs stepped together (K)")
@@ -42,7 +42,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--duration", type=float, default=40.0, help="[s] episode length")
     t.add_argument("--lr", type=float, default=3e-4, help="learning rate")
     t.add_argument("--gamma", type=float, default=0.85, help="discount factor")
-    t.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size")
+    t.add_argument("--batch-size", type=int, default=64, help="PPO minibatch size, at most n_steps x envs")
     t.add_argument("--n-steps", type=int, default=128, help="rollout length per env")
     t.add_argument("--n-epochs", type=int, default=10, help="epochs per update")
     t.add_argument("--clip", type=float, default=0.2, help="PPO clip range")

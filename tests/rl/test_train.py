@@ -160,6 +160,8 @@ def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) ->
     (["--envs", "0"], "envs"),
     (["--method", "nope"], "method"),
     (["--scenario", "cut-in,rain"], "scenario"),
+    (["--scenario", "cut-in,free,cut-in"], "scenario"),  # each once
+    (["--envs", "2", "--n-steps", "16", "--batch-size", "33"], "batch_size"),  # > 2 x 16
     (["--net-arch", "256,x"], "net_arch"),
     (["--gamma", "1.5"], "gamma"),
     (["--workers", "9"], "workers"),
