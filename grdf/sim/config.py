@@ -17,6 +17,9 @@ import numpy as np
 from grdf.errors import ConfigError, a_, check_bool_fields, check_int, check_range, is_real
 
 SCENARIOS = ("cut-in", "hard-brake", "free")
+# The label of every other configuration: SimConfig's defaults are not the free scenario's
+# traffic (scenario_config("free") is), so they must not carry its name.
+CUSTOM = "custom"
 MAX_DURATION = 3600.0  # [s] the longest episode any config or option accepts
 STYLE_COUNT = 3  # [-] driving styles: defensive, normal, aggressive (index 2 = aggressive)
 
@@ -332,7 +335,7 @@ class HardBrakeConfig:
 class SimConfig:
     """Everything one episode needs."""
 
-    scenario: str = "free"
+    scenario: str = CUSTOM  # a label: scenario_config(name) builds the scenario itself
     road: RoadConfig = field(default_factory=RoadConfig)
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     platoon: PlatoonConfig = field(default_factory=PlatoonConfig)
@@ -346,8 +349,9 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         check_bool_fields(self)
-        if self.scenario not in SCENARIOS:
-            raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)}")
+        if self.scenario not in (*SCENARIOS, CUSTOM):
+            raise ConfigError("scenario", self.scenario, f"one of {', '.join(SCENARIOS)} "
+                              f"(built by scenario_config), or {CUSTOM}")
         for name, cls in (("road", RoadConfig), ("traffic", TrafficConfig),
                           ("platoon", PlatoonConfig), ("hard_brake", HardBrakeConfig),
                           ("drivers", DriverModel)):

@@ -200,3 +200,13 @@ def test_check_weights_accepts_what_the_old_test_accepted(w: list[float]) -> Non
     """Three finite weights: accepted exactly when none is negative and the sum positive."""
     assert _accepts(lambda: TrafficConfig(style_weights=tuple(w))) == (  # type: ignore[arg-type]
         min(w) >= 0 and sum(w) > 0)
+
+
+def test_only_a_scenario_built_by_scenario_config_carries_its_name() -> None:
+    # SimConfig's defaults are denser traffic than the free scenario's, so they are "custom"
+    assert SimConfig().scenario == "custom"
+    assert dataclasses.replace(SimConfig(), scenario="free") != scenario_config("free")
+    for name in ("cut-in", "hard-brake", "free"):
+        assert scenario_config(name).scenario == name
+    with pytest.raises(ConfigError, match="^scenario='rain'.*or custom"):
+        SimConfig(scenario="rain")
