@@ -63,3 +63,31 @@ def test_every_stated_result_holds(block: str) -> None:
         got = eval(m["expr"], namespace)
         want = ast.literal_eval(m["want"].strip())
         assert _agrees(got, want), f"{m['expr']} gives {got!r}, the README says {want!r}"
+
+
+COMMANDS = re.findall(r"`(grdf [^`]+)`", README.read_text())
+# complete commands: no [optional] parts, "...", <placeholders>, CAPITALISED placeholders
+# (DIR, N) or @policy stems (those must exist when parsed)
+RUNNABLE = sorted({c for c in COMMANDS
+                   if not re.search(r"\[|\.\.\.|<|\||@|(^|[\s=,/])[A-Z]+\b", c)})
+
+
+def test_the_readme_quotes_commands() -> None:
+    assert len(RUNNABLE) >= 10 and any(c.startswith("grdf bench traffic") for c in RUNNABLE)
+
+
+@pytest.mark.parametrize("command", RUNNABLE, ids=lambda c: c[:50])
+def test_every_quoted_command_parses(command: str) -> None:
+    """Each complete `grdf ...` command the README quotes is accepted by the parser as
+    written (options renamed or removed since would fail here); nothing is run."""
+    import argparse
+    import shlex
+
+    from grdf.cli import build_parser
+
+    try:
+        args = build_parser().parse_args(shlex.split(command)[1:])
+    except SystemExit as exc:  # --help and --version exit 0 once printed
+        assert exc.code == 0, f"{command!r}: exit {exc.code}"
+        return
+    assert isinstance(args, argparse.Namespace) and callable(args.run)
