@@ -65,7 +65,8 @@ def test_every_stated_result_holds(block: str) -> None:
         assert _agrees(got, want), f"{m['expr']} gives {got!r}, the README says {want!r}"
 
 
-COMMANDS = re.findall(r"`(grdf [^`]+)`", README.read_text())
+DOCS = [README, *sorted((README.parent / "docs").glob("*.md"))]
+COMMANDS = [c for doc in DOCS for c in re.findall(r"`(grdf [^`]+)`", doc.read_text())]
 # complete commands: no [optional] parts, "...", <placeholders>, CAPITALISED placeholders
 # (DIR, N) or @policy stems (those must exist when parsed)
 RUNNABLE = sorted({c for c in COMMANDS
@@ -78,7 +79,7 @@ def test_the_readme_quotes_commands() -> None:
 
 @pytest.mark.parametrize("command", RUNNABLE, ids=lambda c: c[:50])
 def test_every_quoted_command_parses(command: str) -> None:
-    """Each complete `grdf ...` command the README quotes is accepted by the parser as
+    """Each complete `grdf ...` command the README or docs/ quote is accepted by the parser as
     written (options renamed or removed since would fail here); nothing is run."""
     import argparse
     import shlex
