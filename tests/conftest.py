@@ -1,10 +1,19 @@
-"""Shared fixtures of the grdf.rl tests."""
+"""Settings and fixtures shared by the whole suite.
+
+Hypothesis' per-example deadline is off everywhere: it is a timing check, and the suite runs
+on two worker processes (pytest-xdist, ``-n 2`` in pyproject.toml) beside tests that start
+processes of their own, so wall times swing. Speed is measured by ``grdf bench``, not here.
+"""
 
 from __future__ import annotations
 
 import textwrap
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("grdf", deadline=None)
+settings.load_profile("grdf")
 
 BLOCK_TORCH = textwrap.dedent("""
     import sys
