@@ -30,7 +30,6 @@ import argparse
 import contextlib
 import json
 import math
-import multiprocessing as mp
 import os
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -44,6 +43,7 @@ from grdf.baselines.registry import make_controller
 from grdf.baselines.trigger import GapParams, gap_is_safe
 from grdf.bench import standalone
 from grdf.cliargs import Distinct, integer, out_dir, prepare_out_dir, real
+from grdf.eval.runner import spawn_pool
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.eval.stats import t_interval, wilson_interval
 from grdf.sim.config import MAX_DURATION, SCENARIOS, SimConfig
@@ -158,7 +158,7 @@ def stream(jobs: Sequence[Job], workers: int) -> Iterator[list[Record]]:
     if workers <= 1 or len(jobs) <= 1:
         yield from map(_job, jobs)
         return
-    with mp.get_context("spawn").Pool(min(workers, len(jobs))) as pool:
+    with spawn_pool(min(workers, len(jobs))) as pool:  # workers leave Ctrl-C to this process
         yield from pool.imap_unordered(_job, jobs, chunksize=1)
 
 

@@ -151,7 +151,7 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _spawn_pool(workers: int) -> Any:
+def spawn_pool(workers: int) -> Any:
     """A spawn pool whose workers start with SIGINT ignored: the disposition is inherited
     across exec, and Python then installs no KeyboardInterrupt handler in them."""
     ctx = mp.get_context("spawn")
@@ -178,7 +178,7 @@ def run_local(cfg: SimConfig, jobs: list[EvalJob], workers: int,
             for rec in run_chunk(cfg, chunk):
                 on_record(rec)
         return
-    with _spawn_pool(min(workers, len(work))) as pool:
+    with spawn_pool(min(workers, len(work))) as pool:
         for recs in pool.imap_unordered(_worker, [(cfg, c) for c in work], chunksize=1):
             for rec in recs:
                 on_record(rec)
