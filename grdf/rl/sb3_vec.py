@@ -54,7 +54,7 @@ class RemoteShard:
         """The worker's answer; its exception re-raised here."""
         try:
             status, payload = self.conn.recv()
-        except EOFError:
+        except (EOFError, ConnectionError):
             raise RuntimeError(f"env worker {self.process.pid} died "
                                f"(exit code {self.process.exitcode})") from None
         if status == "error":
@@ -71,7 +71,7 @@ class RemoteShard:
         if self.process.is_alive():
             try:
                 self.call("close")
-            except (BrokenPipeError, EOFError, RuntimeError):
+            except (OSError, EOFError, RuntimeError):  # a worker gone already: just reap it
                 pass
         self.process.join(timeout=10)
         if self.process.is_alive():

@@ -21,6 +21,7 @@ This module imports neither torch nor stable-baselines3, so worker processes sta
 
 from __future__ import annotations
 
+import signal
 import time
 import traceback
 from collections.abc import Mapping, Sequence
@@ -264,7 +265,10 @@ def filler_action(space: spaces.Space) -> np.ndarray:
 
 
 def shard_worker(conn: Connection, blocks: list[EnvBlock]) -> None:
-    """Serve one :class:`EnvShard` over ``conn`` until ``("close", None)``."""
+    """Serve one :class:`EnvShard` over ``conn`` until ``("close", None)`` (or the parent's
+    end of the pipe closes). A terminal's Ctrl-C reaches the whole process group: the worker
+    ignores it and leaves it to the parent, which then closes the worker in order."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     shard: EnvShard | None = None
     try:
         shard = EnvShard(blocks)

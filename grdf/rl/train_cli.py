@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from grdf.cliargs import count, json_object, prepare_out_dir
+from grdf.errors import Interrupted
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -122,7 +123,11 @@ def run(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     prepare_out_dir(Path(args.out), "--out")
-    res = train(config, args.out, progress=not args.quiet, command=command_of(args))
+    try:
+        res = train(config, args.out, progress=not args.quiet, command=command_of(args))
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {args.out} keeps its last checkpoint; run the same "
+                          "command to resume from it") from None
     how = f"resumed from {res.resumed_from} steps, " if res.resumed_from is not None else ""
     print(f"{how}{res.timesteps} env steps, {res.updates} PPO updates in {res.wall_s:.0f} s "
           f"({res.timesteps / max(res.wall_s, 1e-9):.0f} steps/s overall)")

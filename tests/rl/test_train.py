@@ -122,6 +122,37 @@ def test_grdf_train_killed_mid_run_resumes_to_the_unstopped_result(tmp_path: Pat
     _same_rows(_rows(tmp_path / "whole"), _rows(tmp_path / "killed"))
 
 
+@pytest.mark.slow  # ~15 s: a real run with a worker process
+def test_ctrl_c_of_grdf_train_with_two_workers_is_one_line_and_resumable(tmp_path: Path) -> None:
+    # A terminal's Ctrl-C: SIGINT to the whole process group, the env worker included.
+    # Before, the worker died of it and closing it raised ConnectionResetError: 66 lines.
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from grdf.rl.checkpoint import load_checkpoint
+
+    argv = [sys.executable, "-m", "grdf.cli", "train", "--method", "platoon-lanes",
+            "--steps", "320", "--envs", "2", "--workers", "2", "--n-steps", "16",
+            "--batch-size", "16", "--n-epochs", "2", "--net-arch", "32,32", "--duration", "3",
+            "--eval-episodes", "0", "--checkpoint-every", "32", "--quiet", "--out", str(tmp_path)]
+    proc = subprocess.Popen(argv, start_new_session=True, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    ckpt = tmp_path / "checkpoint.pkl"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (ckpt.exists() and load_checkpoint(ckpt)):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == [f"interrupted: {tmp_path} keeps its last checkpoint; "
+                                        "run the same command to resume from it"]
+    assert subprocess.run(argv, timeout=600).returncode == 0  # and it resumes
+    assert (tmp_path / "model.zip").exists()
+
+
 @pytest.mark.slow  # ~10 s: starts worker processes
 def test_one_and_two_worker_processes_train_the_same_policy(tmp_path: Path) -> None:
     cfg = TrainConfig(**{**TINY.__dict__, "steps": 48, "envs": 3, "eval_episodes": 0,
