@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import shlex
 import time
+from pathlib import Path
+from typing import Any
 
 from grdf.cliargs import names
 from grdf.commands.evaluate import (
@@ -15,6 +17,7 @@ from grdf.commands.evaluate import (
 )
 from grdf.commands.reproduce import add_case_methods
 from grdf.eval.sweep import SWEEP_NAMES, SWEEPS
+from grdf.sim.config import SimConfig
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,8 +44,15 @@ def run(args: argparse.Namespace) -> int:
     from grdf.eval.document import Block, Heading, Image, Para, to_html, to_markdown
     from grdf.eval.report import summarise_records
     from grdf.eval.reproduce import present_and_missing
-    from grdf.eval.runner import check_state, evaluate
-    from grdf.eval.sweep import Point, plot_sweep, point_dir, sweep_table
+    from grdf.eval.runner import check_state
+    from grdf.eval.sweep import (
+        Point,
+        not_run_note,
+        plot_sweep,
+        point_dir,
+        runnable_methods,
+        sweep_table,
+    )
     from grdf.sim.scenarios import scenario_config
 
     check_backend(args)
@@ -64,19 +74,31 @@ def run(args: argparse.Namespace) -> int:
              + (f" Missing methods (not run): {', '.join(missing)}." if missing else ""))]
     for s in chosen:
         for sc in s.scenarios:
-            points = []
+            points, skipped = [], {}
             for _, _, v, cfg in [p for p in plan if p[0] is s and p[1] == sc]:
-                d = point_dir(out, s, sc, v)
-                recs = evaluate(cfg, present, args.episodes, args.seed, args.workers, d,
-                                progress=not args.quiet, backend=args.backend,
-                                address=args.address)
-                write_results(d, recs, present, sc)
+                able, skipped[v] = runnable_methods(present, cfg)
+                recs = _evaluate_point(args, cfg, able, point_dir(out, s, sc, v), sc)
                 points.append(Point(v, summarise_records(recs, present, sc)))
             fig = plot_sweep(s, sc, points, present, out / f"sweep_{s.name}_{sc}.png")
+            note = not_run_note(s, sc, skipped)
             blocks += [Heading(2, f"{sc}: {s.label}"), Image(fig, fig.stem.replace("_", " ")),
-                       sweep_table(points, present)]
+                       *([Para(note)] if note else []), sweep_table(points, present)]
     (out / "SWEEP.md").write_text(to_markdown(blocks, out))
     (out / "sweep.html").write_text(to_html(blocks, "grdf sweep"))
     print(f"wall time {time.perf_counter() - t0:.0f} s; figures and tables in {out / 'SWEEP.md'}"
           f" and {out / 'sweep.html'}")
     return 0
+
+
+def _evaluate_point(args: argparse.Namespace, cfg: SimConfig, methods: list[str], d: Path,
+                    scenario: str) -> list[dict[str, Any]]:
+    """Run (or resume) one point's evaluation of ``methods`` (none: nothing runs) and write
+    its tables; its records."""
+    from grdf.eval.runner import evaluate
+
+    if not methods:
+        return []
+    recs = evaluate(cfg, methods, args.episodes, args.seed, args.workers, d,
+                    progress=not args.quiet, backend=args.backend, address=args.address)
+    write_results(d, recs, methods, scenario)
+    return recs

@@ -17,6 +17,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from matplotlib.figure import Figure
 
+from grdf.baselines.registry import make_controller
+from grdf.errors import ConfigError
 from grdf.eval.document import Table
 from grdf.eval.report import LABELS, format_cell
 from grdf.sim.config import SimConfig
@@ -79,6 +81,38 @@ SWEEPS = (
 SWEEP_NAMES = tuple(s.name for s in SWEEPS)
 FIGURE_METRICS = ("collision", "avg_speed", "min_ttc", "avg_distance", "formation_success",
                   "formation_time")
+
+
+def why_not_runnable(method: str, cfg: SimConfig) -> str | None:
+    """Why ``method`` cannot drive the configuration ``cfg`` (a trained method whose policy
+    was trained for another platoon size or road: its observation or action space differs),
+    or None when it can."""
+    try:
+        make_controller(method, cfg)
+    except ConfigError as exc:
+        return str(exc)
+    return None
+
+
+def runnable_methods(methods: Sequence[str], cfg: SimConfig) -> tuple[list[str], dict[str, str]]:
+    """The methods of ``methods`` that can drive ``cfg``, and why each other one cannot."""
+    why = {m: why_not_runnable(m, cfg) for m in methods}
+    return [m for m in methods if why[m] is None], {m: w for m, w in why.items() if w}
+
+
+def not_run_note(sweep: Sweep, scenario: str, skipped: dict[SweepValue, dict[str, str]]) -> str:
+    """One sentence per method naming the values of ``sweep`` where it was not run."""
+    at: dict[str, list[str]] = {}
+    for value, methods in skipped.items():
+        for m in methods:
+            at.setdefault(m, []).append(f"{value:g}")
+    if not at:
+        return ""
+    parts = [f"{m} at {', '.join(vals)}" for m, vals in at.items()]
+    return (f"Not run ({scenario}, {sweep.name}): {'; '.join(parts)}. A policy fits only the "
+            "observation and action spaces it was trained for (the shipped ones: a platoon of "
+            "3, 2^(n-1) = 4 configurations); train one for another case with grdf train "
+            "--env-config and evaluate it as method@policy.")
 
 
 def point_dir(out: Path, sweep: Sweep, scenario: str, value: SweepValue) -> Path:

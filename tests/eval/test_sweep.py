@@ -8,6 +8,8 @@ import pytest
 
 from grdf.cli import main
 from grdf.eval.sweep import (
+    SWEEPS,
+    runnable_methods,
     with_braking_severity,
     with_cut_in_pressure,
     with_lanes,
@@ -46,3 +48,30 @@ def test_sweep_runs_every_point_and_writes_figures(tmp_path: Path,
     md = (tmp_path / "SWEEP.md").read_text()
     assert md.count("| keep-lane |") == 6  # (3 lane counts) x (2 cases)
     assert "wall time" in capsys.readouterr().out
+
+
+def test_a_shipped_policy_runs_only_where_its_spaces_fit() -> None:
+    # the shipped policies are for a platoon of 3: Discrete(2^(3-1) = 4) configurations
+    cut = scenario_config("cut-in")
+    for n, fits in ((2, False), (3, True), (4, False)):
+        able, why = runnable_methods(["keep-lane", "grdf", "rrl"], with_platoon_size(cut, n))
+        assert able == (["keep-lane", "grdf", "rrl"] if fits else ["keep-lane"])
+        assert fits or ("grdf" in why and "configurations" in why["grdf"])
+    assert runnable_methods(["grdf"], with_lanes(cut, 4))[0] == ["grdf"]  # lanes: same spaces
+
+
+def test_the_size_sweep_with_a_shipped_policy_runs_it_where_it_fits(
+        tmp_path: Path) -> None:
+    # Before, the first point (n = 2) stopped the whole sweep with the policy's ConfigError.
+    sizes = SWEEPS[0]
+    assert sizes.name == "size" and sizes.values == (2, 3, 4, 5)
+    assert main(["sweep", "--sweep", "size", "--method", "keep-lane,grdf", "--episodes", "1",
+                 "--duration", "0.5", "--workers", "1", "--quiet", "--out", str(tmp_path)]) == 0
+    for scenario in ("cut-in", "hard-brake"):
+        for n in (2, 3, 4, 5):
+            lines = (tmp_path / "size" / scenario / str(n) / "episodes.jsonl").read_text()
+            assert lines.count('"method": "grdf"') == (n == 3)
+            assert lines.count('"method": "keep-lane"') == 1
+    md = (tmp_path / "SWEEP.md").read_text()
+    assert "Not run (cut-in, size): grdf at 2, 4, 5." in md
+    assert "Not run (hard-brake, size): grdf at 2, 4, 5." in md
