@@ -129,11 +129,22 @@ class Point(NamedTuple):
 
 def plot_sweep(sweep: Sweep, scenario: str, points: Sequence[Point], methods: Sequence[str],
                path: Path) -> Path:
-    """Each metric against the parameter, one line per method with its 95 % band."""
+    """Save :func:`sweep_figure` to ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sweep_figure(sweep, scenario, points, methods).savefig(path)
+    return path
+
+
+def sweep_figure(sweep: Sweep, scenario: str, points: Sequence[Point],
+                 methods: Sequence[str]) -> Figure:
+    """Each metric against the parameter, one line per method with its 95 % band; a panel
+    without any value says so."""
     fig = Figure(figsize=(11, 6.2), dpi=110)
     axes = fig.subplots(2, 3).ravel()
     x = np.array([p.value for p in points], dtype=float)
+    pad = 0.05 * max(float(np.ptp(x)), 1.0)
     for ax, metric in zip(axes, FIGURE_METRICS):
+        shown = False
         for m in methods:
             s = [p.summary[m][metric] for p in points]
             mean = np.array([np.nan if v["mean"] is None else v["mean"] for v in s], float)
@@ -141,17 +152,20 @@ def plot_sweep(sweep: Sweep, scenario: str, points: Sequence[Point], methods: Se
             high = np.array([np.nan if v["high"] is None else v["high"] for v in s], float)
             (line,) = ax.plot(x, mean, "o-", ms=3, label=m)
             ax.fill_between(x, low, high, color=line.get_color(), alpha=0.18, lw=0)
+            shown = shown or bool(np.isfinite(mean).any())
+        if not shown:  # e.g. formation times where no method split the platoon
+            ax.text(0.5, 0.5, "no episode gave a value", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=8, color="0.4")
         ax.set_title(LABELS[metric], fontsize=8)
         ax.set_xlabel(sweep.label, fontsize=7)
+        ax.set_xlim(float(x.min()) - pad, float(x.max()) + pad)
         ax.set_xticks(x)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{scenario}: sweep of {sweep.name} (95 % bands)", fontsize=9)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return fig
 
 
 def sweep_table(points: Sequence[Point], methods: Sequence[str]) -> Table:

@@ -75,3 +75,21 @@ def test_the_size_sweep_with_a_shipped_policy_runs_it_where_it_fits(
     md = (tmp_path / "SWEEP.md").read_text()
     assert "Not run (cut-in, size): grdf at 2, 4, 5." in md
     assert "Not run (hard-brake, size): grdf at 2, 4, 5." in md
+
+
+def test_panels_span_the_swept_values_and_an_empty_one_says_so() -> None:
+    from grdf.eval.report import summarise_records
+    from grdf.eval.sweep import Point, sweep_figure
+
+    sizes = SWEEPS[0]  # no records at any point, but one average speed at n = 3
+    pts = [Point(v, summarise_records([], ["keep-lane"], "cut-in")) for v in sizes.values]
+    pts[1] = Point(3, {"keep-lane": {**pts[1].summary["keep-lane"],
+                                     "avg_speed": {"mean": 24.0, "low": 23.0, "high": 25.0}}})
+    fig = sweep_figure(sizes, "cut-in", pts, ["keep-lane"])
+    axes = fig.axes
+    for ax in axes:  # every panel shows 2..5, with or without data
+        lo, hi = ax.get_xlim()
+        assert lo < 2.0 and hi > 5.0 and list(ax.get_xticks()) == [2, 3, 4, 5]
+    empty = [ax.get_title() for ax in axes if any(t.get_text() == "no episode gave a value"
+                                                  for t in ax.texts)]
+    assert "average speed [m/s]" not in empty and len(empty) == 5
