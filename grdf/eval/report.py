@@ -161,43 +161,54 @@ def format_table(summary: dict[str, dict[str, dict[str, Any]]], methods: Sequenc
     return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
 
 
+DISTRIBUTIONS = (("avg_speed", "box"), ("min_ttc", "box"), ("avg_distance", "violin"),
+                 ("formation_time", "violin"))  # the paper's box and violin plots
+
+
 def plot_distributions(records: list[dict[str, Any]], methods: Sequence[str], out_dir: Path,
                        scenario: str) -> list[Path]:
     """Box plots (average speed, minimum TTC) and violin plots (average distance,
     formation time of every split, censored ones marked x at their lower bound): one PNG per
-    metric, methods side by side, as in the paper."""
+    metric (:func:`distribution_figure`), methods side by side, as in the paper."""
     paths = []
-    for metric, kind in (("avg_speed", "box"), ("min_ttc", "box"), ("avg_distance", "violin"),
-                         ("formation_time", "violin")):
-        per = [[r for r in records if r["method"] == m] for m in methods]
-        if metric == "formation_time":
-            data = [formation_times(rs) for rs in per]
-        else:
-            data = [finite(r.get(metric) for r in rs) for rs in per]
-        fig = Figure(figsize=(4.5, 3.4), dpi=130)
-        ax = fig.add_subplot(1, 1, 1)
-        pos = np.arange(1, len(methods) + 1)
-        nonempty = [i for i, d in enumerate(data) if d.size]
-        if kind == "box" and nonempty:
-            ax.boxplot([data[i] for i in nonempty], positions=pos[nonempty], widths=0.5)
-        elif nonempty:
-            ax.violinplot([data[i] for i in nonempty], positions=pos[nonempty], showmedians=True)
-        if metric == "formation_time":
-            cens = [formation_times(rs, censored=True) for rs in per]
-            if any(c.size for c in cens):
-                ax.plot(np.concatenate([np.full(c.size, p) for c, p in zip(cens, pos)]),
-                        np.concatenate(cens), "x", color="k", ms=4,
-                        label="censored at the episode's end")
-                ax.legend(fontsize=6, loc="upper right")
-        for i in range(len(methods)):
-            if not data[i].size:
-                ax.text(pos[i], 0.5, "no data", transform=ax.get_xaxis_transform(), ha="center")
-        ax.set_xticks(pos, list(methods))
-        ax.set_ylabel("formation time [s]" if metric == "formation_time" else LABELS[metric])
-        ax.set_title(f"{scenario}: {ax.get_ylabel()}", fontsize=9)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
+    for metric, kind in DISTRIBUTIONS:
         p = out_dir / f"{kind}_{metric}.png"
-        fig.savefig(p)
+        distribution_figure(records, methods, metric, kind, scenario).savefig(p)
         paths.append(p)
     return paths
+
+
+def distribution_figure(records: list[dict[str, Any]], methods: Sequence[str], metric: str,
+                        kind: str, scenario: str) -> Figure:
+    """One metric's box (``kind="box"``) or violin plot, one slot per method ("no data" in
+    the slot of a method without a value)."""
+    per = [[r for r in records if r["method"] == m] for m in methods]
+    if metric == "formation_time":
+        data = [formation_times(rs) for rs in per]
+    else:
+        data = [finite(r.get(metric) for r in rs) for rs in per]
+    fig = Figure(figsize=(4.5, 3.4), dpi=130)
+    ax = fig.add_subplot(1, 1, 1)
+    pos = np.arange(1, len(methods) + 1)
+    nonempty = [i for i, d in enumerate(data) if d.size]
+    if kind == "box" and nonempty:
+        ax.boxplot([data[i] for i in nonempty], positions=pos[nonempty], widths=0.5)
+    elif nonempty:
+        ax.violinplot([data[i] for i in nonempty], positions=pos[nonempty], showmedians=True)
+    if metric == "formation_time":
+        cens = [formation_times(rs, censored=True) for rs in per]
+        if any(c.size for c in cens):
+            ax.plot(np.concatenate([np.full(c.size, p) for c, p in zip(cens, pos)]),
+                    np.concatenate(cens), "x", color="k", ms=4,
+                    label="censored at the episode's end")
+            ax.legend(fontsize=6, loc="upper right")
+    for i in range(len(methods)):
+        if not data[i].size:
+            ax.text(pos[i], 0.5, "no data", transform=ax.get_xaxis_transform(), ha="center")
+    ax.set_xticks(pos, list(methods))
+    ax.set_xlim(0.5, len(methods) + 0.5)  # every method's slot whole, with or without data
+    ax.set_ylabel("formation time [s]" if metric == "formation_time" else LABELS[metric])
+    ax.set_title(f"{scenario}: {ax.get_ylabel()}", fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig

@@ -226,3 +226,14 @@ def test_zero_frame_log_is_rejected() -> None:
     log.arrays = {k: v[:0] for k, v in log.arrays.items()}
     with pytest.raises(ConfigError, match="^log="):
         episode_metrics(log)
+
+
+def test_a_distribution_plot_keeps_every_methods_slot_whole() -> None:
+    from grdf.eval.report import distribution_figure
+
+    recs = [{"method": "grdf", "avg_speed": 20.0}, {"method": "grdf", "avg_speed": 22.0}]
+    fig = distribution_figure(recs, ["grdf", "grdf-gt", "rrl"], "avg_speed", "box", "cut-in")
+    (ax,) = fig.axes
+    assert ax.get_xlim() == (0.5, 3.5)  # the last slot's "no data" is not cut at the edge
+    assert [t.get_position()[0] for t in ax.texts if t.get_text() == "no data"] == [2, 3]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["grdf", "grdf-gt", "rrl"]
