@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from grdf.errors import InputError
 from grdf.rl.shards import EnvRecord
 
 CHECKPOINT = "checkpoint.pkl"
@@ -66,9 +67,16 @@ def save_checkpoint(path: str | Path, ckpt: Checkpoint) -> Path:
 
 
 def load_checkpoint(path: str | Path) -> Checkpoint | None:
-    """The checkpoint at ``path``, or None when there is none."""
+    """The checkpoint at ``path``, or None when there is none; InputError (the file left
+    as it is) when the file is not a whole checkpoint: damaged, cut, or not grdf's."""
     path = Path(path)
     if not path.is_file():
         return None
-    with open(path, "rb") as fh:
-        return Checkpoint(**pickle.load(fh))
+    try:
+        with open(path, "rb") as fh:
+            fields = pickle.load(fh)
+        return Checkpoint(**fields)
+    except Exception as exc:  # unpickling raises anything: UnpicklingError, EOF, Value, ...
+        raise InputError("out", f"{path} is not a whole grdf checkpoint ({type(exc).__name__}: "
+                         f"{exc}); nothing was changed; remove it to train from step 0, or "
+                         "use another --out") from None

@@ -231,6 +231,21 @@ def test_an_out_that_cannot_be_a_directory_gives_one_line_and_exit_2(
     assert (tmp_path / "a_file").read_text() == "not a run\n"
 
 
+@pytest.mark.parametrize("damage", [b"garbage\n", b"\x80\x05\x95", b"\x80\x04K\x01."])
+def test_a_damaged_checkpoint_is_one_line_and_left_as_it_is(
+        damage: bytes, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    # text, a pickle cut after its header, a pickle of the int 1 (not a checkpoint)
+    argv = ["train", "--method", "platoon-lanes", "--steps", "16", "--envs", "2",
+            "--workers", "1", "--n-steps", "8", "--batch-size", "8", "--duration", "2",
+            "--eval-episodes", "0", "--quiet", "--out", str(tmp_path)]
+    assert main(argv) == 0  # a finished run of this configuration, then its checkpoint damaged
+    (tmp_path / "checkpoint.pkl").write_bytes(damage)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "checkpoint.pkl is not a whole grdf checkpoint" in err[0]
+    assert (tmp_path / "checkpoint.pkl").read_bytes() == damage
+
+
 def test_grdf_train_runs_and_resumes_from_the_command_line(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["train", "--steps", "32", "--envs", "2", "--workers", "1", "--n-steps", "16",
