@@ -46,7 +46,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from grdf.errors import ConfigError, check_bool_fields, check_range
+from grdf.errors import ConfigError, InputError, check_bool_fields, check_range
 from grdf.rl.checkpoint import (
     CHECKPOINT,
     Checkpoint,
@@ -60,6 +60,7 @@ from grdf.rl.tasks import TrainTask, get_task
 from grdf.sim.config import MAX_DURATION, check_instance
 from grdf.sim.scenarios import SCENARIOS
 
+LOG = "progress.csv"  # the run's CSV log, one row per PPO update
 LOG_COLUMNS = ("update", "timesteps", "wall_s", "steps_per_s", "ep_rew_mean", "ep_len_mean",
                "loss", "policy_gradient_loss", "value_loss", "entropy_loss", "approx_kl",
                "clip_fraction", "explained_variance", "eval_collision_rate",
@@ -195,12 +196,8 @@ class TrainResult(NamedTuple):
 class RunLog:
     """The CSV log: one row per update; truncated to a checkpoint's rows on resume."""
 
-    def __init__(self, path: Path, keep_rows: int | None) -> None:
+    def __init__(self, path: Path, rows: list[dict[str, str]]) -> None:
         self.path = path
-        rows: list[dict[str, str]] = []
-        if keep_rows is not None and path.is_file():
-            with open(path, newline="") as fh:
-                rows = list(csv.DictReader(fh))[:keep_rows]
         with open(path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, LOG_COLUMNS)
             writer.writeheader()
@@ -213,6 +210,22 @@ class RunLog:
             csv.DictWriter(fh, LOG_COLUMNS).writerow(
                 {k: _cell(row.get(k)) for k in LOG_COLUMNS})
         self.rows += 1
+
+
+def saved_rows(path: Path, keep_rows: int | None) -> list[dict[str, str]]:
+    """The first ``keep_rows`` rows of a run's CSV log (none without a checkpoint, or
+    without a log), or InputError when it holds columns the log does not have (not this
+    run's log, or damaged); fewer columns are fine (an older log: the new ones stay empty)."""
+    if keep_rows is None or not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = list(reader)[:keep_rows]
+    unknown = sorted(set(reader.fieldnames or ()) - set(LOG_COLUMNS))
+    if unknown or any(None in r for r in rows):
+        what = f"columns {unknown[:4]}" if unknown else "rows longer than its header"
+        raise InputError("out", f"{path} is not this run's log ({what}); {GO_ON}")
+    return rows
 
 
 def _cell(v: Any) -> str:
@@ -231,10 +244,10 @@ class Run:
     checkpoints (see the module doc)."""
 
     def __init__(self, config: TrainConfig, out: Path, sharded: Any, vec_normalize: Any,
-                 ckpt: Checkpoint | None) -> None:
+                 ckpt: Checkpoint | None, rows: list[dict[str, str]]) -> None:
         self.config, self.out = config, out
         self.sharded, self.vec_normalize = sharded, vec_normalize
-        self.log = RunLog(out / "progress.csv", None if ckpt is None else ckpt.log_rows)
+        self.log = RunLog(out / LOG, rows)  # the rows up to the checkpoint
         self.logged = 0 if ckpt is None else ckpt.timesteps  # env steps of the last row
         self.wall0 = 0.0 if ckpt is None else ckpt.wall_s
         self.t0 = time.perf_counter()
@@ -378,18 +391,37 @@ def make_envs(config: TrainConfig) -> tuple[Any, Any, Any]:
     return vn, sharded, vn
 
 
-def _check_out(config: TrainConfig, out: Path) -> None:
-    """Refuse an ``out`` that holds a run of another configuration; record this one."""
+def _check_out(config: TrainConfig, out: Path) -> dict[str, Any]:
+    """Refuse an ``out`` that holds a run of another configuration (or a damaged one);
+    this run's config.json, to write once everything saved there has been read."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / "config.json"
     want = {"identity": config.identity(), "config": json.loads(json.dumps(
         dataclasses.asdict(config)))}
     if path.is_file():
-        have = json.loads(path.read_text())
+        have = _saved_config(path)
         if have.get("identity") != want["identity"]:
             raise ConfigError("out", str(out), "an empty directory or one holding a run of "
                               "the same configuration (steps and workers may differ)")
-    path.write_text(json.dumps(want, indent=2) + "\n")
+    elif (out / CHECKPOINT).is_file():
+        raise InputError("out", f"{out / CHECKPOINT} has no config.json beside it, so it is not "
+                         f"known which configuration it trained; {GO_ON}")
+    return want
+
+
+GO_ON = "nothing was changed; remove the directory to start over, or use another --out"
+
+
+def _saved_config(path: Path) -> dict[str, Any]:
+    """A run directory's config.json, or InputError when it is not one."""
+    try:
+        have = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError("out", f"{path} is not valid JSON ({exc}); {GO_ON}") from None
+    if not isinstance(have, dict) or "identity" not in have:
+        raise InputError("out", f"{path} is not the configuration of a grdf train run (no "
+                         f"'identity' entry); {GO_ON}")
+    return have
 
 
 def _resume(config: TrainConfig, ckpt: Checkpoint, env: Any, sharded: Any,
@@ -417,16 +449,19 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True,
     import torch
 
     out = Path(out)
-    _check_out(config, out)
+    # everything saved in out is read and checked before anything there changes
+    want = _check_out(config, out)
+    ckpt = load_checkpoint(out / CHECKPOINT)
+    rows = saved_rows(out / LOG, None if ckpt is None else ckpt.log_rows)
+    (out / "config.json").write_text(json.dumps(want, indent=2) + "\n")
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     env, sharded, vn = make_envs(config)
     try:
-        ckpt = load_checkpoint(out / CHECKPOINT)
         model = make_model(config, env) if ckpt is None else _resume(config, ckpt, env,
                                                                      sharded, vn)
         model.set_logger(_logger(out))
-        run = Run(config, out, sharded, vn, ckpt)
+        run = Run(config, out, sharded, vn, ckpt, rows)
         total = -(-config.steps // config.rollout()) * config.rollout()
         if model.num_timesteps < total:
             model.learn(total_timesteps=total - int(model.num_timesteps),
@@ -464,7 +499,7 @@ def _finish(config: TrainConfig, out: Path, model: Any, vec_normalize: Any,
                          "config": json.loads(json.dumps(dataclasses.asdict(config)))}}
     npz, _ = export_sb3_policy(model, out / "policy", metadata=meta,
                                vec_normalize=vec_normalize)
-    plot_learning_curve(out / "progress.csv", out / "learning_curve.png",
+    plot_learning_curve(out / LOG, out / "learning_curve.png",
                         f"PPO on {task.name} ({', '.join(config.scenarios)})")
     return npz
 

@@ -231,19 +231,48 @@ def test_an_out_that_cannot_be_a_directory_gives_one_line_and_exit_2(
     assert (tmp_path / "a_file").read_text() == "not a run\n"
 
 
-@pytest.mark.parametrize("damage", [b"garbage\n", b"\x80\x05\x95", b"\x80\x04K\x01."])
-def test_a_damaged_checkpoint_is_one_line_and_left_as_it_is(
-        damage: bytes, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    # text, a pickle cut after its header, a pickle of the int 1 (not a checkpoint)
+DAMAGES = [  # (file, its new bytes or None to remove it, the refusal)
+    ("checkpoint.pkl", b"garbage\n", "checkpoint.pkl is not a whole grdf checkpoint"),
+    ("checkpoint.pkl", b"\x80\x05\x95", "checkpoint.pkl is not a whole grdf checkpoint"),  # cut
+    ("checkpoint.pkl", b"\x80\x04K\x01.", "checkpoint.pkl is not a whole grdf checkpoint"),  # 1
+    ("config.json", b"{bad", "config.json is not valid JSON"),
+    ("config.json", b"[1, 2]", "config.json is not the configuration of a grdf train run"),
+    ("config.json", None, "checkpoint.pkl has no config.json beside it"),
+    ("progress.csv", b"x,y\n1,2\n", "progress.csv is not this run's log (columns ['x', 'y'])"),
+    ("progress.csv", b"update,timesteps\n1,8,9\n", "progress.csv is not this run's log (rows"),
+]
+
+
+@pytest.mark.parametrize("name, damage, refusal", DAMAGES, ids=lambda v: str(v)[:24])
+def test_a_damaged_run_directory_is_one_line_and_left_as_it_is(
+        name: str, damage: bytes | None, refusal: str, capsys: pytest.CaptureFixture[str],
+        tmp_path: Path) -> None:
+    # a run of 16 steps, then one of its files damaged, then the same run with 32 steps
     argv = ["train", "--method", "platoon-lanes", "--steps", "16", "--envs", "2",
             "--workers", "1", "--n-steps", "8", "--batch-size", "8", "--duration", "2",
             "--eval-episodes", "0", "--quiet", "--out", str(tmp_path)]
-    assert main(argv) == 0  # a finished run of this configuration, then its checkpoint damaged
-    (tmp_path / "checkpoint.pkl").write_bytes(damage)
-    assert main(argv) == 2
+    assert main(argv) == 0
+    if damage is None:
+        (tmp_path / name).unlink()
+    else:
+        (tmp_path / name).write_bytes(damage)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    capsys.readouterr()
+    assert main([*argv[:4], "32", *argv[5:]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "checkpoint.pkl is not a whole grdf checkpoint" in err[0]
-    assert (tmp_path / "checkpoint.pkl").read_bytes() == damage
+    assert len(err) == 1 and refusal in err[0] and "nothing was changed" in err[0], err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_an_older_log_with_fewer_columns_still_resumes(tmp_path: Path) -> None:
+    argv = ["train", "--method", "platoon-lanes", "--steps", "16", "--envs", "2",
+            "--workers", "1", "--n-steps", "8", "--batch-size", "8", "--duration", "2",
+            "--eval-episodes", "0", "--quiet", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    (tmp_path / "progress.csv").write_text("update,timesteps\n1,16\n")
+    assert main([*argv[:4], "32", *argv[5:]]) == 0
+    rows = (tmp_path / "progress.csv").read_text().splitlines()
+    assert rows[1].startswith("1,16,,") and rows[2].startswith("2,32,")
 
 
 def test_grdf_train_runs_and_resumes_from_the_command_line(
