@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from grdf.errors import ConfigError, one_line
+from grdf.sim.config import MAX_DURATION
 
 SEED_MAX = 2**31 - 1  # [-] largest base seed (numpy takes any, but a bound keeps it readable)
 
@@ -290,3 +291,11 @@ class Distinct(argparse.Action):
             parser.error(f"argument {option_string}: each value once "
                          f"({', '.join(map(str, dup))} repeated)")
         setattr(namespace, self.dest, items)
+
+
+def add_duration_option(p: argparse.ArgumentParser, default: str = "the scenario's, 40 s"
+                        ) -> None:
+    """The episode-length option of the commands that run episodes."""
+    p.add_argument("--duration", type=real(0.0, MAX_DURATION, low_open=True), default=None,
+                   help=f"[s] episode length, at least one simulation step (1/15 s at "
+                   f"15 Hz), at most {MAX_DURATION:g} (default: {default})")

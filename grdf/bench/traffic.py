@@ -42,11 +42,11 @@ from tqdm import tqdm
 from grdf.baselines.registry import make_controller
 from grdf.baselines.trigger import GapParams, gap_is_safe
 from grdf.bench import standalone
-from grdf.cliargs import Distinct, integer, out_dir, prepare_out_dir, real
+from grdf.cliargs import Distinct, add_duration_option, integer, out_dir, prepare_out_dir
 from grdf.eval.runner import spawn_pool
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.eval.stats import t_interval, wilson_interval
-from grdf.sim.config import MAX_DURATION, SCENARIOS, SimConfig
+from grdf.sim.config import SCENARIOS, SimConfig
 from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
 from grdf.sim.interface import ControlInput
@@ -285,9 +285,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     choices=SCENARIOS, help="scenarios to measure")
     ap.add_argument("--methods", nargs="*", action=Distinct, default=list(METHODS),
                     choices=METHODS, help="platoon methods (none: traffic only)")
-    ap.add_argument("--duration", type=real(0.0, MAX_DURATION, low_open=True), default=None,
-                    help=f"[s] episode length, at most {MAX_DURATION:g} (default: the "
-                    "scenario's, 40 s)")
+    add_duration_option(ap)
     ap.add_argument("--out", type=out_dir, default=None,
                     help="directory for the records (DIR/<scenario>/episodes.jsonl, written "
                     "as each episode ends) and TRAFFIC.md; rerunning the same command "

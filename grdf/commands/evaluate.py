@@ -8,9 +8,17 @@ from pathlib import Path
 from typing import Any
 
 from grdf.baselines.registry import POLICY_HELP, is_method, method_names, missing_policy
-from grdf.cliargs import integer, names, out_dir, prepare_out_dir, real, seed, text
+from grdf.cliargs import (
+    add_duration_option,
+    integer,
+    names,
+    out_dir,
+    prepare_out_dir,
+    seed,
+    text,
+)
 from grdf.eval.runner import BACKENDS, MAX_EPISODES, MAX_WORKERS
-from grdf.sim.config import MAX_DURATION, SCENARIOS
+from grdf.sim.config import SCENARIOS
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))  # [-] this project's 2-core machine
 
@@ -31,14 +39,6 @@ def add_run_options(p: argparse.ArgumentParser, *, episodes: int, out: str) -> N
                    help="Ray cluster address for --backend ray (default: $RAY_ADDRESS, or a "
                    "local Ray of --workers CPUs)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def add_duration_option(p: argparse.ArgumentParser, default: str = "the scenario's, 40 s"
-                        ) -> None:
-    """The episode-length option of the commands that run episodes."""
-    p.add_argument("--duration", type=real(0.0, MAX_DURATION, low_open=True), default=None,
-                   help=f"[s] episode length, at least one simulation step (1/15 s at "
-                   f"15 Hz), at most {MAX_DURATION:g} (default: {default})")
 
 
 def check_backend(args: argparse.Namespace) -> None:

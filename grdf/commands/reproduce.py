@@ -8,9 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from grdf.cliargs import names
+from grdf.cliargs import add_duration_option, names
 from grdf.commands.evaluate import (
-    add_duration_option,
     add_run_options,
     check_backend,
     write_results,

@@ -8,8 +8,15 @@ import json
 import numpy as np
 
 from grdf.baselines.registry import POLICY_HELP, is_method, method_names, missing_policy
-from grdf.cliargs import distinct_outputs, name, out_file, prepare_out_file, real, seed
-from grdf.commands.evaluate import add_duration_option
+from grdf.cliargs import (
+    add_duration_option,
+    distinct_outputs,
+    name,
+    out_file,
+    prepare_out_file,
+    real,
+    seed,
+)
 from grdf.errors import ConfigError
 from grdf.sim.config import SCENARIOS
 

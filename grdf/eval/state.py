@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from grdf.errors import InputError
+from grdf.run_files import GO_ON, no_config_beside, read_run_config
 
 FORMAT = 3  # [-] layout of config.json / episodes.jsonl; bumped when a metric changes
 CONFIG = "config.json"
 EPISODES = "episodes.jsonl"
 RECORD_START = b'{"method": '  # [-] how every record line begins (see record_line)
-_GO_ON = "nothing was changed; use another --out, or remove the directory to start over"
 
 
 def _flatten(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -49,20 +49,13 @@ def check_config(out: Path, sim: dict[str, Any]) -> bool:
     path = out / CONFIG
     if not path.exists():
         if (out / EPISODES).exists():
-            raise InputError("out", f"{out / EPISODES} has no {CONFIG} beside it, so it is not "
-                             f"known which configuration its episodes ran; {_GO_ON}")
+            raise no_config_beside(out / EPISODES, CONFIG, "its episodes ran")
         return False
-    try:
-        saved = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError("out", f"{path} is not valid JSON ({exc}); {_GO_ON}") from None
-    if not isinstance(saved, dict) or "sim" not in saved:
-        raise InputError("out", f"{path} is not the configuration of a grdf run (it holds "
-                         f"{type(saved).__name__} without a 'sim' entry); {_GO_ON}")
+    saved = read_run_config(path, "sim", "a grdf run")
     if saved.get("format") != FORMAT:
         raise InputError("out", f"{path} was written by another version of grdf (format "
                          f"{saved.get('format')!r}, this one writes {FORMAT}; its metrics "
-                         f"differ); {_GO_ON}")
+                         f"differ); {GO_ON}")
     diff = differing_fields(saved["sim"], sim)
     if diff:
         shown = ", ".join(diff[:6]) + (f" and {len(diff) - 6} more" if len(diff) > 6 else "")

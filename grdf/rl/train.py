@@ -57,6 +57,7 @@ from grdf.rl.checkpoint import (
 )
 from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
+from grdf.run_files import GO_ON, no_config_beside, read_run_config
 from grdf.sim.config import MAX_DURATION, check_instance
 from grdf.sim.scenarios import SCENARIOS
 
@@ -399,29 +400,13 @@ def _check_out(config: TrainConfig, out: Path) -> dict[str, Any]:
     want = {"identity": config.identity(), "config": json.loads(json.dumps(
         dataclasses.asdict(config)))}
     if path.is_file():
-        have = _saved_config(path)
+        have = read_run_config(path, "identity", "a grdf train run")
         if have.get("identity") != want["identity"]:
             raise ConfigError("out", str(out), "an empty directory or one holding a run of "
                               "the same configuration (steps and workers may differ)")
     elif (out / CHECKPOINT).is_file():
-        raise InputError("out", f"{out / CHECKPOINT} has no config.json beside it, so it is not "
-                         f"known which configuration it trained; {GO_ON}")
+        raise no_config_beside(out / CHECKPOINT, "config.json", "it trained")
     return want
-
-
-GO_ON = "nothing was changed; remove the directory to start over, or use another --out"
-
-
-def _saved_config(path: Path) -> dict[str, Any]:
-    """A run directory's config.json, or InputError when it is not one."""
-    try:
-        have = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise InputError("out", f"{path} is not valid JSON ({exc}); {GO_ON}") from None
-    if not isinstance(have, dict) or "identity" not in have:
-        raise InputError("out", f"{path} is not the configuration of a grdf train run (no "
-                         f"'identity' entry); {GO_ON}")
-    return have
 
 
 def _resume(config: TrainConfig, ckpt: Checkpoint, env: Any, sharded: Any,
