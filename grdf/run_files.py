@@ -1,18 +1,36 @@
-"""The configuration file a resumable run keeps in its directory, read and checked.
+"""The directory a resumable run keeps: its configuration file, read and checked, and
+the lock that keeps a second run out of it.
 
 ``grdf evaluate`` / ``reproduce`` / ``sweep`` / ``bench traffic`` (:mod:`grdf.eval.state`)
 and ``grdf train`` (:mod:`grdf.rl.train`) refuse a damaged or foreign ``config.json`` the
 same way: one :class:`grdf.errors.InputError` that names the file, says what is wrong and
 how to go on, and leaves the directory as it is.
+
+Two runs in one directory at once (the same command started twice, a job resubmitted while
+the first still runs) would interleave their episode lines and checkpoints. Each run holds
+:func:`hold_run_dir` on its directory while it reads and writes there: an advisory lock
+(``flock``) on the file ``.grdf.lock``, which the run removes when it ends and the system
+releases however it ends (Ctrl-C, kill, crash), so a lock file left by a killed run never
+blocks a resume. Where the platform has no ``fcntl`` (Windows) the lock is not taken.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from grdf.errors import InputError
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: runs are not locked
+    fcntl = None  # type: ignore[assignment]
+
+LOCK = ".grdf.lock"  # the lock file a run holds in its directory
 
 GO_ON = "nothing was changed; use another --out, or remove the directory to start over"
 
@@ -35,3 +53,48 @@ def no_config_beside(state: Path, config: str, what: str) -> InputError:
     known which configuration ``what`` ("its episodes ran")."""
     return InputError("out", f"{state} has no {config} beside it, so it is not known which "
                       f"configuration {what}; {GO_ON}")
+
+
+@contextlib.contextmanager
+def hold_run_dir(out: Path | None) -> Iterator[None]:
+    """Hold ``out``'s run lock (creating ``out``) for the body, or refuse at once with an
+    InputError naming the process that holds it; ``None`` (a run that saves nothing) holds
+    nothing. The lock file keeps the holder's process id while it runs and is removed when
+    the body ends, so a refused or finished run leaves the directory as it found it."""
+    if out is None:
+        yield
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    fh = _take_lock(out / LOCK)
+    try:
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        yield
+    finally:
+        (out / LOCK).unlink(missing_ok=True)  # still locked: a newcomer opens a new file
+        fh.close()
+
+
+def _take_lock(path: Path) -> IO[str]:
+    """The open, exclusively locked lock file at ``path``. A file its holder removed while
+    this run opened it is retried, so two runs never hold two different files."""
+    while True:
+        fh = path.open("a+")
+        if fcntl is None:
+            return fh
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "unknown"
+            fh.close()
+            raise InputError("out", f"{path.parent} is in use by another grdf run (process "
+                             f"{holder}); wait for it to end, or use another --out; nothing "
+                             "was changed") from None
+        try:
+            if os.stat(path).st_ino == os.fstat(fh.fileno()).st_ino:
+                fh.truncate(0)
+                return fh
+        except FileNotFoundError:
+            pass
+        fh.close()

@@ -46,6 +46,7 @@ from grdf.cliargs import Distinct, add_duration_option, integer, out_dir, prepar
 from grdf.eval.runner import spawn_pool
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.eval.stats import t_interval, wilson_interval
+from grdf.run_files import hold_run_dir
 from grdf.sim.config import SCENARIOS, SimConfig
 from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
@@ -182,6 +183,15 @@ def run_scenario(scenario: str, methods: Sequence[str], seeds: Sequence[int], *,
     """Traffic (if ``traffic``) and method records of ``seeds`` in one scenario. With
     ``out``, every record is appended to ``out/episodes.jsonl`` as it finishes, and a rerun
     runs only what is missing there."""
+    with hold_run_dir(out):
+        return _run_scenario_held(scenario, methods, seeds, workers, batch, duration, out,
+                                  progress, traffic)
+
+
+def _run_scenario_held(scenario: str, methods: Sequence[str], seeds: Sequence[int],
+                       workers: int, batch: int, duration: float | None, out: Path | None,
+                       progress: bool, traffic: bool) -> list[Record]:
+    """:func:`run_scenario` while it holds ``out``'s lock (if any)."""
     done = _saved_records(out, _config(scenario, duration))
     jobs = plan_jobs(scenario, methods, seeds, batch, duration,
                      {(r["method"], int(r["seed"])) for r in done}, traffic)
@@ -317,6 +327,12 @@ def run(args: argparse.Namespace) -> None:
     """Run (or resume) and print the traffic and method tables; with --out, also write them
     to DIR/TRAFFIC.md."""
     out = prepare_out_dir(args.out, "--out") if args.out is not None else None
+    with hold_run_dir(out):
+        _run_held(args, out)
+
+
+def _run_held(args: argparse.Namespace, out: Path | None) -> None:
+    """:func:`run` while it holds ``out``'s lock (if any)."""
     seeds = list(range(args.seeds))
     doc: list[str] = []
     for sc in args.scenarios:

@@ -79,6 +79,16 @@ def _figures(cfg: SimConfig, case_records: list[dict[str, Any]], base_seed: int,
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) both cases and write the report."""
     from grdf.cliargs import prepare_out_dir
+    from grdf.run_files import hold_run_dir
+
+    check_backend(args)
+    out = prepare_out_dir(args.out, "--out")
+    with hold_run_dir(out):
+        return _run_held(args, out)
+
+
+def _run_held(args: argparse.Namespace, out: Path) -> int:
+    """:func:`run` while it holds ``out``'s lock."""
     from grdf.eval.claims import check_claims, paper_claims
     from grdf.eval.document import to_html, to_markdown
     from grdf.eval.report import summarise_records
@@ -86,8 +96,6 @@ def run(args: argparse.Namespace) -> int:
     from grdf.eval.runner import check_state, evaluate
     from grdf.sim.scenarios import scenario_config
 
-    check_backend(args)
-    out = prepare_out_dir(args.out, "--out")
     overrides = {} if args.duration is None else {"duration": args.duration}
     configs = {c.scenario: scenario_config(c.scenario, **overrides) for c in CASES}
     for case in CASES:  # every case's saved state is checked before the first episode runs

@@ -40,6 +40,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) every point of the chosen sweeps, then write figures and SWEEP.md."""
     from grdf.cliargs import prepare_out_dir
+    from grdf.run_files import hold_run_dir
+
+    check_backend(args)
+    out = prepare_out_dir(args.out, "--out")
+    with hold_run_dir(out):
+        return _run_held(args, out)
+
+
+def _run_held(args: argparse.Namespace, out: Path) -> int:
+    """:func:`run` while it holds ``out``'s lock."""
     from grdf.eval.document import Block, Heading, Image, Para, to_html, to_markdown
     from grdf.eval.report import summarise_records
     from grdf.eval.reproduce import present_and_missing
@@ -54,8 +64,6 @@ def run(args: argparse.Namespace) -> int:
     )
     from grdf.sim.scenarios import scenario_config
 
-    check_backend(args)
-    out = prepare_out_dir(args.out, "--out")
     present, missing = present_and_missing(list(args.method))
     overrides = {} if args.duration is None else {"duration": args.duration}
     chosen = [s for s in SWEEPS if s.name in args.sweep]

@@ -40,6 +40,7 @@ from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
 from grdf.eval.ray_backend import check_ray, run_ray
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
+from grdf.run_files import hold_run_dir
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.config import SimConfig
 from grdf.sim.episode import EpisodeLog, run_batch, run_episode, summarise
@@ -251,6 +252,15 @@ def evaluate(
         raise ConfigError("backend", backend, f"one of {', '.join(BACKENDS)}")
     if backend == "ray":
         check_ray(address)
+    with hold_run_dir(out):
+        return _evaluate_held(cfg, methods, episodes, seed, workers, out, progress, backend,
+                              address)
+
+
+def _evaluate_held(cfg: SimConfig, methods: list[str], episodes: int, seed: int, workers: int,
+                   out: Path, progress: bool, backend: str,
+                   address: str | None) -> list[dict[str, Any]]:
+    """:func:`evaluate` once its arguments are checked and ``out``'s lock is held."""
     done = check_state(cfg, out)
     sim = json.loads(cfg.to_json())
     write_config(out, sim, {"methods": methods, "episodes": episodes, "seed": seed})

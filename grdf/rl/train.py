@@ -57,7 +57,7 @@ from grdf.rl.checkpoint import (
 )
 from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
-from grdf.run_files import GO_ON, no_config_beside, read_run_config
+from grdf.run_files import GO_ON, hold_run_dir, no_config_beside, read_run_config
 from grdf.sim.config import MAX_DURATION, check_instance
 from grdf.sim.scenarios import SCENARIOS
 
@@ -431,9 +431,16 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True,
           command: str | None = None, stop_after_updates: int | None = None) -> TrainResult:
     """Train (or resume training) PPO on ``config`` into ``out`` (see the module doc).
     ``stop_after_updates`` stops the run as a kill would, after that many updates."""
+    out = Path(out)
+    with hold_run_dir(out):
+        return _train_held(config, out, progress, command, stop_after_updates)
+
+
+def _train_held(config: TrainConfig, out: Path, progress: bool, command: str | None,
+                stop_after_updates: int | None) -> TrainResult:
+    """:func:`train` while it holds ``out``'s lock."""
     import torch
 
-    out = Path(out)
     # everything saved in out is read and checked before anything there changes
     want = _check_out(config, out)
     ckpt = load_checkpoint(out / CHECKPOINT)
