@@ -4,13 +4,17 @@ Adding a subcommand is one line in :data:`COMMANDS`: a module with a function
 ``register(subparsers)`` that adds its parser (``subparsers.add_parser(name, help=...)``,
 options typed with :mod:`grdf.cliargs`) and sets ``run`` (``set_defaults(run=fn)``), where
 ``fn(args) -> int`` returns the exit code.  ``main`` turns every ``ConfigError`` into one
-line on stderr and exit code 2, and Ctrl-C into one line and exit code 130.
+line on stderr and exit code 2, Ctrl-C into one line and exit code 130, an error of the
+system (a full disk, a directory made read-only mid-run: ``OSError``) into one line and exit
+code 1, and a closed output pipe (``grdf bench traffic | head``) into a quiet exit 141, as
+the shell reports a tool stopped by SIGPIPE.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import signal
 import sys
 from collections.abc import Sequence
@@ -29,6 +33,8 @@ COMMANDS: tuple[str, ...] = (
 )
 EXIT_BAD_INPUT = 2  # [-] argparse's and the README's exit code for bad input
 EXIT_INTERRUPTED = 130  # [-] 128 + SIGINT, the shell's code for a Ctrl-C
+EXIT_SYSTEM = 1  # [-] the system refused (disk full, permissions): not the input's fault
+EXIT_BROKEN_PIPE = 141  # [-] 128 + SIGPIPE: the reader of stdout went away (head, less)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -69,6 +75,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         _stop_further_interrupts()
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:  # after BrokenPipeError, which is one
+        print(f"grdf: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_SYSTEM
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush of a closed pipe
+    does not print an error of its own (the Python docs' "Note on SIGPIPE")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is no file (captured in tests): nothing to flush
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

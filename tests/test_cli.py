@@ -167,3 +167,49 @@ def test_summary_json_is_strict_json_with_null(tmp_path: Path) -> None:
     ft = summary["keep-lane"]["formation_time"]
     assert ft["mean"] is None and ft["n"] == 0  # no split: undefined, null
     assert not math.isnan(summary["keep-lane"]["avg_speed"]["mean"])
+
+
+def test_closed_output_pipe_is_a_quiet_exit_141(tmp_path: Path) -> None:
+    """``grdf ... | head``: the reader goes away before the output is written; the shell's
+    code for SIGPIPE and nothing on stderr (before: a BrokenPipeError traceback, exit 1)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "grdf", "bench", "traffic", "--seeds", "1",
+                             "--duration", "1", "--quiet"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # as head does once it has its lines
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert err == ""
+
+
+def test_a_system_error_mid_run_is_one_line_exit_1_and_keeps_what_was_saved(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """A disk that fills up after the first episode: one line naming the error, exit 1;
+    the episode written before it stays and a rerun resumes after it."""
+    import errno
+
+    import grdf.eval.runner as runner
+
+    real, calls = runner.record_line, []
+
+    def fill_up(rec: dict) -> str:
+        calls.append(rec["seed"])
+        if len(calls) > 1:
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path))
+        return real(rec)
+
+    monkeypatch.setattr(runner, "record_line", fill_up)
+    argv = ["evaluate", "--method", "keep-lane", "--episodes", "3", "--duration", "1",
+            "--workers", "1", "--out", str(tmp_path), "--quiet"]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "Traceback" not in err
+    assert [json.loads(s)["seed"] for s in (tmp_path / "episodes.jsonl").read_text()
+            .splitlines()] == [0]
+    monkeypatch.setattr(runner, "record_line", real)
+    assert main(argv) == 0
+    assert len((tmp_path / "episodes.jsonl").read_text().splitlines()) == 3
