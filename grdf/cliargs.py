@@ -146,6 +146,30 @@ def real(low: float | None = None, high: float | None = None, *,
     return parse
 
 
+def reals(low: float | None = None, high: float | None = None,
+          most: int = 50) -> Callable[[str], tuple[float, ...]]:
+    """Argument type: a comma-separated list of 1 to ``most`` distinct finite numbers, each
+    within [low, high] (as :func:`real`), in ascending order."""
+    one = real(low, high)
+
+    def parse(text: str) -> tuple[float, ...]:
+        items = [s.strip() for s in text.split(",")]
+        if not 1 <= len(items) <= most or not all(items):
+            _refuse(text, f"a comma-separated list of 1 to {most} numbers")
+        values = []
+        for item in items:
+            try:
+                values.append(one(item))
+            except argparse.ArgumentTypeError as exc:
+                _refuse(text, f"each item {str(exc).split(': ', 1)[1]} ({item!r} is not)")
+        if len(set(values)) < len(values):
+            _refuse(text, "each number once")
+        return tuple(sorted(values))
+
+    parse.__name__ = "reals"
+    return parse
+
+
 def names(choices: Sequence[str], accept: Callable[[str], bool] | None = None,
           also: str = "", refusal: Callable[[str], str | None] | None = None
           ) -> Callable[[str], tuple[str, ...]]:  # fmt: skip

@@ -28,6 +28,8 @@ COUNT = (["1", "2", " 2"], ["-1", "0", "1000000000000000", "nan", "inf", "x", ""
 DURATION = (["0.3", "0.6", "1e-300"], ["nan", "inf", "-inf", "-1", "0", "-0", "1e308", "x", "",
                                       "3601"])  # 1e-300 s: legal, an episode of no step
 TIME = (["0", "0.2", "0.3"], ["nan", "inf", "-inf", "-1", "5", "x", ""])
+TIMES = (["0", "0.1,0.3", "0.2, 0"], ["", ",", "0,0", "0,", "0,nan", "0.1,5", "x,0",
+                                    ",".join(["0"] * 51), "-1,0.2"])
 SEED = (["0", "7", "2147483647"], ["-1", "2147483648", "1e3", "x", "", "99999999999999999999"])
 METHODS = (["keep-lane", "reference", "reference , keep-lane"],
            ["", ",", " , ", "keep-lane,keep-lane", "magic", "keep-lane,", "keep-lane,magic"])
@@ -161,7 +163,8 @@ def simulate_argv(draw: st.DrawFn) -> list[str]:
     """``grdf simulate`` with drawn values and output files."""
     return ["simulate", "--duration", "0.3", *options(draw, {
         "--duration": DURATION, "--scenario": SCENARIO, "--method": METHOD, "--seed": SEED,
-        "--png-time": TIME, "--json": FLAG, "--png": FILES, "--slices": FILES, "--gif": FILES}),
+        "--png-time": TIME, "--json": FLAG, "--png": FILES, "--slices": FILES, "--gif": FILES,
+        "--slice-times": TIMES}),
         *draw(st.sampled_from(EXTRA))]
 
 

@@ -15,6 +15,7 @@ from grdf.cliargs import (
     out_file,
     prepare_out_file,
     real,
+    reals,
     seed,
 )
 from grdf.errors import ConfigError
@@ -43,6 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--slices", type=out_file(*IMAGE), default=None,
                    help="write the scenario slices (stacked snapshots) to this .png, .pdf "
                    "or .svg file")
+    s.add_argument("--slice-times", type=reals(0.0), default=None, metavar="T1,T2,...",
+                   help="[s] the times of the --slices, within the episode (default: 5 evenly "
+                   "spaced, the first cut-in, hard brake and collision, and the first time "
+                   "the method asked for another configuration)")
     s.add_argument("--gif", type=out_file(".gif"), default=None,
                    help="write an animated GIF of the episode to this file")
     s.add_argument("--trajectories", type=out_file(".csv"), default=None,
@@ -67,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
                           "(the episode's duration)")
     if args.png_time is not None and args.png is None:
         raise ConfigError("--png-time", args.png_time, "only together with --png")
+    if args.slice_times is not None and args.slice_times[-1] > cfg.duration:
+        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
+                          f"times in [0, {cfg.duration:g}] s (the episode's duration)")
+    if args.slice_times is not None and args.slices is None:
+        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
+                          "only together with --slices")
     outputs = {"--png": args.png, "--slices": args.slices, "--gif": args.gif,
                "--trajectories": args.trajectories}
     distinct_outputs(outputs)
@@ -97,8 +108,9 @@ def run(args: argparse.Namespace) -> int:
     if args.slices:
         from grdf.viz.episode import scenario_slices_png
 
-        print(f"scenario slices written to "
-              f"{scenario_slices_png(args.slices, cfg.road, log, aggressive=aggressive)}")
+        times = None if args.slice_times is None else np.array(args.slice_times)
+        path = scenario_slices_png(args.slices, cfg.road, log, times, aggressive=aggressive)
+        print(f"scenario slices written to {path}")
     if args.gif:
         from grdf.viz.episode import animation_gif
 

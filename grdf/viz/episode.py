@@ -48,13 +48,28 @@ def configuration_at(log: EpisodeLog, t: float) -> str:
     return f"{names[0]} {phases[0]}" if names[0] else ""
 
 
+SLICE_EVENTS = ("cut_in", "hard_brake", "collision")  # the first of each kind gets a slice
+
+
+def first_reorganisation(log: EpisodeLog) -> float | None:
+    """[s] when a reorganising method first asked for a configuration other than the one it
+    started with (``log.extra[DECISIONS]``); None if it never did, or for other methods."""
+    rows = list(log.extra.get(DECISIONS, ()))
+    changed = [r[0] for r in rows if rows and r[1] != rows[0][1]]
+    return float(changed[0]) if changed else None
+
+
 def slice_times(log: EpisodeLog, n: int = 5) -> np.ndarray:
-    """Default slice times: evenly spaced, plus the first cut-in and first collision."""
+    """Default slice times: ``n`` evenly spaced, plus the first of each of
+    :data:`SLICE_EVENTS` and the first reorganisation (:func:`first_reorganisation`)."""
     t = list(np.linspace(0.0, float(log.time[-1]), n))
-    for kind in ("cut_in", "collision"):
+    for kind in SLICE_EVENTS:
         ev = [e.time for e in log.events if e.kind == kind]
         if ev:
             t.append(ev[0])
+    split = first_reorganisation(log)
+    if split is not None:
+        t.append(split)
     return np.unique(np.round(np.array(t), 2))
 
 

@@ -15,12 +15,18 @@ from matplotlib.patches import Polygon
 from PIL import Image
 
 from grdf.cli import main
-from grdf.sim.episode import EpisodeLog, run_episode
+from grdf.sim.episode import DECISIONS, EpisodeLog, run_episode
 from grdf.sim.events import Event
 from grdf.sim.reference import ReferenceController
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator
-from grdf.viz.episode import animation_gif, comparison_gif, scenario_slices_figure, slice_times
+from grdf.viz.episode import (
+    animation_gif,
+    comparison_gif,
+    first_reorganisation,
+    scenario_slices_figure,
+    slice_times,
+)
 from grdf.viz.snapshot import (
     AGGRESSIVE_COLOUR,
     CRASH_COLOUR,
@@ -147,7 +153,9 @@ def test_slices_show_each_time_around_the_leader(tmp_path: Path) -> None:
     log.events.append(Event(4.2, "collision", int(log.platoon[0]), -1, "test"))
     t = slice_times(log, 3)
     collisions = [e.time for e in log.events if e.kind == "collision"]
-    np.testing.assert_allclose(t, sorted({0.0, 3.0, round(collisions[0], 2), 6.0}))
+    brakes = [e.time for e in log.events if e.kind == "hard_brake"]
+    assert len(brakes) == 1  # the scenario's one hard brake, at 77/15 s (5.13 s) for seed 2
+    np.testing.assert_allclose(t, sorted({0.0, 3.0, round(collisions[0], 2), 5.13, 6.0}))
     fig = scenario_slices_figure(cfg.road, log, t)
     assert len(fig.axes) == t.size
     for a, ti in enumerate(t):
@@ -196,3 +204,35 @@ def test_slices_and_animation_name_the_asked_configuration(tmp_path: Path) -> No
     fig = scenario_slices_figure(cfg.road, log, np.array([0.0, 1.0, 1.2, 3.0]))
     labels = [ax.get_ylabel().split("\n")[1] for ax in fig.axes]
     assert labels == ["(0,1,2) hold", "(0,1,2) hold", "(0)(1,2) split", "(0)(1,2) split"]
+
+
+def test_slices_add_the_first_reorganisation(tmp_path: Path) -> None:
+    """A reorganising method's first change of configuration gets a slice, labelled with
+    what it asked for; one that never changes adds none."""
+    cfg = scenario_config("free", duration=4.0)
+    log = run_episode(Simulator(cfg), ReferenceController(), seed=0)
+    log.extra[DECISIONS] = [(0.0, "(0,1,2)", "hold"), (0.4, "(0,1,2)", "hold"),
+                            (1.6, "(0)(1,2)", "split"), (2.0, "(0,1,2)", "merge")]
+    assert first_reorganisation(log) == 1.6
+    np.testing.assert_allclose(slice_times(log, 3), [0.0, 1.6, 2.0, 4.0])
+    fig = scenario_slices_figure(cfg.road, log, slice_times(log, 3))
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "t = 0.0 s\n(0,1,2) hold", "t = 1.6 s\n(0)(1,2) split", "t = 2.0 s\n(0,1,2) merge",
+        "t = 4.0 s\n(0,1,2) merge"]
+    log.extra[DECISIONS] = [(0.0, "(0,1,2)", "hold"), (0.4, "(0,1,2)", "hold")]
+    assert first_reorganisation(log) is None
+    np.testing.assert_allclose(slice_times(log, 3), [0.0, 2.0, 4.0])
+
+
+def test_simulate_draws_the_slices_at_the_times_asked(tmp_path: Path) -> None:
+    sl = tmp_path / "s.png"
+    assert main(["simulate", "--scenario", "free", "--duration", "3", "--slices", str(sl),
+                 "--slice-times", "2.5,0.5,1"]) == 0
+    with Image.open(sl) as im:  # three strips: the figure's height for three times
+        height = im.size[1]
+    assert main(["simulate", "--scenario", "free", "--duration", "3", "--slices", str(sl),
+                 "--slice-times", "1"]) == 0
+    with Image.open(sl) as im:
+        one = im.size[1]
+    # (0.22 * 3 lanes + 0.3) in per strip + 0.6 in, at 130 dpi
+    assert height - one == pytest.approx(2 * 0.96 * 130, abs=2)
