@@ -100,6 +100,21 @@ def check_int(field: str, value: object, low: int | None = None, high: int | Non
     check_range(field, int(value), low, high)
 
 
+def check_options(options: object, allowed: tuple[str, ...]) -> dict[str, Any]:
+    """A Gymnasium ``reset(options=...)``: None or a dict whose keys are all in ``allowed``
+    (a key this env does not read would be ignored without a word); the dict (empty for
+    None), else ConfigError naming ``options`` or ``options.<key>``."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ConfigError("options", type(options).__name__, "None or a dict")
+    for key in options:
+        if key not in allowed:
+            takes = f"one of {', '.join(allowed)}" if allowed else "none: this env takes no options"
+            raise ConfigError(f"options.{key}", shown(options[key]), f"a reset option ({takes})")
+    return options
+
+
 def check_bool_fields(obj: Any, prefix: str = "") -> None:
     """Raise :class:`ConfigError` unless every ``bool`` field of the dataclass ``obj`` holds
     True or False (Python or NumPy), not a truthy string, number or None."""

@@ -32,7 +32,7 @@ from gymnasium import spaces
 from grdf.config_dict import config_of, from_mapping
 from grdf.control.platoon import ExecutionController, track_together
 from grdf.control.together import plan_and_take
-from grdf.errors import ConfigError, a_, check_int, check_range, shown
+from grdf.errors import ConfigError, a_, check_int, check_options, check_range, shown
 from grdf.planning.batch import Request
 from grdf.rl.observation import FEATURES, Kinematics, ObservationParams, observe
 from grdf.rl.reward import RewardParams, platoon_reward
@@ -304,7 +304,8 @@ class PlatoonEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``seed`` (an integer >= 0) seeds ``np_random``, which draws
-        the traffic."""
+        the traffic. The env takes no ``options`` (None or ``{}``; any key is refused)."""
+        check_options(options, ())
         if seed is not None:
             check_int("seed", seed, 0, None)
             seed = int(seed)  # Gymnasium wants a Python int (np.int64 too is fine here)

@@ -29,9 +29,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from grdf.config_dict import config_of
-from grdf.errors import ConfigError, check_int
+from grdf.errors import ConfigError, check_int, check_options
 from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands, env_config_from
 from grdf.sim.batch import SimulatorBatch
+
+RESET_OPTIONS = ("reset_mask", "start_states")  # the keys reset(options=...) reads
 
 
 class PlatoonVectorEnv(VectorEnv):
@@ -68,7 +70,7 @@ class PlatoonVectorEnv(VectorEnv):
         """Reset every env (or those of ``options["reset_mask"]``); env ``b`` gets ``seed + b``
         (or ``seed[b]``), or starts from ``options["start_states"][b]`` where that is given."""
         seeds = self._seeds(seed)
-        opts = options or {}
+        opts = check_options(options, RESET_OPTIONS)
         mask = np.ones(self.num_envs, dtype=bool)
         if "reset_mask" in opts:
             mask = np.asarray(opts["reset_mask"], dtype=bool).reshape(-1)

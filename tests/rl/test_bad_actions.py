@@ -253,3 +253,36 @@ def test_checked_actions_equal_the_old_conversions_bit_for_bit(n: int, data: Any
     driver = ReorgDriver.__new__(ReorgDriver)  # only n_config is needed
     driver.n_config = 2 ** (n - 1)
     assert driver.check_action(form(index)) == int(np.asarray(form(index)).reshape(-1)[0])
+
+
+@pytest.mark.parametrize("env_id", ["grdf/Platoon-v0", "grdf/PlatoonReorg-v0"])
+def test_reset_options_this_env_does_not_read_are_refused(env_id: str) -> None:
+    """A reset option the env would ignore (a scenario, a seed passed the wrong way) is a
+    ConfigError naming it; None and {} (what check_env, SB3 and the wrappers pass) go."""
+    env = gymnasium.make(env_id, config={"duration": 1.0})
+    first = env.reset(seed=3)[0]
+    np.testing.assert_array_equal(env.reset(seed=3, options={})[0], first)
+    for options, field in [({"scenario": "hard-brake"}, "options.scenario"),
+                           ({"seed": 4}, "options.seed"), ([("seed", 4)], "options")]:
+        with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+            env.reset(seed=3, options=options)  # type: ignore[arg-type]
+
+
+def test_vector_reset_options_are_its_own_two() -> None:
+    venv = PlatoonVectorEnv(2, PlatoonEnvConfig(duration=1.0))
+    first = venv.reset(seed=0)[0]
+    again = venv.reset(options={"reset_mask": np.array([True, False]), "start_states":
+                                [venv.start_states[0], None]})[0]
+    np.testing.assert_array_equal(again, first)  # env 0 from its saved start, env 1 kept
+    with pytest.raises(ConfigError, match=r"options\.mask.*one of reset_mask, start_states"):
+        venv.reset(seed=0, options={"mask": [True, False]})
+
+
+def test_gymnasium_sync_vector_env_passes_its_reset_mask_through() -> None:
+    """Gymnasium's SyncVectorEnv takes reset_mask itself and hands the rest (nothing) on."""
+    venv = gymnasium.make_vec("grdf/Platoon-v0", num_envs=2, vectorization_mode="sync",
+                              config={"duration": 1.0})
+    obs = venv.reset(seed=0)[0]
+    venv.step(np.zeros((2, 3), dtype=np.int64))
+    again = venv.reset(seed=[0, None], options={"reset_mask": np.array([True, False])})[0]  # type: ignore[arg-type]
+    np.testing.assert_array_equal(again[0], obs[0])
