@@ -52,7 +52,7 @@ from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
 from grdf.sim.interface import ControlInput
 from grdf.sim.measure import measure_traffic, pooled
-from grdf.sim.scenarios import scenario_config
+from grdf.sim.scenarios import scenario_for
 from grdf.sim.simulator import Simulator
 
 ROOM_BEFORE = 2.0  # [s] how long before a collision the escape lane is checked
@@ -126,14 +126,10 @@ TRAFFIC = "traffic"  # the "method" of a traffic record (the reference controlle
 Job = tuple[str, str, tuple[int, ...], float | None]  # (scenario, method, seeds, duration)
 
 
-def _config(scenario: str, duration: float | None) -> SimConfig:
-    return scenario_config(scenario, **({} if duration is None else {"duration": duration}))
-
-
 def _job(job: Job) -> list[Record]:
     """The records of one job: a batch of traffic episodes or one method episode."""
     scenario, method, seeds, duration = job
-    cfg = _config(scenario, duration)
+    cfg = scenario_for(scenario, duration)
     if method == TRAFFIC:
         return [r | {"method": TRAFFIC} for r in measure_traffic(cfg, seeds, batch=len(seeds))]
     (seed,) = seeds
@@ -192,7 +188,7 @@ def _run_scenario_held(scenario: str, methods: Sequence[str], seeds: Sequence[in
                        workers: int, batch: int, duration: float | None, out: Path | None,
                        progress: bool, traffic: bool) -> list[Record]:
     """:func:`run_scenario` while it holds ``out``'s lock (if any)."""
-    done = _saved_records(out, _config(scenario, duration))
+    done = _saved_records(out, scenario_for(scenario, duration))
     jobs = plan_jobs(scenario, methods, seeds, batch, duration,
                      {(r["method"], int(r["seed"])) for r in done}, traffic)
     new: list[Record] = []
@@ -339,7 +335,7 @@ def _run_held(args: argparse.Namespace, out: Path | None) -> None:
         recs = run_scenario(sc, args.methods, seeds, workers=args.workers, batch=args.batch,
                             duration=args.duration, out=None if out is None else out / sc,
                             progress=not args.quiet)
-        lines = scenario_tables(sc, recs, args.methods, _config(sc, args.duration), args.seeds)
+        lines = scenario_tables(sc, recs, args.methods, scenario_for(sc, args.duration), args.seeds)
         print("\n" + "\n".join(lines), flush=True)
         doc += lines
     if out is not None:

@@ -85,12 +85,11 @@ def write_results(out: Path, records: list[dict[str, Any]], methods: list[str],
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) the evaluation and print the table."""
     from grdf.eval.runner import evaluate
-    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.scenarios import scenario_for
 
     check_backend(args)
     methods = list(args.method)
-    cfg = scenario_config(args.scenario,
-                          **({} if args.duration is None else {"duration": args.duration}))
+    cfg = scenario_for(args.scenario, args.duration)
     out = prepare_out_dir(args.out, "--out")
     records = evaluate(cfg, methods, args.episodes, args.seed, args.workers, out,
                        progress=not args.quiet, backend=args.backend, address=args.address)

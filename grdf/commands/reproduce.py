@@ -94,10 +94,9 @@ def _run_held(args: argparse.Namespace, out: Path) -> int:
     from grdf.eval.report import summarise_records
     from grdf.eval.reproduce import CaseResult, present_and_missing, report_blocks, verdict_counts
     from grdf.eval.runner import check_state, evaluate
-    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.scenarios import scenario_for
 
-    overrides = {} if args.duration is None else {"duration": args.duration}
-    configs = {c.scenario: scenario_config(c.scenario, **overrides) for c in CASES}
+    configs = {c.scenario: scenario_for(c.scenario, args.duration) for c in CASES}
     for case in CASES:  # every case's saved state is checked before the first episode runs
         check_state(configs[case.scenario], out / case.scenario)
     t_start = time.perf_counter()

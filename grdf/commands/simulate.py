@@ -61,12 +61,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the episode and write what was asked."""
     from grdf.baselines.registry import make_controller
     from grdf.sim.episode import run_episode, summarise
-    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.scenarios import scenario_for
     from grdf.sim.simulator import Simulator
     from grdf.viz.episode import keep_configurations
 
-    overrides = {} if args.duration is None else {"duration": args.duration}
-    cfg = scenario_config(args.scenario, **overrides)
+    cfg = scenario_for(args.scenario, args.duration)
     if args.png_time is not None and args.png_time > cfg.duration:
         raise ConfigError("--png-time", args.png_time, f"a time in [0, {cfg.duration:g}] s "
                           "(the episode's duration)")

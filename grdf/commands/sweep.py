@@ -62,12 +62,11 @@ def _run_held(args: argparse.Namespace, out: Path) -> int:
         runnable_methods,
         sweep_table,
     )
-    from grdf.sim.scenarios import scenario_config
+    from grdf.sim.scenarios import scenario_for
 
     present, missing = present_and_missing(list(args.method))
-    overrides = {} if args.duration is None else {"duration": args.duration}
     chosen = [s for s in SWEEPS if s.name in args.sweep]
-    plan = [(s, sc, v, s.apply(scenario_config(sc, **overrides), v))
+    plan = [(s, sc, v, s.apply(scenario_for(sc, args.duration), v))
             for s in chosen for sc in s.scenarios for v in s.values]
     for s, sc, v, cfg in plan:  # every point's saved state, before the first episode
         check_state(cfg, point_dir(out, s, sc, v))

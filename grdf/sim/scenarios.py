@@ -88,3 +88,9 @@ def scenario_config(name: str, **overrides: Any) -> SimConfig:
             raise ConfigError(bad[0], overrides[bad[0]], f"a field of SimConfig: {sorted(allowed)}")
         cfg = dataclasses.replace(cfg, **overrides)
     return cfg
+
+
+def scenario_for(name: str, duration: float | None = None) -> SimConfig:
+    """:func:`scenario_config` of ``name`` lasting ``duration`` [s], or its own duration for
+    None (a command's ``--duration`` left out)."""
+    return scenario_config(name) if duration is None else scenario_config(name, duration=duration)

@@ -13,11 +13,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from grdf.errors import ConfigError
 from grdf.sim.batch import SimulatorBatch
 from grdf.sim.episode import run_batch, summarise
 from grdf.sim.measure import Record, measure_traffic, pooled
 from grdf.sim.reference import ReferenceController
-from grdf.sim.scenarios import scenario_config
+from grdf.sim.scenarios import scenario_config, scenario_for
 
 
 def hdv_crashes(recs: list[Record]) -> float:
@@ -160,3 +161,13 @@ def test_free_has_no_forced_emergency_and_keeps_its_speed() -> None:
     assert sum(s["platoon_collisions"] > 0 for s in sums) <= FREE_MAX_CRASHES
     assert np.mean([s["mean_platoon_speed"] for s in sums]) >= FREE_MIN_SPEED
     assert all(np.isfinite(log.arrays["x"]).all() for log in logs)
+
+
+@pytest.mark.parametrize("name", ["cut-in", "hard-brake", "free"])
+def test_scenario_for_a_duration_or_none(name: str) -> None:
+    """What every command's --duration builds: the scenario's own 40 s when left out."""
+    assert scenario_for(name) == scenario_config(name)
+    assert scenario_for(name).duration == 40.0
+    assert scenario_for(name, 7.5) == scenario_config(name, duration=7.5)
+    with pytest.raises(ConfigError, match="duration"):
+        scenario_for(name, -1.0)
