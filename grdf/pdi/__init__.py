@@ -1,5 +1,10 @@
 """grdf.pdi package: Platoon Disposition Index (node graph, Dijkstra / 0-1 programme, figure)."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from grdf.lazy import lazy_attributes
 from grdf.pdi.graph import (
     NODE_FREE,
     NODE_OTHER,
@@ -8,8 +13,12 @@ from grdf.pdi.graph import (
     PDIParams,
     build_pdi_graph,
 )
-from grdf.pdi.plot import pdi_figure, plot_pdi
 from grdf.pdi.solve import PDIResult, compute_pdi, pdi_dijkstra, pdi_milp
+
+if TYPE_CHECKING:
+    from grdf.pdi.plot import pdi_figure, plot_pdi
+
+_FIGURES = {"pdi_figure": "grdf.pdi.plot", "plot_pdi": "grdf.pdi.plot"}
 
 __all__ = [
     "NODE_FREE",
@@ -25,3 +34,5 @@ __all__ = [
     "pdi_milp",
     "plot_pdi",
 ]
+
+__getattr__ = lazy_attributes(__name__, _FIGURES)  # the figures load matplotlib when used

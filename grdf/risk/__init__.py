@@ -1,5 +1,10 @@
 """grdf.risk package: driving risk field (Eq. 12) and its heat map."""
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from grdf.lazy import lazy_attributes
 from grdf.risk.field import (
     RiskFieldParams,
     closing_speed,
@@ -9,7 +14,11 @@ from grdf.risk.field import (
     max_risk_per_vehicle,
     platoon_risk,
 )
-from grdf.risk.plot import plot_risk_field, risk_field_figure
+
+if TYPE_CHECKING:
+    from grdf.risk.plot import plot_risk_field, risk_field_figure
+
+_FIGURES = {"plot_risk_field": "grdf.risk.plot", "risk_field_figure": "grdf.risk.plot"}
 
 __all__ = [
     "RiskFieldParams",
@@ -22,3 +31,5 @@ __all__ = [
     "plot_risk_field",
     "risk_field_figure",
 ]
+
+__getattr__ = lazy_attributes(__name__, _FIGURES)  # the figures load matplotlib when used

@@ -1,0 +1,31 @@
+"""grdf.risk and grdf.pdi load matplotlib only when a figure function is asked for."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+import grdf.pdi
+import grdf.risk
+from grdf.pdi.plot import pdi_figure, plot_pdi
+from grdf.risk.plot import plot_risk_field, risk_field_figure
+
+
+@pytest.mark.parametrize("package", ["grdf.risk", "grdf.pdi"])
+def test_the_package_alone_loads_no_matplotlib(package: str) -> None:
+    code = (f"import sys, {package}; print('matplotlib' in sys.modules); "
+            f"{package}.__all__ and [getattr({package}, n) for n in {package}.__all__]; "
+            "print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "True"]  # not at import; every name of __all__ resolves
+
+
+def test_lazy_names_are_the_plot_modules_functions() -> None:
+    assert grdf.risk.plot_risk_field is plot_risk_field
+    assert grdf.risk.risk_field_figure is risk_field_figure
+    assert grdf.pdi.pdi_figure is pdi_figure and grdf.pdi.plot_pdi is plot_pdi
+    with pytest.raises(AttributeError, match="module 'grdf.risk' has no attribute 'nothing'"):
+        grdf.risk.nothing  # noqa: B018
