@@ -240,3 +240,64 @@ def test_fuzz_reproduce_and_sweep_refuse_bad_values(argv: list[str]) -> None:
         code, out, err = run_cli(with_paths(argv, Path(tmp)))
         assert code == 2 and len(err.strip().splitlines()) == 1, (argv, err)
         assert "Traceback" not in out + err
+
+
+REAL = (["0.5", "1e-3"], ["nan", "inf", "-inf", "x", "", "1e400"])
+UNIT = (["0.1", "0.9"], ["nan", "-0.1", "1.5", "inf", "x", ""])
+BUDGET = (["32", "1e3"], ["-1", "0", "nan", "x", "", "1.5", "1e400"])  # [env steps]
+
+
+@st.composite
+def train_argv(draw: st.DrawFn) -> list[str]:
+    """``grdf train`` with at least one bad value (a valid draw would train; the runs are
+    tests/rl/test_train.py's), among valid tiny ones."""
+    return ["train", "--steps", "32", "--envs", "2", "--n-steps", "16", "--batch-size", "16",
+            "--workers", "1", *options(draw, {
+                "--method": (["grdf", "rrl"], ["", "ppo", "grdf,rrl", "keep-lane"]),
+                "--scenario": (["cut-in", "cut-in,hard-brake"],
+                               ["", "fog", "cut-in,cut-in", ",", "cut-in,"]),
+                "--steps": BUDGET, "--envs": (["2"], ["0", "-1", "1e9", "x", "2.5"]),
+                "--workers": WORKERS, "--seed": SEED, "--duration": DURATION,
+                "--lr": REAL, "--gamma": UNIT, "--clip": UNIT, "--vf-coef": REAL,
+                "--ent-coef": REAL, "--batch-size": (["16"], ["0", "33", "-1", "x"]),
+                "--n-steps": (["16"], ["0", "1", "-4", "x"]),
+                "--n-epochs": (["1"], ["0", "-1", "x", "", "1e3"]),
+                "--net-arch": (["8,8", "16"], ["", "0", "8,", "-8", "x", "8,,8"]),
+                "--eval-every": BUDGET, "--checkpoint-every": BUDGET,
+                "--eval-episodes": (["0", "1"], ["-1", "x", "", "1001", "1.5"]),
+                "--torch-threads": (["1"], ["0", "-1", "x", "1000"]),
+                "--env-config": (['{"decision_period": 6}'],
+                                 ["{", "[1]", '{"nope": 1}', '{"decision_period": -1}',
+                                  "missing.json"]),
+                "--out": (["fresh"], ["", "file", "under-file", "proc", "broken-config",
+                                      "list-config", "foreign-config"])}, min_bad=1)]
+
+
+@given(train_argv())
+@SETTINGS
+def test_fuzz_train_refuses_bad_values(argv: list[str]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        argv = argv if "--out" in argv else [*argv, "--out", "fresh"]
+        code, out, err = run_cli(with_paths(argv, Path(tmp)))
+        assert code == 2 and len(err.strip().splitlines()) == 1, (argv, code, err)
+        assert "Traceback" not in out + err and err.startswith("grdf"), (argv, err)
+
+
+@st.composite
+def traffic_argv(draw: st.DrawFn) -> list[str]:
+    """``grdf bench traffic`` on tiny budgets (one seed, one short episode, one worker)."""
+    return ["bench", "traffic", "--seeds", "1", "--duration", "0.3", "--workers", "1",
+            "--quiet", *options(draw, {
+                "--seeds": (["1"], ["0", "-1", "x", "", "100001"]),
+                "--workers": WORKERS, "--batch": (["1", "4"], ["0", "257", "x"]),
+                "--duration": DURATION,
+                "--scenarios": ([("free",), ("cut-in", "free")], [("fog",), ("free", "free")]),
+                "--methods": ([("keep-lane",), ()], [("grdf",), ("siplc", "siplc")]),
+                "--out": DIRS}), *draw(st.sampled_from(EXTRA))]
+
+
+@given(traffic_argv())
+@SETTINGS
+def test_fuzz_bench_traffic(argv: list[str]) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        check(with_paths(argv, Path(tmp)))

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grdf.cliargs import count, json_object, prepare_out_dir
+from grdf.cliargs import count, json_object, out_dir, prepare_out_dir
 from grdf.errors import Interrupted
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
@@ -39,7 +39,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
                    help="processes stepping the envs, this one included (same result for any)")
     t.add_argument("--seed", type=int, default=0, help="env b is seeded seed + b")
-    t.add_argument("--out", default="runs/train", help="output directory (resumes if present)")
+    t.add_argument("--out", type=out_dir, default=Path("runs/train"),
+                   help="output directory (resumes if present)")
     t.add_argument("--duration", type=float, default=40.0, help="[s] episode length")
     t.add_argument("--lr", type=float, default=3e-4, help="learning rate")
     t.add_argument("--gamma", type=float, default=0.85, help="discount factor")
@@ -122,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     from grdf.rl.train import train
 
     config = config_from_args(args)
-    prepare_out_dir(Path(args.out), "--out")
+    prepare_out_dir(args.out, "--out")
     try:
         res = train(config, args.out, progress=not args.quiet, command=command_of(args))
     except KeyboardInterrupt:

@@ -231,6 +231,17 @@ def test_an_out_that_cannot_be_a_directory_gives_one_line_and_exit_2(
     assert (tmp_path / "a_file").read_text() == "not a run\n"
 
 
+def test_an_empty_out_is_refused_not_the_current_directory(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--out ""`` (an unset shell variable) is refused; before, it trained into the
+    current directory."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--out", "", "--steps", "16", "--envs", "2", "--n-steps", "8",
+                 "--batch-size", "8", "--workers", "1", "--quiet"]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 DAMAGES = [  # (file, its new bytes or None to remove it, the refusal)
     ("checkpoint.pkl", b"garbage\n", "checkpoint.pkl is not a whole grdf checkpoint"),
     ("checkpoint.pkl", b"\x80\x05\x95", "checkpoint.pkl is not a whole grdf checkpoint"),  # cut
