@@ -111,9 +111,14 @@ def run(args: argparse.Namespace) -> int:
         path = scenario_slices_png(args.slices, cfg.road, log, times, aggressive=aggressive)
         print(f"scenario slices written to {path}")
     if args.gif:
-        from grdf.viz.episode import animation_gif
+        from grdf.viz.episode import GIF_FPS, MAX_GIF_FRAMES, animation_gif, gif_stride
 
-        print(f"animation written to {animation_gif(args.gif, cfg.road, log, aggressive)}")
+        path = animation_gif(args.gif, cfg.road, log, aggressive, GIF_FPS)
+        stride = gif_stride(log.time, GIF_FPS)
+        unlimited = gif_stride(log.time, GIF_FPS, log.time.size)
+        print(f"animation written to {path}" + (
+            f" (a frame every {stride} steps instead of {unlimited}: a GIF holds at most "
+            f"{MAX_GIF_FRAMES} frames)" if stride > unlimited else ""))
     if args.trajectories:
         from grdf.sim.trajectories import write_trajectories
 

@@ -104,18 +104,35 @@ def scenario_slices_figure(
 scenario_slices_png = png_writer(scenario_slices_figure)
 
 
+# [-] frames a GIF holds at most: matplotlib's PillowWriter keeps every frame in memory until
+# it writes the file (about 0.9 MB each at the animation's size), so 10 fps of a one-hour
+# episode (36,000 frames) would need some 30 GB. A longer episode is drawn every k-th
+# recorded step instead, and plays faster than real time.
+MAX_GIF_FRAMES = 1500
+GIF_FPS = 10  # [frames/s] of grdf simulate's animation
+
+
+def gif_stride(times: np.ndarray, fps: int, max_frames: int = MAX_GIF_FRAMES) -> int:
+    """[-] every how many recorded steps (at ``times`` [s]) :func:`animation_gif` draws a
+    frame: ``fps`` frames per simulated second, or fewer so that it draws at most
+    ``max_frames``."""
+    dt = float(np.diff(times).mean()) if times.size > 1 else 1.0
+    stride = max(1, int(round(1.0 / (fps * dt))))
+    return max(stride, -(-times.size // max_frames))
+
+
 def animation_gif(
     path: str | Path,
     road: RoadConfig,
     log: EpisodeLog,
     aggressive: np.ndarray | None = None,
-    fps: int = 10,
+    fps: int = GIF_FPS,
     window: tuple[float, float] = (-100.0, 150.0),
+    max_frames: int = MAX_GIF_FRAMES,
 ) -> Path:
-    """Write the episode as an animated GIF following the platoon's leader."""
-    dt = float(np.diff(log.time).mean()) if log.time.size > 1 else 1.0
-    stride = max(1, int(round(1.0 / (fps * dt))))
-    ks = np.arange(0, log.time.size, stride)
+    """Write the episode as an animated GIF following the platoon's leader (every
+    :func:`gif_stride`-th recorded step)."""
+    ks = np.arange(0, log.time.size, gif_stride(log.time, fps, max_frames))
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
     fig = Figure(figsize=(10, 0.45 * n_lanes + 1.0), dpi=90)
     view = RoadView(fig.add_subplot(1, 1, 1), road, _x_extent(log, window))
@@ -140,13 +157,16 @@ def comparison_gif(
     fps: int = 5,
     window: tuple[float, float] = (-100.0, 150.0),
     dpi: int = 72,
+    max_frames: int = MAX_GIF_FRAMES,
 ) -> Path:
     """Write several episodes (e.g. methods on one seed) as one animated GIF, one road strip
     per episode, each following its leader; an episode that ended early stays on its last
-    frame."""
+    frame. ``fps`` frames per simulated second, or ``max_frames`` evenly spaced ones."""
     aggressive = aggressive or [None] * len(logs)
     t_end = max(float(log.time[-1]) for log in logs)
     times = np.arange(0.0, t_end + 1e-9, 1.0 / fps)
+    if times.size > max_frames:
+        times = np.linspace(0.0, t_end, max_frames)
     n_lanes = road.lanes_count + (1 if road.ramp else 0)
     fig = Figure(figsize=(9, (0.12 * n_lanes + 0.25) * len(logs) + 0.4), dpi=dpi)
     axes = fig.subplots(len(logs), 1, squeeze=False)[:, 0]

@@ -24,6 +24,7 @@ from grdf.viz.episode import (
     animation_gif,
     comparison_gif,
     first_reorganisation,
+    gif_stride,
     scenario_slices_figure,
     slice_times,
 )
@@ -236,3 +237,19 @@ def test_simulate_draws_the_slices_at_the_times_asked(tmp_path: Path) -> None:
         one = im.size[1]
     # (0.22 * 3 lanes + 0.3) in per strip + 0.6 in, at 130 dpi
     assert height - one == pytest.approx(2 * 0.96 * 130, abs=2)
+
+
+def test_a_long_episode_is_drawn_in_at_most_max_frames(tmp_path: Path) -> None:
+    """PillowWriter holds every frame in memory: a one-hour episode at 15 Hz (54,001
+    recorded steps) is drawn every ceil(54001 / 1500) = 37th step, a 40 s one every
+    round(15 / 10) = 2nd as before; a short episode under a small cap keeps to it."""
+    hour = np.arange(54_001) / 15.0
+    assert gif_stride(hour, 10) == 37 and gif_stride(hour, 10, 10**6) == 2
+    assert gif_stride(np.arange(601) / 15.0, 10) == 2
+    cfg = scenario_config("free", duration=2.0)
+    log = run_episode(Simulator(cfg), ReferenceController(), seed=0)  # 31 recorded steps
+    with Image.open(animation_gif(tmp_path / "a.gif", cfg.road, log, fps=15, max_frames=8)) as im:
+        assert im.n_frames == 8  # every ceil(31 / 8) = 4th step: 0, 4, ..., 28
+    with Image.open(comparison_gif(tmp_path / "c.gif", cfg.road, [log], fps=5,
+                                   max_frames=4)) as im:
+        assert im.n_frames == 4  # 11 frames at 5 fps, evenly spaced down to 4
