@@ -35,6 +35,15 @@ LOCK = ".grdf.lock"  # the lock file a run holds in its directory
 GO_ON = "nothing was changed; use another --out, or remove the directory to start over"
 
 
+def write_run_config(path: Path, doc: dict[str, Any]) -> None:
+    """Write a run's configuration ``doc`` as JSON to ``path`` atomically (a temporary file
+    renamed over it), so that a run killed while writing leaves the old file or the new one,
+    never a torn one that would stop the resume."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
 def read_run_config(path: Path, entry: str, kind: str) -> dict[str, Any]:
     """The JSON object in ``path`` that has ``entry``, or InputError when the file is not
     valid JSON or not the configuration of ``kind`` ("a grdf run")."""

@@ -4,6 +4,7 @@ process, however that ends."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -17,7 +18,7 @@ import pytest
 from grdf.cli import main
 from grdf.errors import ConfigError
 from grdf.eval.runner import evaluate
-from grdf.run_files import LOCK, hold_run_dir
+from grdf.run_files import LOCK, hold_run_dir, write_run_config
 from grdf.sim.scenarios import scenario_config
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="flock is POSIX")
@@ -154,3 +155,20 @@ def test_racing_runs_never_hold_the_lock_together(tmp_path: Path) -> None:
     results = [tuple(map(int, p.communicate(timeout=120)[0].split())) for p in procs]
     assert sum(r[1] for r in results) == 0
     assert sum(r[0] for r in results) >= 50  # the lock was taken often, by turns
+
+
+def test_a_config_write_that_dies_leaves_the_old_file(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run killed while writing its config.json leaves the previous one whole (the new
+    text goes to a temporary file first), so the resume is not refused as damaged."""
+    path = tmp_path / "config.json"
+    write_run_config(path, {"identity": 1})
+    assert json.loads(path.read_text()) == {"identity": 1}
+
+    def killed(src: object, dst: object) -> None:
+        raise KeyboardInterrupt  # the kill lands between writing and renaming
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        write_run_config(path, {"identity": 2, "long": "x" * 10_000})
+    assert json.loads(path.read_text()) == {"identity": 1}

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from grdf.errors import InputError
-from grdf.run_files import GO_ON, no_config_beside, read_run_config
+from grdf.run_files import GO_ON, no_config_beside, read_run_config, write_run_config
 
 FORMAT = 3  # [-] layout of config.json / episodes.jsonl; bumped when a metric changes
 CONFIG = "config.json"
@@ -67,9 +67,7 @@ def check_config(out: Path, sim: dict[str, Any]) -> bool:
 
 def write_config(out: Path, sim: dict[str, Any], run: dict[str, Any]) -> None:
     """Write ``config.json`` (the simulator configuration and this run's options) atomically."""
-    tmp = out / (CONFIG + ".tmp")
-    tmp.write_text(json.dumps({"format": FORMAT, "sim": sim, **run}, indent=2))
-    os.replace(tmp, out / CONFIG)
+    write_run_config(out / CONFIG, {"format": FORMAT, "sim": sim, **run})
 
 
 def _check_record(rec: Any, required: Sequence[str]) -> str | None:

@@ -57,7 +57,13 @@ from grdf.rl.checkpoint import (
 )
 from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
-from grdf.run_files import GO_ON, hold_run_dir, no_config_beside, read_run_config
+from grdf.run_files import (
+    GO_ON,
+    hold_run_dir,
+    no_config_beside,
+    read_run_config,
+    write_run_config,
+)
 from grdf.sim.config import MAX_DURATION, check_instance
 from grdf.sim.scenarios import SCENARIOS
 
@@ -445,7 +451,7 @@ def _train_held(config: TrainConfig, out: Path, progress: bool, command: str | N
     want = _check_out(config, out)
     ckpt = load_checkpoint(out / CHECKPOINT)
     rows = saved_rows(out / LOG, None if ckpt is None else ckpt.log_rows)
-    (out / "config.json").write_text(json.dumps(want, indent=2) + "\n")
+    write_run_config(out / "config.json", want)
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     env, sharded, vn = make_envs(config)
