@@ -174,13 +174,14 @@ def _saved_records(out: Path | None, cfg: SimConfig) -> list[Record]:
 
 def run_scenario(scenario: str, methods: Sequence[str], seeds: Sequence[int], *,
                  workers: int = 1, batch: int = 10, duration: float | None = None,
-                 out: Path | None = None, progress: bool = False,
+                 out: str | Path | None = None, progress: bool = False,
                  traffic: bool = True) -> list[Record]:
     """Traffic (if ``traffic``) and method records of ``seeds`` in one scenario. With
     ``out``, every record is appended to ``out/episodes.jsonl`` as it finishes, and a rerun
     runs only what is missing there."""
-    with hold_run_dir(out):
-        return _run_scenario_held(scenario, methods, seeds, workers, batch, duration, out,
+    where = None if out is None else Path(out)
+    with hold_run_dir(where):
+        return _run_scenario_held(scenario, methods, seeds, workers, batch, duration, where,
                                   progress, traffic)
 
 

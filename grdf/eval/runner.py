@@ -228,12 +228,13 @@ def evaluate(
     episodes: int,
     seed: int,
     workers: int,
-    out: Path,
+    out: str | Path,
     progress: bool = True,
     backend: str = "local",
     address: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run (or resume) the evaluation and return every record, sorted by method and seed.
+    """Run (or resume) the evaluation into the directory ``out`` and return every record,
+    sorted by method and seed.
 
     Everything is checked before the first episode runs: the arguments, and the state in
     ``out`` (see :mod:`grdf.eval.state`).
@@ -252,9 +253,9 @@ def evaluate(
         raise ConfigError("backend", backend, f"one of {', '.join(BACKENDS)}")
     if backend == "ray":
         check_ray(address)
-    with hold_run_dir(out):
-        return _evaluate_held(cfg, methods, episodes, seed, workers, out, progress, backend,
-                              address)
+    with hold_run_dir(Path(out)):
+        return _evaluate_held(cfg, methods, episodes, seed, workers, Path(out), progress,
+                              backend, address)
 
 
 def _evaluate_held(cfg: SimConfig, methods: list[str], episodes: int, seed: int, workers: int,

@@ -90,3 +90,10 @@ def test_chunks_are_runs_of_one_method() -> None:
     jobs = [EvalJob("a", s) for s in range(5)] + [EvalJob("b", 0)]
     assert [[(j.method, j.seed) for j in c] for c in chunks(jobs, 2)] == \
         [[("a", 0), ("a", 1)], [("a", 2), ("a", 3)], [("a", 4)], [("b", 0)]]
+
+
+def test_out_may_be_a_string_as_in_train(tmp_path: Path) -> None:
+    """``out`` as a str (what a notebook passes) runs and resumes like a Path."""
+    a = evaluate(CFG, ["keep-lane"], 1, 0, 1, str(tmp_path / "s"), progress=False)
+    b = evaluate(CFG, ["keep-lane"], 1, 0, 1, tmp_path / "s", progress=False)  # resumed
+    assert a == b and len(lines(tmp_path / "s")) == 1
