@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from grdf.cliargs import count, json_object, out_dir, prepare_out_dir
-from grdf.errors import Interrupted
+from grdf.errors import ConfigError, Interrupted
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -88,7 +88,10 @@ def config_from_args(args: argparse.Namespace) -> Any:
                     n_steps=args.n_steps, n_epochs=args.n_epochs, clip_range=args.clip,
                     vf_coef=args.vf_coef, ent_coef=args.ent_coef,
                     net_arch=_net_arch(args.net_arch))
-    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    scenarios = tuple(s.strip() for s in args.scenario.split(","))
+    if not all(scenarios):  # as every list option: "cut-in," is a typo, not one scenario
+        raise ConfigError("scenario", args.scenario, "comma-separated scenario names, none "
+                          "empty")
     return TrainConfig(method=args.method, scenarios=scenarios, duration=args.duration,
                        steps=args.steps, envs=args.envs, workers=args.workers, seed=args.seed,
                        ppo=ppo, normalize=args.normalize, eval_every=args.eval_every,

@@ -192,6 +192,7 @@ def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) ->
     (["--method", "nope"], "method"),
     (["--scenario", "cut-in,rain"], "scenario"),
     (["--scenario", "cut-in,free,cut-in"], "scenario"),  # each once
+    (["--scenario", "cut-in,"], "scenario"),  # an empty name: a typo, refused as elsewhere
     (["--envs", "2", "--n-steps", "16", "--batch-size", "33"], "batch_size"),  # > 2 x 16
     (["--net-arch", "256,x"], "net_arch"),
     (["--gamma", "1.5"], "gamma"),
