@@ -1,37 +1,55 @@
-"""Names of the methods that can drive the platoon, and how to build each."""
+"""Names of the methods that can drive the platoon, and how to build each.
+
+The names and the help need no simulator: a method's modules are imported when it is first
+built, so that the command line (its help, its refusals) starts without them.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from grdf.baselines.cooperative import make_siplc, make_suplc
-from grdf.baselines.split_rule import (
-    FixedConfigurationSource,
-    SplitRuleParams,
-    TriggerSplitSource,
-)
-from grdf.baselines.trigger import TriggerParams
-from grdf.control.platoon import ExecutionController, ExecutionParams
-from grdf.control.reorganise import ConfigurationSource, ReorganisingController
 from grdf.errors import ConfigError
-from grdf.game.lower_layer import make_lower_layer
 from grdf.rl.policy import policy_paths
-from grdf.rl.reorg_policy import METHODS, policy_controller
-from grdf.sim.config import SimConfig
-from grdf.sim.interface import PlatoonController
-from grdf.sim.reference import ReferenceController, ReferenceParams
+from grdf.rl.shipped import METHODS
+
+if TYPE_CHECKING:
+    from grdf.control.platoon import ExecutionController
+    from grdf.sim.config import SimConfig
+    from grdf.sim.interface import PlatoonController
 
 
 def _reference(cfg: SimConfig) -> PlatoonController:
+    from grdf.sim.reference import ReferenceController, ReferenceParams
+
     return ReferenceController(ReferenceParams(spacing=cfg.platoon.spacing,
                                                reference_speed=cfg.platoon.speed))
 
 
-def _keep_lane(cfg: SimConfig) -> PlatoonController:
-    ctrl = ExecutionController(ExecutionParams(d_target=cfg.platoon.spacing,
+def _execution(cfg: SimConfig) -> ExecutionController:
+    """The execution layer fitted to ``cfg``'s platoon (spacing, cruising speed)."""
+    from grdf.control.platoon import ExecutionController, ExecutionParams
+
+    return ExecutionController(ExecutionParams(d_target=cfg.platoon.spacing,
                                                default_speed=cfg.platoon.speed))
+
+
+def _keep_lane(cfg: SimConfig) -> PlatoonController:
+    ctrl = _execution(cfg)
     ctrl.name = "keep-lane"
     return ctrl
+
+
+def _siplc(cfg: SimConfig) -> PlatoonController:
+    from grdf.baselines.cooperative import make_siplc
+
+    return make_siplc(cfg)
+
+
+def _suplc(cfg: SimConfig) -> PlatoonController:
+    from grdf.baselines.cooperative import make_suplc
+
+    return make_suplc(cfg)
 
 
 def _fixed_rule(kind: str, name: str, split: bool) -> Callable[[SimConfig], PlatoonController]:
@@ -39,12 +57,20 @@ def _fixed_rule(kind: str, name: str, split: bool) -> Callable[[SimConfig], Plat
     platoon (grdf/baselines/split_rule.py)."""
 
     def make(cfg: SimConfig) -> PlatoonController:
+        from grdf.baselines.split_rule import (
+            FixedConfigurationSource,
+            SplitRuleParams,
+            TriggerSplitSource,
+        )
+        from grdf.baselines.trigger import TriggerParams
+        from grdf.control.reorganise import ConfigurationSource, ReorganisingController
+        from grdf.game.lower_layer import make_lower_layer
+
         source: ConfigurationSource = (
             TriggerSplitSource(SplitRuleParams(TriggerParams(reference_speed=cfg.platoon.speed)))
             if split else FixedConfigurationSource(0))
-        execution = ExecutionController(ExecutionParams(d_target=cfg.platoon.spacing,
-                                                        default_speed=cfg.platoon.speed))
-        return ReorganisingController(source, make_lower_layer(kind, cfg), execution, name=name)
+        return ReorganisingController(source, make_lower_layer(kind, cfg), _execution(cfg),
+                                      name=name)
 
     return make
 
@@ -54,6 +80,8 @@ def _trained(method: str) -> Callable[[SimConfig], PlatoonController]:
 
     def make(cfg: SimConfig) -> PlatoonController:
         """The shipped policy of ``method`` over its lower layer, fitted to ``cfg``."""
+        from grdf.rl.reorg_policy import policy_controller
+
         return policy_controller(method, cfg)
 
     return make
@@ -68,8 +96,8 @@ def _registry() -> dict[str, Callable[[SimConfig], PlatoonController]]:
     game-one: the game with the platoon held as one coalition; grdf / grdf-gt / rrl: the
     paper's methods, the shipped PPO upper layer (grdf/rl/policies) over the game with J_tr,
     with -PDI, and RRL's rules."""
-    return {"keep-lane": _keep_lane, "reference": _reference, "siplc": make_siplc,
-            "suplc": make_suplc, "game-split": _fixed_rule("grdf", "game-split", True),
+    return {"keep-lane": _keep_lane, "reference": _reference, "siplc": _siplc,
+            "suplc": _suplc, "game-split": _fixed_rule("grdf", "game-split", True),
             "game-split-gt": _fixed_rule("grdf-gt", "game-split-gt", True),
             "rrl-split": _fixed_rule("rrl", "rrl-split", True),
             "game-one": _fixed_rule("grdf", "game-one", False),
@@ -130,6 +158,8 @@ def make_controller(name: str, cfg: SimConfig) -> PlatoonController:
     reg = _registry()
     trained = policy_method(name)
     if trained is not None:
+        from grdf.rl.reorg_policy import policy_controller
+
         controller = policy_controller(trained[0], cfg, trained[1])
         controller.name = name
         return controller

@@ -17,9 +17,10 @@ fixed-rule lower layers) keeps every lower-layer decision as a
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from grdf.control.reorganise import DecisionRecord
+if TYPE_CHECKING:
+    from grdf.control.reorganise import DecisionRecord
 
 
 def decision_summary(decisions: Sequence[DecisionRecord]) -> dict[str, Any]:

@@ -6,13 +6,15 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from grdf.eval.paper import paper_value
 from grdf.eval.stats import Interval, finite, t_interval, wilson_interval
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Records = Sequence[dict[str, Any]]
 
@@ -187,6 +189,8 @@ def distribution_figure(records: list[dict[str, Any]], methods: Sequence[str], m
         data = [formation_times(rs) for rs in per]
     else:
         data = [finite(r.get(metric) for r in rs) for rs in per]
+    from matplotlib.figure import Figure  # (not at import: the command line's help)
+
     fig = Figure(figsize=(4.5, 3.4), dpi=130)
     ax = fig.add_subplot(1, 1, 1)
     pos = np.arange(1, len(methods) + 1)

@@ -34,7 +34,6 @@ from grdf.baselines.registry import (
     method_refusal,
     policy_method,
 )
-from grdf.control.together import act_together
 from grdf.errors import ConfigError, Interrupted
 from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
@@ -94,6 +93,8 @@ def run_chunk(cfg: SimConfig, jobs: Sequence[EvalJob]) -> list[dict[str, Any]]:
     lone run, so the records equal :func:`run_job`'s) and return their records."""
     if len({j.method for j in jobs}) != 1:
         raise ConfigError("jobs", [j.method for j in jobs], "episodes of one method")
+    from grdf.control.together import act_together  # (the command line's help needs no planner)
+
     controllers = [make_controller(j.method, cfg) for j in jobs]
     logs = run_batch(SimulatorBatch(cfg, len(jobs)), controllers, [j.seed for j in jobs],
                      act_all=act_together)

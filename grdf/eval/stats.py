@@ -7,7 +7,6 @@ from collections.abc import Iterable
 from typing import NamedTuple
 
 import numpy as np
-from scipy import stats
 
 LEVEL = 0.95  # [-] confidence level of every interval in the tables
 
@@ -37,6 +36,8 @@ def t_interval(values: Iterable[float | None], level: float = LEVEL) -> Interval
     mean = float(v.mean())
     if v.size == 1:
         return Interval(mean, nan, nan, 1, "t")
+    from scipy import stats  # (0.4 s to import: not for the command line's help)
+
     half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
     return Interval(mean, mean - half, mean + half, int(v.size), "t")
 
@@ -46,6 +47,8 @@ def wilson_interval(successes: int, n: int, level: float = LEVEL) -> Interval:
     nan = float("nan")
     if n == 0:
         return Interval(nan, nan, nan, 0, "wilson")
+    from scipy import stats
+
     z = float(stats.norm.ppf(0.5 + level / 2))
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)

@@ -12,16 +12,18 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from grdf.baselines.registry import make_controller
 from grdf.errors import ConfigError
 from grdf.eval.document import Table
 from grdf.eval.report import LABELS, format_cell
 from grdf.sim.config import SimConfig
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 SweepValue = float  # the swept parameter's value (a count or a factor)
 
@@ -139,6 +141,8 @@ def sweep_figure(sweep: Sweep, scenario: str, points: Sequence[Point],
                  methods: Sequence[str]) -> Figure:
     """Each metric against the parameter, one line per method with its 95 % band; a panel
     without any value says so."""
+    from matplotlib.figure import Figure  # (not at import: the command line's help)
+
     fig = Figure(figsize=(11, 6.2), dpi=110)
     axes = fig.subplots(2, 3).ravel()
     x = np.array([p.value for p in points], dtype=float)

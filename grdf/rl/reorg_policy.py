@@ -22,26 +22,14 @@ from grdf.control.reorganise import ReorganisingController
 from grdf.errors import ConfigError, InputError
 from grdf.game.configurations import n_configurations
 from grdf.rl.observation import FEATURES
-from grdf.rl.policy import NumpyPolicy, load_policy, policy_paths
+from grdf.rl.policy import NumpyPolicy, load_policy
 from grdf.rl.reorg_env import ReorgEnvConfig, UpperObserver, reorganiser_for
+from grdf.rl.shipped import shipped_policy
 from grdf.sim.config import SimConfig
 from grdf.sim.interface import ControlInput
 
-POLICY_DIR = Path(__file__).parent / "policies"  # the shipped policies
-METHODS = ("grdf", "grdf-gt", "rrl")  # one shipped policy each
 # the ReorgEnvConfig fields that shape what a policy sees and what its action does
 POLICY_INPUT_FIELDS = ("decision_period", "lower", "decide_every", "observation", "reorg")
-
-
-def shipped_policy(method: str) -> Path:
-    """The stem of the policy shipped for ``method``; ConfigError if it is not there."""
-    if method not in METHODS:
-        raise ConfigError("method", method, f"one of {', '.join(METHODS)}")
-    stem = POLICY_DIR / method
-    npz, meta = policy_paths(stem)
-    if not (npz.is_file() and meta.is_file()):
-        raise ConfigError("policy", str(npz), "a shipped policy: run scripts/train_policies.sh")
-    return stem
 
 
 def env_config_of(policy: NumpyPolicy, scenario: str = "cut-in") -> ReorgEnvConfig:

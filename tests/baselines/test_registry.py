@@ -15,7 +15,7 @@ from grdf.control.reorganise import ReorganisingController
 from grdf.errors import ConfigError
 from grdf.eval.runner import check_methods
 from grdf.rl.policy import load_policy, policy_paths, save_policy
-from grdf.rl.reorg_policy import shipped_policy
+from grdf.rl.shipped import shipped_policy
 from grdf.sim.episode import run_episode
 from grdf.sim.scenarios import scenario_config
 from grdf.sim.simulator import Simulator

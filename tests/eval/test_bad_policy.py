@@ -14,7 +14,8 @@ import pytest
 from grdf.cli import main
 from grdf.errors import ConfigError, InputError
 from grdf.rl.policy import load_policy
-from grdf.rl.reorg_policy import POLICY_DIR, policy_controller
+from grdf.rl.reorg_policy import policy_controller
+from grdf.rl.shipped import POLICY_DIR
 from grdf.sim.config import PlatoonConfig, SimConfig
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-import grdf.rl.reorg_policy as reorg_policy
+import grdf.rl.shipped as shipped
 from grdf.baselines.registry import make_controller
 from grdf.errors import ConfigError
 from grdf.eval.reproduce import present_and_missing
@@ -15,7 +15,7 @@ from grdf.sim.scenarios import scenario_config
 
 def test_a_method_without_its_policy_is_missing(monkeypatch: pytest.MonkeyPatch,
                                                 tmp_path: Path) -> None:
-    monkeypatch.setattr(reorg_policy, "POLICY_DIR", tmp_path)  # an empty policy directory
+    monkeypatch.setattr(shipped, "POLICY_DIR", tmp_path)  # an empty policy directory
     with pytest.raises(ConfigError, match="policy"):
         make_controller("grdf", scenario_config("cut-in"))
     assert present_and_missing(["siplc", "grdf", "nope", "keep-lane"]) == (

@@ -10,7 +10,8 @@ import pytest
 
 from grdf.rl.policy import load_policy
 from grdf.rl.reorg_env import PlatoonReorgEnv
-from grdf.rl.reorg_policy import METHODS, env_config_of, shipped_policy
+from grdf.rl.reorg_policy import env_config_of
+from grdf.rl.shipped import METHODS, shipped_policy
 
 
 @pytest.mark.parametrize("method", METHODS)
