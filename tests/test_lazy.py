@@ -1,4 +1,5 @@
-"""grdf.risk and grdf.pdi load matplotlib only when a figure function is asked for."""
+"""grdf.risk and grdf.pdi load matplotlib only when a figure function is asked for, and
+grdf.game its decision layers (and scipy's solvers) only when one is asked for."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import sys
 
 import pytest
 
+import grdf.game
 import grdf.pdi
 import grdf.risk
+from grdf.game.lower_layer import GameLowerLayer, make_lower_layer
+from grdf.game.rules import RuleParams
 from grdf.pdi.plot import pdi_figure, plot_pdi
 from grdf.risk.plot import plot_risk_field, risk_field_figure
 
@@ -29,3 +33,15 @@ def test_lazy_names_are_the_plot_modules_functions() -> None:
     assert grdf.pdi.pdi_figure is pdi_figure and grdf.pdi.plot_pdi is plot_pdi
     with pytest.raises(AttributeError, match="module 'grdf.risk' has no attribute 'nothing'"):
         grdf.risk.nothing  # noqa: B018
+
+
+def test_the_game_package_loads_its_decision_layers_on_first_use() -> None:
+    code = ("import sys, grdf.game.coalitions, grdf.game.configurations; "
+            "print('scipy.optimize' in sys.modules, 'grdf.game.lower_layer' in sys.modules); "
+            "import grdf.game as g; [getattr(g, n) for n in g.__all__]; "
+            "print('grdf.game.lower_layer' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "False", "True"]
+    assert grdf.game.GameLowerLayer is GameLowerLayer
+    assert grdf.game.make_lower_layer is make_lower_layer and grdf.game.RuleParams is RuleParams
