@@ -255,6 +255,11 @@ DAMAGES = [  # (file, its new bytes or None to remove it, the refusal)
 ]
 
 
+def every_file(d: Path) -> dict[str, bytes]:
+    """Every file under ``d`` (the TensorBoard log's ``tb/`` too) with its bytes."""
+    return {str(p.relative_to(d)): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
 @pytest.mark.parametrize("name, damage, refusal", DAMAGES, ids=lambda v: str(v)[:24])
 def test_a_damaged_run_directory_is_one_line_and_left_as_it_is(
         name: str, damage: bytes | None, refusal: str, capsys: pytest.CaptureFixture[str],
@@ -268,12 +273,12 @@ def test_a_damaged_run_directory_is_one_line_and_left_as_it_is(
         (tmp_path / name).unlink()
     else:
         (tmp_path / name).write_bytes(damage)
-    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    before = every_file(tmp_path)
     capsys.readouterr()
     assert main([*argv[:4], "32", *argv[5:]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and refusal in err[0] and "nothing was changed" in err[0], err
-    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    assert every_file(tmp_path) == before
 
 
 def test_an_older_log_with_fewer_columns_still_resumes(tmp_path: Path) -> None:
