@@ -33,7 +33,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from grdf.cliargs import integer
+from grdf.cliargs import integer, names
+from grdf.sim.config import SCENARIOS
 
 TARGET = 280.0  # [steps/s] 1e6 steps in 1 h (issue 11)
 GROUPS = (  # (label, substring of the code's file path), first match wins
@@ -196,7 +197,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The benchmark's options."""
     ap.add_argument("--method", default="grdf",
                     help="a grdf.rl.tasks method (default grdf: the whole GRDF loop)")
-    ap.add_argument("--scenario", default="cut-in", help="comma-separated scenarios")
+    ap.add_argument("--scenario", type=names(SCENARIOS), default="cut-in",
+                    help="comma-separated scenarios, each once")
     ap.add_argument("--envs", type=integer(1, 1024), default=8, help="[-] K envs, 1..1024")
     ap.add_argument("--workers", type=integer(1, 64), nargs="+", default=[1, 2],
                     help="[-] layouts to time (processes), each 1..64 and at most K")
@@ -229,7 +231,7 @@ def run(args: argparse.Namespace) -> None:
     if why is not None:
         raise ConfigError("bench", "train", why)
     ppo = PPOParams(n_steps=args.n_steps, batch_size=args.batch_size)
-    scenarios = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    scenarios = tuple(args.scenario)
     configs = {w: TrainConfig(method=args.method, scenarios=scenarios, envs=args.envs,
                               workers=w, ppo=ppo) for w in args.workers}
     first = next(iter(configs.values()))

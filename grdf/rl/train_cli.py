@@ -16,8 +16,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grdf.cliargs import count, json_object, out_dir, prepare_out_dir
-from grdf.errors import ConfigError, Interrupted
+from grdf.cliargs import count, json_object, names, out_dir, prepare_out_dir
+from grdf.errors import Interrupted
+from grdf.sim.config import SCENARIOS
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
@@ -31,7 +32,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     t.add_argument("--method", default="grdf",
                    help="what to train: grdf, grdf-gt, rrl (the paper's methods on "
                    "grdf/PlatoonReorg-v0), platoon-lanes or platoon-continuous (grdf.rl.tasks)")
-    t.add_argument("--scenario", default="cut-in",
+    t.add_argument("--scenario", type=names(SCENARIOS), default="cut-in",
                    help="comma-separated scenarios, each once; the envs are split among them")
     t.add_argument("--steps", type=count, default=1_000_000,
                    help="env steps (default 1e6; 1e6 and 1_000_000 are read as 1000000)")
@@ -88,11 +89,7 @@ def config_from_args(args: argparse.Namespace) -> Any:
                     n_steps=args.n_steps, n_epochs=args.n_epochs, clip_range=args.clip,
                     vf_coef=args.vf_coef, ent_coef=args.ent_coef,
                     net_arch=_net_arch(args.net_arch))
-    scenarios = tuple(s.strip() for s in args.scenario.split(","))
-    if not all(scenarios):  # as every list option: "cut-in," is a typo, not one scenario
-        raise ConfigError("scenario", args.scenario, "comma-separated scenario names, none "
-                          "empty")
-    return TrainConfig(method=args.method, scenarios=scenarios, duration=args.duration,
+    return TrainConfig(method=args.method, scenarios=tuple(args.scenario), duration=args.duration,
                        steps=args.steps, envs=args.envs, workers=args.workers, seed=args.seed,
                        ppo=ppo, normalize=args.normalize, eval_every=args.eval_every,
                        eval_episodes=args.eval_episodes, checkpoint_every=args.checkpoint_every,
@@ -109,6 +106,8 @@ def command_of(args: argparse.Namespace) -> str:
             parts += [flag] if value else []
         elif isinstance(value, dict):
             parts += [flag, json.dumps(value, sort_keys=True)]
+        elif isinstance(value, tuple):  # a list option (--scenario)
+            parts += [flag, ",".join(value)]
         else:
             parts += [flag, str(value)]
     return shlex.join(parts)
