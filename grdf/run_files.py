@@ -89,7 +89,8 @@ def _take_lock(path: Path) -> IO[str]:
     this run opened it is retried, so two runs never hold two different files."""
     while True:
         fh = path.open("a+")
-        if fcntl is None:
+        if fcntl is None:  # no lock to take: only the holder's id is kept
+            fh.truncate(0)
             return fh
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)

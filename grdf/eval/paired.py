@@ -19,17 +19,11 @@ method.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-
-def _stats() -> Any:
-    """scipy.stats, imported on the first test (it takes 0.4 s, which the command line's help
-    and refusals need not pay)."""
-    from scipy import stats
-
-    return stats
+from grdf.eval.stats import scipy_stats
 
 
 class TestResult(NamedTuple):
@@ -49,7 +43,7 @@ def mcnemar_exact(a: Sequence[int], b: Sequence[int]) -> TestResult:
     note = f"discordant pairs {only_a} / {only_b}"
     if only_a + only_b == 0:
         return TestResult("McNemar exact", 1.0, int(x.size), note)
-    p = _stats().binomtest(only_a, only_a + only_b, 0.5).pvalue
+    p = scipy_stats().binomtest(only_a, only_a + only_b, 0.5).pvalue
     return TestResult("McNemar exact", float(p), int(x.size), note)
 
 
@@ -62,7 +56,7 @@ def wilcoxon_paired(a: Sequence[float], b: Sequence[float]) -> TestResult:
         return TestResult("Wilcoxon signed-rank", float("nan"), 0, "no pair with both values")
     if not np.any(d != 0):
         return TestResult("Wilcoxon signed-rank", 1.0, int(d.size), "all pairs equal")
-    p = _stats().wilcoxon(x[keep], y[keep], alternative="two-sided").pvalue
+    p = scipy_stats().wilcoxon(x[keep], y[keep], alternative="two-sided").pvalue
     return TestResult("Wilcoxon signed-rank", float(p), int(d.size))
 
 
@@ -72,7 +66,7 @@ def fisher_pooled(success_a: int, fail_a: int, success_b: int, fail_b: int) -> T
     note = f"{success_a}/{success_a + fail_a} vs {success_b}/{success_b + fail_b}"
     if success_a + fail_a == 0 or success_b + fail_b == 0:
         return TestResult("Fisher exact", float("nan"), n, "no decided split on one side")
-    p = _stats().fisher_exact([[success_a, fail_a], [success_b, fail_b]]).pvalue
+    p = scipy_stats().fisher_exact([[success_a, fail_a], [success_b, fail_b]]).pvalue
     return TestResult("Fisher exact", float(p), n, note)
 
 
@@ -83,7 +77,7 @@ def mann_whitney(a: Sequence[float], b: Sequence[float]) -> TestResult:
     if x.size == 0 or y.size == 0:
         return TestResult("Mann-Whitney U", float("nan"), int(x.size + y.size),
                           "no value on one side")
-    p = _stats().mannwhitneyu(x, y, alternative="two-sided").pvalue
+    p = scipy_stats().mannwhitneyu(x, y, alternative="two-sided").pvalue
     return TestResult("Mann-Whitney U", float(p), int(x.size + y.size))
 
 

@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 LEVEL = 0.95  # [-] confidence level of every interval in the tables
+
+
+def scipy_stats() -> Any:
+    """scipy.stats, imported on first use: it takes 0.4 s, which the command line's help and
+    refusals need not pay (the intervals here and the tests of grdf.eval.paired use it)."""
+    from scipy import stats
+
+    return stats
 
 
 class Interval(NamedTuple):
@@ -36,9 +44,7 @@ def t_interval(values: Iterable[float | None], level: float = LEVEL) -> Interval
     mean = float(v.mean())
     if v.size == 1:
         return Interval(mean, nan, nan, 1, "t")
-    from scipy import stats  # (0.4 s to import: not for the command line's help)
-
-    half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    half = float(scipy_stats().t.ppf(0.5 + level / 2, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
     return Interval(mean, mean - half, mean + half, int(v.size), "t")
 
 
@@ -47,9 +53,7 @@ def wilson_interval(successes: int, n: int, level: float = LEVEL) -> Interval:
     nan = float("nan")
     if n == 0:
         return Interval(nan, nan, nan, 0, "wilson")
-    from scipy import stats
-
-    z = float(stats.norm.ppf(0.5 + level / 2))
+    z = float(scipy_stats().norm.ppf(0.5 + level / 2))
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))

@@ -55,7 +55,7 @@ def first_reorganisation(log: EpisodeLog) -> float | None:
     """[s] when a reorganising method first asked for a configuration other than the one it
     started with (``log.extra[DECISIONS]``); None if it never did, or for other methods."""
     rows = list(log.extra.get(DECISIONS, ()))
-    changed = [r[0] for r in rows if rows and r[1] != rows[0][1]]
+    changed = [r[0] for r in rows if r[1] != rows[0][1]]
     return float(changed[0]) if changed else None
 
 
@@ -105,9 +105,9 @@ scenario_slices_png = png_writer(scenario_slices_figure)
 
 
 # [-] frames a GIF holds at most: matplotlib's PillowWriter keeps every frame in memory until
-# it writes the file (about 0.9 MB each at the animation's size), so 10 fps of a one-hour
-# episode (36,000 frames) would need some 30 GB. A longer episode is drawn every k-th
-# recorded step instead, and plays faster than real time.
+# it writes the file (about 0.9 MB each at the animation's size), so a one-hour episode at
+# 10 fps (every 2nd of its 54,000 steps at 15 Hz: 27,000 frames) would need some 25 GB. A
+# longer episode is drawn every k-th recorded step instead, and plays faster than real time.
 MAX_GIF_FRAMES = 1500
 GIF_FPS = 10  # [frames/s] of grdf simulate's animation
 
