@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from grdf.errors import ConfigError, check_range
+from grdf.errors import ConfigError, check_finite, check_range, number_array, shown
 
 
 @dataclass(frozen=True)
@@ -56,25 +56,69 @@ class LQRParams:
 
     def __post_init__(self) -> None:
         check_range("dt", self.dt, 0.0, 1.0, low_open=True)
-        for name in ("q_gap", "r_follow", "q_speed", "r_track", "max_accel", "max_decel",
-                     "max_jerk"):  # fmt: skip
+        # q_speed_int > 0: the integral of the speed error is a mode at eigenvalue 1 that
+        # nothing else in the tracking cost sees, so without its weight the Riccati
+        # equation has no stabilising solution.
+        for name in ("q_gap", "r_follow", "q_speed", "q_speed_int", "r_track", "max_accel",
+                     "max_decel", "max_jerk"):  # fmt: skip
             check_range(name, getattr(self, name), 0.0, None, low_open=True)
-        for name in ("q_rel_speed", "q_speed_int", "int_limit"):
+        for name in ("q_rel_speed", "int_limit"):
             check_range(name, getattr(self, name), 0.0, None)
 
 
 def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Discrete LQR gain K = (R + B'PB)^-1 B'PA with P from the discrete Riccati equation."""
-    A, B = np.atleast_2d(A), np.atleast_2d(B)
-    Q, R = np.atleast_2d(Q), np.atleast_2d(R)
-    if A.shape[0] != A.shape[1] or B.shape[0] != A.shape[0]:
+    """Discrete LQR gain K = (R + B'PB)^-1 B'PA with P from the discrete Riccati equation.
+
+    Q (n, n) must be symmetric positive semi-definite and R (m, m) symmetric positive
+    definite; a problem without a stabilising solution ((A, B) not stabilisable, or modes
+    of A on the unit circle that Q does not see) is a :class:`ConfigError`, not a LinAlgError.
+    """
+    A, B = _real_matrix("A", A), _real_matrix("B", B)
+    Q, R = _real_matrix("Q", Q), _real_matrix("R", R)
+    n, m = A.shape[0], B.shape[1]
+    if A.shape != (n, n) or B.shape[0] != n:
         raise ConfigError("A/B", (A.shape, B.shape), "A square (n, n) and B (n, m)")
-    P = solve_discrete_are(A, B, Q, R)
+    _check_weight("Q", Q, n, definite=False)
+    _check_weight("R", R, m, definite=True)
+    try:
+        P = solve_discrete_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ConfigError("A/B/Q/R", "no stabilising Riccati solution",
+                          f"(A, B) stabilisable and (A, Q) detectable ({exc})") from None
     return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+
+
+def _real_matrix(name: str, value: np.ndarray) -> np.ndarray:
+    """``value`` as a finite 2-D float array, or ConfigError naming ``name``."""
+    arr = np.atleast_2d(number_array(name, value, "a matrix of numbers"))
+    if arr.ndim != 2:
+        raise ConfigError(name, arr.shape, "a 2-D matrix")
+    check_finite((name, arr), allowed="finite entries")
+    return arr
+
+
+def _check_weight(name: str, W: np.ndarray, size: int, *, definite: bool) -> None:
+    """ConfigError unless the weight W is (size, size), symmetric and positive
+    (semi-)definite; the eigenvalue test allows rounding of 1e-12 relative to |W|."""
+    kind = "definite" if definite else "semi-definite"
+    if W.shape != (size, size):
+        raise ConfigError(name, W.shape, f"a symmetric positive {kind} ({size}, {size}) matrix")
+    scale = max(float(np.abs(W).max()), 1.0)
+    if not np.allclose(W, W.T, rtol=0.0, atol=1e-12 * scale):
+        raise ConfigError(name, shown(W), "a symmetric matrix")
+    low = float(np.linalg.eigvalsh(W).min())
+    if low < -1e-12 * scale or (definite and low <= 0.0):
+        raise ConfigError(name, shown(W), f"positive {kind} (smallest eigenvalue {low:g})")
+
+
+def _check_dt(dt: float) -> None:
+    """ConfigError unless the model step is a finite dt > 0 [s]."""
+    check_range("dt", dt, 0.0, None, low_open=True)
 
 
 def follow_model(dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the spacing-error / relative-speed model with input u - a_pred."""
+    _check_dt(dt)
     A = np.array([[1.0, dt], [0.0, 1.0]])
     B = -np.array([[0.5 * dt * dt], [dt]])
     return A, B
@@ -82,6 +126,7 @@ def follow_model(dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 def track_model(dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the speed-error / integral model with input u - a_ref."""
+    _check_dt(dt)
     A = np.array([[1.0, 0.0], [dt, 1.0]])
     B = -np.array([[dt], [0.5 * dt * dt]])
     return A, B

@@ -85,7 +85,7 @@ def test_closed_loop_spacing_converges_within_limits() -> None:
 
 
 @pytest.mark.parametrize("kw", [{"dt": 0.0}, {"q_gap": 0.0}, {"r_follow": -1.0},
-                                {"max_jerk": 0.0}])  # fmt: skip
+                                {"max_jerk": 0.0}, {"q_speed_int": 0.0}])  # fmt: skip
 def test_bad_params_raise(kw: dict) -> None:
     with pytest.raises(ConfigError):
         LQRParams(**kw)
@@ -110,3 +110,50 @@ def test_cached_gains_equal_a_fresh_solve(dt: float) -> None:
     k = follow_gain(LQRParams(dt=dt))
     k[0] = 123.0  # callers may scribble on their copy
     assert follow_gain(LQRParams(dt=dt))[0] != 123.0
+
+
+def _riccati_by_iteration(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray
+                          ) -> np.ndarray:
+    """The LQR gain by iterating the finite-horizon Riccati recursion to its fixed point
+    (textbook value iteration; no Schur decomposition as in scipy's DARE solver)."""
+    P = Q.copy()
+    for _ in range(20_000):
+        K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+        P_next = Q + A.T @ P @ (A - B @ K)
+        if np.allclose(P_next, P, rtol=1e-14, atol=0.0):
+            break
+        P = 0.5 * (P_next + P_next.T)
+    return K
+
+
+@pytest.mark.parametrize("dt, q1, q2, r", [(1 / 15, 1.0, 2.0, 1.0), (0.1, 5.0, 0.01, 0.3),
+                                           (0.02, 0.5, 3.0, 2.0)])
+def test_lqr_gain_equals_the_riccati_recursion_fixed_point(dt: float, q1: float, q2: float,
+                                                           r: float) -> None:
+    for A, B in (follow_model(dt), track_model(dt)):
+        Q, R = np.diag([q1, q2]) * dt, np.array([[r]]) * dt
+        np.testing.assert_allclose(lqr_gain(A, B, Q, R), _riccati_by_iteration(A, B, Q, R),
+                                   rtol=1e-7)
+
+
+@pytest.mark.parametrize("A, B, Q, R, field", [
+    (np.eye(2), np.ones((2, 1)), -np.eye(2), np.eye(1), "Q"),  # not semi-definite
+    (np.eye(2), np.ones((2, 1)), np.array([[1.0, 1.0], [0.0, 1.0]]), np.eye(1), "Q"),  # asym.
+    (np.eye(2), np.ones((2, 1)), np.eye(3), np.eye(1), "Q"),  # wrong size
+    (np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((1, 1)), "R"),  # not definite
+    (np.eye(2) * np.nan, np.ones((2, 1)), np.eye(2), np.eye(1), "A"),
+    ("a", np.ones((2, 1)), np.eye(2), np.eye(1), "A"),
+    (2 * np.eye(2), np.zeros((2, 1)), np.eye(2), np.eye(1), "A/B/Q/R"),  # unstable, no input
+])
+def test_lqr_gain_refuses_bad_problems_with_one_line(A: object, B: object, Q: object,
+                                                     R: object, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        lqr_gain(A, B, Q, R)  # type: ignore[arg-type]
+    assert info.value.field == field and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("model", [follow_model, track_model])
+@pytest.mark.parametrize("dt", [0.0, -0.1, float("nan"), float("inf")])
+def test_models_refuse_a_step_that_is_not_positive(model: object, dt: float) -> None:
+    with pytest.raises(ConfigError, match="dt"):
+        model(dt)  # type: ignore[operator]
