@@ -217,12 +217,13 @@ def test_a_system_error_mid_run_is_one_line_exit_1_and_keeps_what_was_saved(
 
 def test_the_parser_is_built_without_the_heavy_libraries() -> None:
     """``grdf --help`` and a refused option answer without importing matplotlib, scipy.stats,
-    the envs, the baselines or the execution layer (2.2 s before, 0.9 s after): each command
-    imports what it runs when it runs."""
+    scipy.optimize (the PDI's and the game's HiGHS programmes), the envs, the baselines or the
+    execution layer (2.2 s before, 0.5 s after): each command imports what it runs when it
+    runs."""
     import subprocess
     import sys
 
-    heavy = ("matplotlib", "scipy.stats", "grdf.rl.reorg_env", "grdf.baselines.cooperative",
+    heavy = ("matplotlib", "scipy.stats", "scipy.optimize", "scipy.sparse", "grdf.rl.reorg_env", "grdf.baselines.cooperative",
              "grdf.control.platoon", "torch", "stable_baselines3")
     code = ("import sys; from grdf.cli import build_parser; build_parser(); "
             f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")

@@ -45,3 +45,15 @@ def test_the_game_package_loads_its_decision_layers_on_first_use() -> None:
     assert out == ["False", "False", "True"]
     assert grdf.game.GameLowerLayer is GameLowerLayer
     assert grdf.game.make_lower_layer is make_lower_layer and grdf.game.RuleParams is RuleParams
+
+
+def test_the_pdi_and_the_game_solvers_load_scipy_when_a_programme_is_solved() -> None:
+    """``import grdf.pdi`` and ``grdf.game.solvers`` leave scipy.optimize and scipy.sparse
+    unloaded (0.9 s of ``grdf --help`` before); solving loads them and gives the answer."""
+    code = ("import sys, grdf.pdi, grdf.game.solvers as s; "
+            "print('scipy.optimize' in sys.modules, 'scipy.sparse' in sys.modules); "
+            "r = grdf.pdi.pdi_milp(grdf.pdi.build_pdi_graph([20.0, 10.0, 0.0], [4.0] * 3, "
+            "None, None, 3)); print('scipy.optimize' in sys.modules, round(r.value, 9))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "False", "True", "2.0"]  # a 20 m line platoon: 20 m / D (10 m)

@@ -42,14 +42,15 @@ from __future__ import annotations
 import numbers
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.optimize import Bounds, LinearConstraint, milp
 
 from grdf.errors import ConfigError, check_range
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = [
     "N_ACTIONS",
@@ -350,6 +351,9 @@ def _milp_select(
     time_limit: float,
 ) -> tuple[int, int]:
     """Solve max sum z_a total_a s.t. sum z = 1, one-hot links, stability rows; (row, status)."""
+    import scipy.sparse as sp  # scipy.optimize loads when a programme is solved
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
     a_rows = total.size
     n_x = one_hot.shape[0]
     # variables: z (A) then x (n * 3); x_{ik} - sum_{a: a_i = k} z_a = 0
@@ -378,6 +382,8 @@ def solve_milp(
     time_limit: float = 10.0,
 ) -> GameSolution:
     """Best coalition-level equilibrium by the mixed-integer programme (module docstring)."""
+    import scipy.sparse as sp
+
     c, u, g = _check_table(codes, profits, groups)
     _check_tol(tol)
     check_range("time_limit", time_limit, 0.0, 3600.0, low_open=True)

@@ -40,10 +40,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from grdf.errors import (
@@ -56,6 +55,9 @@ from grdf.errors import (
     params_or_default,
 )
 from grdf.sim.road import lane_index
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["NODE_FREE", "NODE_OTHER", "NODE_PLATOON", "PDIGraph", "PDIParams", "build_pdi_graph",
            "check_positions"]
@@ -134,6 +136,8 @@ class PDIGraph:
     @cached_property
     def csr(self) -> sp.csr_array:
         """(N, N) scipy.sparse CSR weights, ``csr[i, j]`` = ED of edge i -> j (built on first use)."""
+        import scipy.sparse as sp  # loaded by the first graph that needs its matrix
+
         n = self.n_nodes
         return sp.csr_array((self.edge_w, self.edge_j, self.indptr), shape=(n, n))
 

@@ -22,10 +22,7 @@ import heapq
 from typing import Literal, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike
-from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse.csgraph import dijkstra
 
 from grdf.errors import ConfigError, check_range
 from grdf.pdi.graph import PDIGraph, PDIParams, build_pdi_graph
@@ -67,6 +64,8 @@ def _join(paths: list[list[int]]) -> tuple[int, ...]:
 
 def _dijkstra_scipy(graph: PDIGraph) -> PDIResult:
     """Dijkstra with scipy.sparse.csgraph from every leg's first node (one call)."""
+    from scipy.sparse.csgraph import dijkstra  # scipy loads when this backend is asked for
+
     legs = _legs(graph)
     srcs = np.array([a for a, _ in legs])
     dist, pred = dijkstra(graph.csr, directed=True, indices=srcs, return_predecessors=True)
@@ -157,6 +156,9 @@ def pdi_milp(graph: PDIGraph, time_limit: float = 10.0) -> PDIResult:
     variables per leg, each with its own Eq. 29 flow constraints; a single HiGHS call solves all.
     ``time_limit`` [s] is HiGHS's limit (finite, > 0).
     """
+    import scipy.sparse as sp  # scipy.optimize loads when the 0-1 programme is asked for
+    from scipy.optimize import Bounds, LinearConstraint, milp
+
     _check_graph(graph)
     check_range("time_limit", time_limit, 0.0, None, low_open=True)
     if graph.waypoints.size < 2:
