@@ -27,6 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf.errors import params_or_default
 from grdf.planning.checks import (
     CheckItem,
     Stacked,
@@ -198,7 +199,7 @@ def _settings(reqs: Sequence[Request], g: _Grid, p: LatticeParams
     (and follow targets) in one call each: they are elementwise per vehicle."""
     starts = []
     for state, decision, others in reqs:
-        _check_inputs(state, decision, others)
+        _check_inputs(state, decision, others, p)
         starts.append(_start_states(state, p))
     kept = _kept(reqs, [s for s, _ in starts], p)
     (x, vx, ax), bounds, inner = _columns(kept, [r[1] for r in reqs])
@@ -649,7 +650,7 @@ def plan_batch(requests: Sequence[Request], params: LatticeParams | None = None
                ) -> list[PlanResult]:  # fmt: skip
     """Plan every request (state, decision, others) with one set of parameters; the
     results are those of :func:`grdf.planning.lattice.plan` on each, bit for bit."""
-    p = params if params is not None else DEFAULT_PARAMS
+    p = DEFAULT_PARAMS if params is None else params_or_default(params, LatticeParams)
     if not requests:
         return []
     g = _grid(tuple(p.horizons), float(p.dt))

@@ -76,7 +76,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from grdf.errors import ConfigError
+from grdf.errors import ConfigError, params_or_default
 from grdf.planning.checks import (
     _Pairs,
     collision_terms,
@@ -453,12 +453,21 @@ def emergency_trajectory(
     return pos, vel, acc, lat.p[0], lat.v[0], lat.a[0]
 
 
-def _check_inputs(state: FrenetState, decision: Decision, others: Surroundings) -> None:
-    """Raise :class:`ConfigError` on non-finite inputs (they would leak NaN)."""
+def _check_inputs(state: FrenetState, decision: Decision, others: Surroundings,
+                  p: LatticeParams) -> None:
+    """Raise :class:`ConfigError` on non-finite inputs (they would leak NaN), a negative
+    reference speed or a target off the road's lanes."""
     if not all(math.isfinite(v) for v in state):
         raise ConfigError("state", state, "finite numbers")
     if not (math.isfinite(decision.target_d) and math.isfinite(decision.ref_speed)):
         raise ConfigError("decision", decision, "finite target_d and ref_speed")
+    if decision.ref_speed < 0.0:
+        raise ConfigError("decision.ref_speed", decision.ref_speed, "a speed >= 0 [m/s]")
+    half, top = 0.5 * p.lane_width, (p.lanes_count - 0.5) * p.lane_width
+    if not -half <= decision.target_d <= top:
+        raise ConfigError("decision.target_d", decision.target_d,
+                          f"a lateral position on the road's {p.lanes_count} lanes, "
+                          f"in [{-half:g}, {top:g}] m")
     if decision.follow is not None and not all(math.isfinite(v) for v in decision.follow):
         raise ConfigError("decision.follow", decision.follow, "finite numbers")
     if decision.stop_s is not None and not math.isfinite(decision.stop_s):
@@ -962,8 +971,8 @@ def plan(
     params: LatticeParams | None = None,
 ) -> PlanResult:
     """Plan the cheapest feasible trajectory (or an emergency stop) for one vehicle."""
-    p = params if params is not None else DEFAULT_PARAMS
-    _check_inputs(state, decision, others)
+    p = DEFAULT_PARAMS if params is None else params_or_default(params, LatticeParams)
+    _check_inputs(state, decision, others, p)
     state, actual = _start_states(state, p)
     grid = _grid(tuple(p.horizons), float(p.dt))
     st = _setting(state, decision, others, grid, p)

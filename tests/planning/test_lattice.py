@@ -17,6 +17,7 @@ from grdf.planning import (
     Surroundings,
     check_collisions,
     plan,
+    plan_batch,
     predict_boxes,
     predict_constant_accel,
     predict_lateral,
@@ -159,6 +160,34 @@ def test_non_finite_inputs_raise() -> None:
     bad = _cars((10.0, 4.0, 1.0))._replace(ax=np.array([np.inf]))
     with pytest.raises(ConfigError):
         plan(FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0), Decision(4.0, 25.0), bad)
+
+
+@pytest.mark.parametrize("decision, field", [
+    (Decision(12.5, 25.0), "decision.target_d"),  # 3 lanes of 4 m: [-2, 10] m
+    (Decision(-2.5, 25.0), "decision.target_d"),
+    (Decision(4.0, -0.1), "decision.ref_speed"),
+])
+def test_a_target_off_the_road_or_a_negative_speed_is_refused(decision: Decision,
+                                                              field: str) -> None:
+    state = FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0)
+    for run in (lambda: plan(state, decision, Surroundings.empty()),
+                lambda: plan_batch([(state, decision, Surroundings.empty())])):
+        with pytest.raises(ConfigError) as info:
+            run()
+        assert info.value.field == field
+    # the road's edges themselves are allowed, and a fourth lane moves the upper one
+    plan(state, Decision(10.0, 0.0), Surroundings.empty())
+    plan(state, Decision(-2.0, 25.0), Surroundings.empty())
+    if field == "decision.target_d" and decision.target_d > 0:
+        plan(state, decision, Surroundings.empty(), LatticeParams(lanes_count=4))
+
+
+def test_params_of_another_type_are_refused() -> None:
+    state = FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0)
+    for run in (lambda: plan(state, Decision(4.0, 25.0), Surroundings.empty(), 3),
+                lambda: plan_batch([(state, Decision(4.0, 25.0), Surroundings.empty())], 3)):
+        with pytest.raises(ConfigError, match="params='int' is not allowed: a LatticeParams"):
+            run()  # type: ignore[arg-type]
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
