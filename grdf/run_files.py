@@ -35,6 +35,30 @@ LOCK = ".grdf.lock"  # the lock file a run holds in its directory
 GO_ON = "nothing was changed; use another --out, or remove the directory to start over"
 
 
+def _flatten(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """(dotted path, leaf) pairs of nested dicts and lists: ``traffic.lanes[2].density``."""
+    if isinstance(value, dict):
+        for k in sorted(value):
+            yield from _flatten(value[k], f"{prefix}.{k}" if prefix else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _flatten(v, f"{prefix}[{i}]")
+    else:
+        yield prefix, value
+
+
+def differing_fields(saved: Any, current: Any) -> list[str]:
+    """Dotted names of the fields whose values differ between two JSON values."""
+    a, b = dict(_flatten(saved)), dict(_flatten(current))
+    return sorted(k for k in set(a) | set(b) if a.get(k, object()) != b.get(k, object()))
+
+
+def fields_phrase(fields: list[str], most: int = 6) -> str:
+    """The first ``most`` dotted field names, comma-separated, and how many more."""
+    more = f" and {len(fields) - most} more" if len(fields) > most else ""
+    return ", ".join(fields[:most]) + more
+
+
 def write_run_config(path: Path, doc: dict[str, Any]) -> None:
     """Write a run's configuration ``doc`` as JSON to ``path`` atomically (a temporary file
     renamed over it), so that a run killed while writing leaves the old file or the new one,

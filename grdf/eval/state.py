@@ -12,35 +12,24 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from grdf.errors import InputError
-from grdf.run_files import GO_ON, no_config_beside, read_run_config, write_run_config
+from grdf.run_files import (
+    GO_ON,
+    differing_fields,
+    fields_phrase,
+    no_config_beside,
+    read_run_config,
+    write_run_config,
+)
 
 FORMAT = 3  # [-] layout of config.json / episodes.jsonl; bumped when a metric changes
 CONFIG = "config.json"
 EPISODES = "episodes.jsonl"
 RECORD_START = b'{"method": '  # [-] how every record line begins (see record_line)
-
-
-def _flatten(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """(dotted path, leaf) pairs of nested dicts and lists: ``traffic.lanes[2].density``."""
-    if isinstance(value, dict):
-        for k in sorted(value):
-            yield from _flatten(value[k], f"{prefix}.{k}" if prefix else str(k))
-    elif isinstance(value, list):
-        for i, v in enumerate(value):
-            yield from _flatten(v, f"{prefix}[{i}]")
-    else:
-        yield prefix, value
-
-
-def differing_fields(saved: Any, current: Any) -> list[str]:
-    """Dotted names of the fields whose values differ between two JSON values."""
-    a, b = dict(_flatten(saved)), dict(_flatten(current))
-    return sorted(k for k in set(a) | set(b) if a.get(k, object()) != b.get(k, object()))
 
 
 def check_config(out: Path, sim: dict[str, Any]) -> bool:
@@ -58,10 +47,9 @@ def check_config(out: Path, sim: dict[str, Any]) -> bool:
                          f"differ); {GO_ON}")
     diff = differing_fields(saved["sim"], sim)
     if diff:
-        shown = ", ".join(diff[:6]) + (f" and {len(diff) - 6} more" if len(diff) > 6 else "")
         raise InputError("out", f"{path} holds results of another configuration (differs in "
-                         f"{shown}); nothing was changed; run with that configuration to resume, "
-                         "or use another --out")
+                         f"{fields_phrase(diff)}); nothing was changed; run with that "
+                         "configuration to resume, or use another --out")
     return True
 
 

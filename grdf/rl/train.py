@@ -59,6 +59,8 @@ from grdf.rl.shards import EnvBlock
 from grdf.rl.tasks import TrainTask, get_task
 from grdf.run_files import (
     GO_ON,
+    differing_fields,
+    fields_phrase,
     hold_run_dir,
     no_config_beside,
     read_run_config,
@@ -408,8 +410,10 @@ def _check_out(config: TrainConfig, out: Path) -> dict[str, Any]:
     if path.is_file():
         have = read_run_config(path, "identity", "a grdf train run")
         if have.get("identity") != want["identity"]:
+            diff = differing_fields(have.get("identity"), want["identity"]) or ["its layout"]
             raise ConfigError("out", str(out), "an empty directory or one holding a run of "
-                              "the same configuration (steps and workers may differ)")
+                              "the same configuration (steps and workers may differ; this "
+                              f"one differs in {fields_phrase(diff)})")
     elif (out / CHECKPOINT).is_file():
         raise no_config_beside(out / CHECKPOINT, "config.json", "it trained")
     return want

@@ -10,7 +10,8 @@ import pytest
 from grdf.cli import main
 from grdf.errors import InputError
 from grdf.eval.runner import RECORD_FIELDS, evaluate
-from grdf.eval.state import FORMAT, differing_fields, read_records
+from grdf.eval.state import FORMAT, read_records
+from grdf.run_files import differing_fields
 from grdf.sim.scenarios import scenario_config
 
 CFG = scenario_config("free", duration=1.0)

@@ -183,8 +183,13 @@ def test_the_exported_policy_acts_as_the_trained_model(tmp_path: Path) -> None:
 def test_an_out_directory_of_another_configuration_is_refused(tmp_path: Path) -> None:
     cfg = TrainConfig(**{**TINY.__dict__, "steps": 16, "eval_episodes": 0})
     train(cfg, tmp_path, progress=False)
-    with pytest.raises(ConfigError, match="out"):
+    with pytest.raises(ConfigError, match=r"out=.*this one differs in seed\)$"):
         train(TrainConfig(**{**cfg.__dict__, "seed": 3}), tmp_path, progress=False)
+    with pytest.raises(ConfigError, match=r"this one differs in envs, ppo.gamma\)$"):
+        train(TrainConfig(**{**cfg.__dict__, "envs": 3,
+                             "ppo": dataclasses.replace(cfg.ppo, gamma=0.9)}),
+              tmp_path, progress=False)
+    train(TrainConfig(**{**cfg.__dict__, "steps": 32, "workers": 2}), tmp_path, progress=False)
 
 
 @pytest.mark.parametrize("argv, field", [
