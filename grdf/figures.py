@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Concatenate, ParamSpec
+from typing import TYPE_CHECKING, Concatenate, ParamSpec
 
-from matplotlib.figure import Figure
+from grdf.run_files import replacing
+
+if TYPE_CHECKING:  # the figure functions import matplotlib themselves
+    from matplotlib.figure import Figure
 
 __all__ = ["png_writer", "save_png"]
 
@@ -14,10 +17,11 @@ P = ParamSpec("P")
 
 
 def save_png(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG at ``path`` (creating its directory); return the path."""
+    """Write ``fig`` as a PNG at ``path`` (creating its directory; in one step,
+    :func:`grdf.run_files.replacing`); return the path."""
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, format="png")
+    with replacing(out) as tmp:
+        fig.savefig(tmp, format="png")
     return out
 
 

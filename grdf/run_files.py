@@ -12,6 +12,11 @@ the first still runs) would interleave their episode lines and checkpoints. Each
 (``flock``) on the file ``.grdf.lock``, which the run removes when it ends and the system
 releases however it ends (Ctrl-C, kill, crash), so a lock file left by a killed run never
 blocks a resume. Where the platform has no ``fcntl`` (Windows) the lock is not taken.
+
+Every file a command writes (results, figures, GIFs, policies, checkpoints) is written
+through :func:`replacing`: to a temporary file beside it, renamed over it when complete, so
+that a run stopped mid-write and a reader of the file (an evaluation reading a policy,
+a viewer reloading a figure) see the old file or the new one, never half of one.
 """
 
 from __future__ import annotations
@@ -59,13 +64,34 @@ def fields_phrase(fields: list[str], most: int = 6) -> str:
     return ", ".join(fields[:most]) + more
 
 
+@contextlib.contextmanager
+def replacing(path: str | Path) -> Iterator[Path]:
+    """Write ``path`` in one step: the block writes the yielded temporary path beside it
+    (its directory created; the same suffix, for writers that read the format from it),
+    which then replaces ``path`` (``os.replace``); if the block fails it is removed and
+    ``path`` is left as it was."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_text_replacing(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through :func:`replacing`; return the path."""
+    with replacing(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
 def write_run_config(path: Path, doc: dict[str, Any]) -> None:
-    """Write a run's configuration ``doc`` as JSON to ``path`` atomically (a temporary file
-    renamed over it), so that a run killed while writing leaves the old file or the new one,
-    never a torn one that would stop the resume."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=2) + "\n")
-    os.replace(tmp, path)
+    """Write a run's configuration ``doc`` as JSON to ``path`` in one step
+    (:func:`replacing`), so that a run killed while writing leaves the old file or the new
+    one, never a torn one that would stop the resume."""
+    write_text_replacing(path, json.dumps(doc, indent=2) + "\n")
 
 
 def read_run_config(path: Path, entry: str, kind: str) -> dict[str, Any]:

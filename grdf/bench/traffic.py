@@ -46,7 +46,7 @@ from grdf.cliargs import Distinct, add_duration_option, integer, out_dir, prepar
 from grdf.eval.runner import spawn_pool
 from grdf.eval.state import EPISODES, check_config, read_records, record_line, write_config
 from grdf.eval.stats import t_interval, wilson_interval
-from grdf.run_files import hold_run_dir
+from grdf.run_files import hold_run_dir, write_text_replacing
 from grdf.sim.config import SCENARIOS, SimConfig
 from grdf.sim.crashes import Crash, explain_crashes, frame_vehicles
 from grdf.sim.episode import EpisodeLog, run_episode
@@ -340,7 +340,7 @@ def _run_held(args: argparse.Namespace, out: Path | None) -> None:
         print("\n" + "\n".join(lines), flush=True)
         doc += lines
     if out is not None:
-        (out / "TRAFFIC.md").write_text("# grdf bench traffic\n\n" + "\n".join(doc))
+        write_text_replacing(out / "TRAFFIC.md", "# grdf bench traffic\n\n" + "\n".join(doc))
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from grdf.cliargs import (
     text,
 )
 from grdf.eval.runner import BACKENDS, MAX_EPISODES, MAX_WORKERS
+from grdf.run_files import write_text_replacing
 from grdf.sim.config import SCENARIOS
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))  # [-] this project's 2-core machine
@@ -78,7 +79,7 @@ def write_results(out: Path, records: list[dict[str, Any]], methods: list[str],
     summary = summarise_records(records, methods, scenario)
     write_json(out / "summary.json", summary)
     table = format_table(summary, methods)
-    (out / "table.md").write_text(table + "\n")
+    write_text_replacing(out / "table.md", table + "\n")
     return table, plot_distributions(records, methods, out, scenario)
 
 

@@ -15,6 +15,7 @@ from grdf.commands.evaluate import (
     write_results,
 )
 from grdf.eval.reproduce import CASES, SLICE_METHODS
+from grdf.run_files import hold_run_dir, write_text_replacing
 from grdf.sim.config import SimConfig
 
 
@@ -79,7 +80,6 @@ def _figures(cfg: SimConfig, case_records: list[dict[str, Any]], base_seed: int,
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) both cases and write the report."""
     from grdf.cliargs import prepare_out_dir
-    from grdf.run_files import hold_run_dir
 
     check_backend(args)
     out = prepare_out_dir(args.out, "--out")
@@ -123,8 +123,8 @@ def _run_held(args: argparse.Namespace, out: Path) -> int:
                + ("" if args.duration is None else f" --duration {args.duration:g}"))
     blocks = report_blocks(results, claims, episodes=args.episodes, seed=args.seed,
                            slices=slices, gif=gif, slice_note=note, command=command)
-    (out / "REPORT.md").write_text(to_markdown(blocks, out))
-    (out / "report.html").write_text(to_html(blocks, "grdf reproduce"))
+    write_text_replacing(out / "REPORT.md", to_markdown(blocks, out))
+    write_text_replacing(out / "report.html", to_html(blocks, "grdf reproduce"))
     missing = sorted({m for r in results for m in r.missing})
     print(verdict_counts(claims))
     if missing:

@@ -16,6 +16,7 @@ from grdf.commands.evaluate import (
 )
 from grdf.commands.reproduce import add_case_methods
 from grdf.eval.sweep import SWEEP_NAMES, SWEEPS
+from grdf.run_files import hold_run_dir, write_text_replacing
 from grdf.sim.config import SimConfig
 
 
@@ -40,7 +41,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run (or resume) every point of the chosen sweeps, then write figures and SWEEP.md."""
     from grdf.cliargs import prepare_out_dir
-    from grdf.run_files import hold_run_dir
 
     check_backend(args)
     out = prepare_out_dir(args.out, "--out")
@@ -89,8 +89,8 @@ def _run_held(args: argparse.Namespace, out: Path) -> int:
             note = not_run_note(s, sc, skipped)
             blocks += [Heading(2, f"{sc}: {s.label}"), Image(fig, fig.stem.replace("_", " ")),
                        *([Para(note)] if note else []), sweep_table(points, present)]
-    (out / "SWEEP.md").write_text(to_markdown(blocks, out))
-    (out / "sweep.html").write_text(to_html(blocks, "grdf sweep"))
+    write_text_replacing(out / "SWEEP.md", to_markdown(blocks, out))
+    write_text_replacing(out / "sweep.html", to_html(blocks, "grdf sweep"))
     print(f"wall time {time.perf_counter() - t0:.0f} s; figures and tables in {out / 'SWEEP.md'}"
           f" and {out / 'sweep.html'}")
     return 0

@@ -12,6 +12,8 @@ import numpy as np
 
 from grdf.eval.paper import paper_value
 from grdf.eval.stats import Interval, finite, t_interval, wilson_interval
+from grdf.figures import save_png
+from grdf.run_files import write_text_replacing
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -103,7 +105,7 @@ def json_safe(value: Any) -> Any:
 
 def write_json(path: Path, value: Any) -> None:
     """Write ``value`` as strict JSON (non-finite numbers as null)."""
-    path.write_text(json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n")
+    write_text_replacing(path, json.dumps(json_safe(value), indent=2, allow_nan=False) + "\n")
 
 
 def summarise_records(records: list[dict[str, Any]], methods: Sequence[str], scenario: str
@@ -175,7 +177,7 @@ def plot_distributions(records: list[dict[str, Any]], methods: Sequence[str], ou
     paths = []
     for metric, kind in DISTRIBUTIONS:
         p = out_dir / f"{kind}_{metric}.png"
-        distribution_figure(records, methods, metric, kind, scenario).savefig(p)
+        save_png(distribution_figure(records, methods, metric, kind, scenario), p)
         paths.append(p)
     return paths
 

@@ -20,6 +20,7 @@ from grdf.baselines.registry import make_controller
 from grdf.errors import ConfigError
 from grdf.eval.document import Table
 from grdf.eval.report import LABELS, format_cell
+from grdf.figures import save_png
 from grdf.sim.config import SimConfig
 
 if TYPE_CHECKING:
@@ -132,9 +133,7 @@ class Point(NamedTuple):
 def plot_sweep(sweep: Sweep, scenario: str, points: Sequence[Point], methods: Sequence[str],
                path: Path) -> Path:
     """Save :func:`sweep_figure` to ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    sweep_figure(sweep, scenario, points, methods).savefig(path)
-    return path
+    return save_png(sweep_figure(sweep, scenario, points, methods), path)
 
 
 def sweep_figure(sweep: Sweep, scenario: str, points: Sequence[Point],

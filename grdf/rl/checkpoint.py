@@ -19,6 +19,7 @@ import numpy as np
 
 from grdf.errors import InputError
 from grdf.rl.shards import EnvRecord
+from grdf.run_files import replacing
 
 CHECKPOINT = "checkpoint.pkl"
 
@@ -57,12 +58,10 @@ def save_checkpoint(path: str | Path, ckpt: Checkpoint) -> Path:
     """Write ``ckpt`` to ``path`` through a temporary file and a rename, so a kill leaves
     either the old or the new checkpoint."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
+    with replacing(path) as tmp, open(tmp, "wb") as fh:
         pickle.dump(ckpt._asdict(), fh, protocol=pickle.HIGHEST_PROTOCOL)
         fh.flush()
         os.fsync(fh.fileno())
-    os.replace(tmp, path)
     return path
 
 

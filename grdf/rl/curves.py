@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from grdf.run_files import replacing
+
 
 def read_log(path: str | Path) -> dict[str, np.ndarray]:
     """The columns of a training log (empty cells are NaN)."""
@@ -49,6 +51,7 @@ def plot_learning_curve(log_path: str | Path, png_path: str | Path, title: str) 
     bottom.legend(loc="upper left")
     fig.tight_layout()
     out = Path(png_path)
-    fig.savefig(out, dpi=100)
+    with replacing(out) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
     return out

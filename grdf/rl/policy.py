@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from grdf.errors import ConfigError, InputError, one_line
+from grdf.run_files import replacing, write_text_replacing
 
 FORMAT = "grdf-policy"
 VERSION = 1
@@ -171,11 +172,12 @@ def save_policy(policy: NumpyPolicy, path: str | Path) -> tuple[Path, Path]:
         arrays["obs_mean"] = policy.normalisation.mean
         arrays["obs_var"] = policy.normalisation.var
         norm = {"clip": policy.normalisation.clip, "epsilon": policy.normalisation.epsilon}
-    np.savez_compressed(npz, **arrays)  # type: ignore[arg-type]
+    with replacing(npz) as tmp:
+        np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
     doc = {**policy.metadata, "format": FORMAT, "version": VERSION,
            "activation": policy.activation, "action_space": dict(policy.action_space),
            "observation_shape": list(policy.observation_shape), "normalisation": norm}
-    meta.write_text(json.dumps(doc, indent=2, default=_json_default) + "\n")
+    write_text_replacing(meta, json.dumps(doc, indent=2, default=_json_default) + "\n")
     return npz, meta
 
 

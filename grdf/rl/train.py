@@ -64,6 +64,7 @@ from grdf.run_files import (
     hold_run_dir,
     no_config_beside,
     read_run_config,
+    replacing,
     write_run_config,
 )
 from grdf.sim.config import MAX_DURATION, check_instance
@@ -207,7 +208,7 @@ class RunLog:
 
     def __init__(self, path: Path, rows: list[dict[str, str]]) -> None:
         self.path = path
-        with open(path, "w", newline="") as fh:
+        with replacing(path) as tmp, open(tmp, "w", newline="") as fh:
             writer = csv.DictWriter(fh, LOG_COLUMNS)
             writer.writeheader()
             writer.writerows(rows)
@@ -488,9 +489,11 @@ def _finish(config: TrainConfig, out: Path, model: Any, vec_normalize: Any,
     from grdf.rl.curves import plot_learning_curve
     from grdf.rl.export import export_sb3_policy, provenance
 
-    model.save(out / "model.zip")
+    with replacing(out / "model.zip") as tmp:
+        model.save(tmp)
     if vec_normalize is not None:
-        vec_normalize.save(str(out / "vec_normalize.pkl"))
+        with replacing(out / "vec_normalize.pkl") as tmp:
+            vec_normalize.save(str(tmp))
     task = config.task
     described = [task.describe(kw) for kw in config.scenario_kwargs()]
     meta = {"method": task.name, "env_id": task.env_id, "scenarios": list(config.scenarios),

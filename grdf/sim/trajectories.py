@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from grdf.errors import ConfigError
+from grdf.run_files import replacing
 from grdf.sim.episode import EpisodeLog, decided_at
 from grdf.sim.state import CAV
 
@@ -70,7 +71,7 @@ def write_trajectories(path: str | Path, log: EpisodeLog, style_names: Sequence[
     table = trajectory_table(log, style_names)
     columns = [table[c].tolist() for c in COLUMNS]  # Python scalars: repr round-trips floats
     out = Path(path)
-    with open(out, "w", newline="") as fh:
+    with replacing(out) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(COLUMNS)
         writer.writerows(zip(*columns))

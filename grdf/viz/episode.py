@@ -10,6 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from grdf.figures import png_writer
+from grdf.run_files import replacing
 from grdf.sim.config import RoadConfig
 from grdf.sim.episode import DECISIONS, EpisodeLog, decided_at
 from grdf.viz.snapshot import LEGEND, RoadView, draw_frame
@@ -22,8 +23,8 @@ def _frame(log: EpisodeLog, k: int) -> dict[str, np.ndarray]:
 def _save_gif(anim: FuncAnimation, path: str | Path, fps: int) -> Path:
     """Write an animation as a GIF (its directory created) and return its path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    with replacing(path) as tmp:
+        anim.save(str(tmp), writer=PillowWriter(fps=fps))
     return path
 
 
