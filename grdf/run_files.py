@@ -69,8 +69,11 @@ def replacing(path: str | Path) -> Iterator[Path]:
     """Write ``path`` in one step: the block writes the yielded temporary path beside it
     (its directory created; the same suffix, for writers that read the format from it),
     which then replaces ``path`` (``os.replace``); if the block fails it is removed and
-    ``path`` is left as it was."""
+    ``path`` is left as it was.  A symbolic link is written through, as ``open`` would:
+    its target is replaced, the link stays."""
     out = Path(path)
+    if out.is_symlink():
+        out = out.resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
     try:

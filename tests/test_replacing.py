@@ -42,6 +42,17 @@ def test_a_failing_block_leaves_the_old_file_and_no_temporary(tmp_path: Path) ->
     assert sorted(p.name for p in tmp_path.iterdir()) == ["REPORT.md"]
 
 
+def test_a_symbolic_link_is_written_through(tmp_path: Path) -> None:
+    target = tmp_path / "results" / "table.md"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / "latest.md"
+    link.symlink_to(target)
+    write_text_replacing(link, "new")
+    assert link.is_symlink() and target.read_text() == "new"
+    assert sorted(p.name for p in target.parent.iterdir()) == ["table.md"]
+
+
 def test_the_directory_is_made(tmp_path: Path) -> None:
     path = write_text_replacing(tmp_path / "a" / "b" / "summary.json", "{}\n")
     assert path.read_text() == "{}\n"
