@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -70,7 +71,7 @@ def replacing(path: str | Path) -> Iterator[Path]:
     (its directory created; the same suffix, for writers that read the format from it),
     which then replaces ``path`` (``os.replace``); if the block fails it is removed and
     ``path`` is left as it was.  A symbolic link is written through, as ``open`` would:
-    its target is replaced, the link stays."""
+    its target is replaced, the link stays; the file keeps its permissions."""
     out = Path(path)
     if out.is_symlink():
         out = out.resolve()
@@ -78,6 +79,8 @@ def replacing(path: str | Path) -> Iterator[Path]:
     tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{out.suffix}")
     try:
         yield tmp
+        if out.exists():  # keep the old file's permissions, as writing into it would
+            os.chmod(tmp, stat.S_IMODE(out.stat().st_mode))
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)

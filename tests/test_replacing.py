@@ -53,6 +53,14 @@ def test_a_symbolic_link_is_written_through(tmp_path: Path) -> None:
     assert sorted(p.name for p in target.parent.iterdir()) == ["table.md"]
 
 
+def test_the_file_keeps_its_permissions(tmp_path: Path) -> None:
+    path = tmp_path / "summary.json"
+    path.write_text("{}")
+    path.chmod(0o640)
+    write_text_replacing(path, "{}\n")
+    assert path.stat().st_mode & 0o777 == 0o640
+
+
 def test_the_directory_is_made(tmp_path: Path) -> None:
     path = write_text_replacing(tmp_path / "a" / "b" / "summary.json", "{}\n")
     assert path.read_text() == "{}\n"
