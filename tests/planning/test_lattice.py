@@ -184,10 +184,11 @@ def test_a_target_off_the_road_or_a_negative_speed_is_refused(decision: Decision
 
 def test_params_of_another_type_are_refused() -> None:
     state = FrenetState(0.0, 20.0, 0.0, 4.0, 0.0, 0.0)
-    for run in (lambda: plan(state, Decision(4.0, 25.0), Surroundings.empty(), 3),
-                lambda: plan_batch([(state, Decision(4.0, 25.0), Surroundings.empty())], 3)):
-        with pytest.raises(ConfigError, match="params='int' is not allowed: a LatticeParams"):
-            run()  # type: ignore[arg-type]
+    request = (state, Decision(4.0, 25.0), Surroundings.empty())
+    with pytest.raises(ConfigError, match="params='int' is not allowed: a LatticeParams"):
+        plan(*request, 3)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="params='int' is not allowed: a LatticeParams"):
+        plan_batch([request], 3)  # type: ignore[arg-type]
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
