@@ -12,7 +12,7 @@ import numpy as np
 
 from grdf.eval.paper import paper_value
 from grdf.eval.stats import Interval, finite, t_interval, wilson_interval
-from grdf.figures import save_png
+from grdf.figures import plain_values, save_png
 from grdf.run_files import write_text_replacing
 
 if TYPE_CHECKING:
@@ -213,6 +213,7 @@ def distribution_figure(records: list[dict[str, Any]], methods: Sequence[str], m
             ax.text(pos[i], 0.5, "no data", transform=ax.get_xaxis_transform(), ha="center")
     ax.set_xticks(pos, list(methods))
     ax.set_xlim(0.5, len(methods) + 0.5)  # every method's slot whole, with or without data
+    plain_values(ax)
     ax.set_ylabel("formation time [s]" if metric == "formation_time" else LABELS[metric])
     ax.set_title(f"{scenario}: {ax.get_ylabel()}", fontsize=9)
     ax.grid(alpha=0.3)

@@ -20,7 +20,7 @@ from grdf.baselines.registry import make_controller
 from grdf.errors import ConfigError
 from grdf.eval.document import Table
 from grdf.eval.report import LABELS, format_cell
-from grdf.figures import save_png
+from grdf.figures import plain_values, save_png
 from grdf.sim.config import SimConfig
 
 if TYPE_CHECKING:
@@ -159,10 +159,12 @@ def sweep_figure(sweep: Sweep, scenario: str, points: Sequence[Point],
         if not shown:  # e.g. formation times where no method split the platoon
             ax.text(0.5, 0.5, "no episode gave a value", transform=ax.transAxes,
                     ha="center", va="center", fontsize=8, color="0.4")
+            ax.set_yticks([])
         ax.set_title(LABELS[metric], fontsize=8)
         ax.set_xlabel(sweep.label, fontsize=7)
         ax.set_xlim(float(x.min()) - pad, float(x.max()) + pad)
         ax.set_xticks(x)
+        plain_values(ax)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
