@@ -107,3 +107,30 @@ def test_a_policy_export_stopped_mid_write_leaves_the_old_policy(
         save_policy(pol, tmp_path / "policy")
     assert load_policy(tmp_path / "policy").predict(obs) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["policy.json", "policy.npz"]
+
+
+PACKAGE = Path(__file__).resolve().parents[1] / "grdf"
+# Whole-file writes must go to the temporary path that replacing yields ("tmp"; "buf" is an
+# in-memory buffer); appending is for the line-at-a-time logs, whose torn last line the
+# readers repair.
+WHOLE_FILE_WRITES = (r"\.write_(?:text|bytes)\(", r"\.savefig\((?!tmp\b)",
+                     r"savez(?:_compressed)?\((?!tmp\b)", r"\.save\((?!tmp\b|buf\b|str\(tmp\))",
+                     r"\bopen\((?!tmp\b)[^)]*[\"']wb?[\"']")
+APPENDS = r"\bopen\([^)]*[\"']ab?[\"']"
+APPEND_LOGS = {"eval/state.py", "eval/runner.py", "rl/train.py", "bench/traffic.py"}
+
+
+def test_the_package_writes_its_files_through_replacing() -> None:
+    import re
+
+    found, appends = [], set()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        name = path.relative_to(PACKAGE).as_posix()
+        for k, line in enumerate(path.read_text().splitlines(), 1):
+            if name != "run_files.py" and any(re.search(p, line) for p in WHOLE_FILE_WRITES):
+                found.append(f"{name}:{k}: {line.strip()}")
+            if re.search(APPENDS, line):
+                appends.add(name)
+    assert found == []
+    assert appends <= APPEND_LOGS, appends - APPEND_LOGS
+    assert "savefig(tmp" in (PACKAGE / "figures.py").read_text()  # the scan sees the writers
