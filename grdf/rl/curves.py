@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grdf.run_files import replacing
+from grdf.figures import save_png
 
 
 def read_log(path: str | Path) -> dict[str, np.ndarray]:
@@ -29,7 +29,7 @@ def plot_learning_curve(log_path: str | Path, png_path: str | Path, title: str) 
     import matplotlib.pyplot as plt
 
     log = read_log(log_path)
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), dpi=100, sharex=True)
     if log:
         t = log["timesteps"]
         top.plot(t, log["ep_rew_mean"], label="training episodes (last 100)")
@@ -50,8 +50,6 @@ def plot_learning_curve(log_path: str | Path, png_path: str | Path, title: str) 
     bottom.set_xlabel("env steps")
     bottom.legend(loc="upper left")
     fig.tight_layout()
-    out = Path(png_path)
-    with replacing(out) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
+    out = save_png(fig, png_path)
     plt.close(fig)
     return out
