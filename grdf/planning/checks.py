@@ -224,30 +224,43 @@ def collision_terms(
     np.copyto(gap, np.inf, where=~ahead)
     risk = 1.0 / (np.maximum(gap.min(axis=1), 0.0) + 1.0)
     if pr.v_last is not None and pr.last.size:
-        # terminal safety (the horizon must not end in an inevitable collision): at the last
-        # sample the ego must be able to brake (max_decel) behind every vehicle ahead in its
-        # corridor braking as hard, to its standstill gap -- or, if it is closer than that
-        # now, to no closer than now (as above; a stopped ego may stay, a crawling one may
-        # stop but not close in):
-        # bumper gap >= min(max(margin_lon, obstacle_gap), gap now)
-        #               + (v_e^2 - v_o^2) / (2 max_decel)
-        ve = np.maximum(s_d[:, -1:], 0.0)
-        brake = np.maximum(ve * ve - pr.v_last**2, 0.0) / (2.0 * p.max_decel)
-        standstill = max(p.margin_lon, p.obstacle_gap)
-        now = near0[pr.n[pr.last]]
-        static = np.where((now >= 0.0) & (now < standstill), now - creep, standstill)
-        collide |= (gap[:, pr.last] < static + brake - p.tolerance).any(axis=1)
-    headway = np.zeros(n_c)
-    if p.w_headway > 0.0:
-        # nearest vehicle ahead in the corridor per sample (segment minima over the pairs)
-        g = np.minimum.reduceat(gap, pr.starts, axis=1)  # (C, K')
-        if pr.exempt is not None:
-            g_other = np.minimum.reduceat(np.where(pr.exempt, np.inf, gap), pr.starts, axis=1)
-            g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
-        want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[:, pr.k_starts], 0.0)
-        short = np.maximum(want - g, 0.0)
-        headway = np.einsum("ck,ck->c", short, short) / n_k
+        collide |= _terminal_unsafe(gap, s_d, near0, creep, pr.v_last, pr, p)
+    headway = _headway_cost(gap, s_d, pr, p) if p.w_headway > 0.0 else np.zeros(n_c)
     return collide, risk, headway
+
+
+def _terminal_unsafe(gap: np.ndarray, s_d: np.ndarray, near0: np.ndarray, creep: float,
+                     v_last: np.ndarray, pr: _Pairs, p: LatticeParams) -> np.ndarray:
+    """(C,) candidates whose horizon ends in an inevitable collision (``gap`` (C, P): the
+    bumper gaps to the vehicles ahead in the corridor, inf elsewhere; ``v_last``: the
+    speeds of the pairs ``pr.last`` at the last sample; ``near0`` (vehicles,) the gaps now,
+    ``creep`` [m] what a crawling ego covers when it stops)."""
+    # terminal safety (the horizon must not end in an inevitable collision): at the last
+    # sample the ego must be able to brake (max_decel) behind every vehicle ahead in its
+    # corridor braking as hard, to its standstill gap -- or, if it is closer than that
+    # now, to no closer than now (as above; a stopped ego may stay, a crawling one may
+    # stop but not close in):
+    # bumper gap >= min(max(margin_lon, obstacle_gap), gap now)
+    #               + (v_e^2 - v_o^2) / (2 max_decel)
+    ve = np.maximum(s_d[:, -1:], 0.0)
+    brake = np.maximum(ve * ve - v_last**2, 0.0) / (2.0 * p.max_decel)
+    standstill = max(p.margin_lon, p.obstacle_gap)
+    now = near0[pr.n[pr.last]]
+    static = np.where((now >= 0.0) & (now < standstill), now - creep, standstill)
+    return (gap[:, pr.last] < static + brake - p.tolerance).any(axis=1)
+
+
+def _headway_cost(gap: np.ndarray, s_d: np.ndarray, pr: _Pairs, p: LatticeParams) -> np.ndarray:
+    """(C,) mean squared shortfall of the gap to the nearest vehicle ahead in the corridor
+    below obstacle_gap + obstacle_time_gap v."""
+    # nearest vehicle ahead in the corridor per sample (segment minima over the pairs)
+    g = np.minimum.reduceat(gap, pr.starts, axis=1)  # (C, K')
+    if pr.exempt is not None:
+        g_other = np.minimum.reduceat(np.where(pr.exempt, np.inf, gap), pr.starts, axis=1)
+        g = np.where(g < g_other, np.inf, g_other)  # nearest is the reference: no cost
+    want = p.obstacle_gap + p.obstacle_time_gap * np.maximum(s_d[:, pr.k_starts], 0.0)
+    short = np.maximum(want - g, 0.0)
+    return np.einsum("ck,ck->c", short, short) / s_d.shape[1]
 
 
 def check_collisions(

@@ -21,7 +21,7 @@ the same actions again gives env ``b``'s current state bit for bit.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -34,6 +34,14 @@ from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands, env_confi
 from grdf.sim.batch import SimulatorBatch
 
 RESET_OPTIONS = ("reset_mask", "start_states")  # the keys reset(options=...) reads
+
+
+class _Period(NamedTuple):
+    """What one decision period did to each env: (num_envs,) arrays."""
+
+    collided: np.ndarray  # a platoon vehicle collided
+    ended: np.ndarray  # the episode reached its duration
+    steps: np.ndarray  # simulation steps driven
 
 
 class PlatoonVectorEnv(VectorEnv):
@@ -114,44 +122,63 @@ class PlatoonVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
         """One decision period of every env (autoreset as ``autoreset_mode`` says)."""
-        n, period = self.num_envs, self.config.decision_period
+        checked = self._checked_actions(actions)
+        live = ~self._autoreset
+        for k in np.flatnonzero(live).tolist():
+            self.drivers[k].take(checked[k])
+        period = self._drive_period(live)
+        obs, rewards, terminated, truncated, out = self._outcomes(live, period)
+        self._autoreset = ((terminated | truncated)
+                           if self.autoreset_mode == AutoresetMode.NEXT_STEP
+                           else np.zeros(self.num_envs, dtype=bool))
+        self._obs = obs
+        return obs.copy(), rewards, terminated, truncated, out
+
+    def _checked_actions(self, actions: Any) -> list[Any]:
+        """Every env's action, each checked (as the single env's action space says) before
+        any is taken."""
+        n = self.num_envs
         acts = list(actions) if is_sequence(actions) else None
         if acts is None or len(acts) != n:
             raise ConfigError("actions", actions if acts is None else f"{len(acts)} actions",
                               f"{n}, one per env")
-        # every row checked (as the single env's action space says) before any is taken
-        checked = [d.check_action(a, f"actions[{k}]")
-                   for k, (d, a) in enumerate(zip(self.drivers, acts))]
-        live = ~self._autoreset
-        for k in np.flatnonzero(live).tolist():
-            self.drivers[k].take(checked[k])
-        # Episodes to be reset (already on a throw-away generator) step along unseen and
-        # are reset after the period.
+        return [d.check_action(a, f"actions[{k}]")
+                for k, (d, a) in enumerate(zip(self.drivers, acts))]
+
+    def _drive_period(self, live: np.ndarray) -> _Period:
+        """Drive the ``live`` envs for one decision period, every running env's planner
+        requests in one planner call (bit for bit each alone). Episodes to be reset (already
+        on a throw-away generator) step along unseen and are reset after the period."""
+        n = self.num_envs
         running = live.copy()
-        collided = np.zeros(n, dtype=bool)
-        ended = np.zeros(n, dtype=bool)  # reached the episode's duration
-        steps = np.zeros(n, dtype=np.int64)
-        for _ in range(period):
+        out = _Period(np.zeros(n, dtype=bool), np.zeros(n, dtype=bool),
+                      np.zeros(n, dtype=np.int64))  # fmt: skip
+        for _ in range(self.config.decision_period):
             if not running.any():
                 break
             idx = np.flatnonzero(running).tolist()
             cmds: list[Any] = [None] * n
-            # every running env's planner requests in one planner call (bit for bit each alone)
             for k, c in zip(idx, driver_commands([self.drivers[k] for k in idx])):
                 cmds[k] = c
             infos = self.batch.step_driven(cmds)
             inputs = self.batch.control_inputs()
-            for k in np.flatnonzero(running).tolist():
+            for k in idx:
                 self.drivers[k].inp = inputs[k]
-                steps[k] += 1
-                collided[k] |= infos[k].platoon_collision
+                out.steps[k] += 1
+                out.collided[k] |= infos[k].platoon_collision
                 ep = self.batch.episodes[k]
-                ended[k] = ep.step_count >= ep.config.steps
-                if collided[k] or ended[k]:
+                out.ended[k] = ep.step_count >= ep.config.steps
+                if out.collided[k] or out.ended[k]:
                     # Frozen here: the batch may step it on, unseen and on a throw-away
                     # generator, until it is reset from its own one.
                     running[k] = False
                     ep.rng = np.random.default_rng(0)
+        return out
+
+    def _outcomes(self, live: np.ndarray, period: _Period
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Observations, rewards, flags and infos after a period (autoreset included)."""
+        n = self.num_envs
         obs = np.zeros((n, *self._obs_shape), dtype=np.float32)
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
@@ -160,9 +187,9 @@ class PlatoonVectorEnv(VectorEnv):
         for b in range(n):
             drv = self.drivers[b]
             if live[b]:
-                obs[b] = drv.observe(drv.current(), int(steps[b]), self.rngs[b])
+                obs[b] = drv.observe(drv.current(), int(period.steps[b]), self.rngs[b])
                 rewards[b], terminated[b], truncated[b], info = drv.score(
-                    bool(collided[b]), bool(ended[b]))
+                    bool(period.collided[b]), bool(period.ended[b]))
             else:
                 obs[b] = self._reset_one(b, None)
                 info = drv.info()
@@ -171,11 +198,7 @@ class PlatoonVectorEnv(VectorEnv):
                 obs[b] = self._reset_one(b, None)
                 info = drv.info()
             out = self._add_info(out, info, b)
-        self._autoreset = ((terminated | truncated)
-                           if self.autoreset_mode == AutoresetMode.NEXT_STEP
-                           else np.zeros(n, dtype=bool))
-        self._obs = obs
-        return obs.copy(), rewards, terminated, truncated, out
+        return obs, rewards, terminated, truncated, out
 
 
 def is_sequence(value: Any) -> bool:
