@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,7 +20,10 @@ from grdf.cliargs import (
     seed,
 )
 from grdf.errors import ConfigError
-from grdf.sim.config import SCENARIOS
+from grdf.sim.config import SCENARIOS, SimConfig
+
+if TYPE_CHECKING:
+    from grdf.sim.episode import EpisodeLog
 
 IMAGE = (".png", ".pdf", ".svg")  # formats matplotlib writes without extra packages
 
@@ -66,17 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from grdf.viz.episode import keep_configurations
 
     cfg = scenario_for(args.scenario, args.duration)
-    if args.png_time is not None and args.png_time > cfg.duration:
-        raise ConfigError("--png-time", args.png_time, f"a time in [0, {cfg.duration:g}] s "
-                          "(the episode's duration)")
-    if args.png_time is not None and args.png is None:
-        raise ConfigError("--png-time", args.png_time, "only together with --png")
-    if args.slice_times is not None and args.slice_times[-1] > cfg.duration:
-        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
-                          f"times in [0, {cfg.duration:g}] s (the episode's duration)")
-    if args.slice_times is not None and args.slices is None:
-        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
-                          "only together with --slices")
+    check_times(args, cfg.duration)
     outputs = {"--png": args.png, "--slices": args.slices, "--gif": args.gif,
                "--trajectories": args.trajectories}
     distinct_outputs(outputs)
@@ -86,24 +80,10 @@ def run(args: argparse.Namespace) -> int:
     sim = Simulator(cfg)
     controller = make_controller(args.method, cfg)
     log = keep_configurations(run_episode(sim, controller, seed=args.seed), controller)
-    summary = summarise(log)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(f"scenario {cfg.scenario}  seed {args.seed}  controller {summary['controller']}")
-        for k, v in summary.items():
-            if k in ("seed", "controller"):
-                continue
-            print(f"  {k:38s} {v:.3f}" if isinstance(v, float) else f"  {k:38s} {v}")
+    print_summary(summarise(log), cfg.scenario, args)
     aggressive = sim.v.style == 2
     if args.png:
-        from grdf.viz.snapshot import snapshot_png
-
-        when = log.time[-1] / 2 if args.png_time is None else args.png_time
-        t = int(np.argmin(np.abs(log.time - when)))
-        frame = {k: v[t] for k, v in log.arrays.items()}
-        path = snapshot_png(args.png, cfg.road, frame, log.platoon, aggressive, float(log.time[t]))
-        print(f"snapshot at t = {log.time[t]:.1f} s written to {path}")
+        write_snapshot(args, cfg, log, aggressive)
     if args.slices:
         from grdf.viz.episode import scenario_slices_png
 
@@ -111,17 +91,61 @@ def run(args: argparse.Namespace) -> int:
         path = scenario_slices_png(args.slices, cfg.road, log, times, aggressive=aggressive)
         print(f"scenario slices written to {path}")
     if args.gif:
-        from grdf.viz.episode import GIF_FPS, MAX_GIF_FRAMES, animation_gif, gif_stride
-
-        path = animation_gif(args.gif, cfg.road, log, aggressive, GIF_FPS)
-        stride = gif_stride(log.time, GIF_FPS)
-        unlimited = gif_stride(log.time, GIF_FPS, log.time.size)
-        print(f"animation written to {path}" + (
-            f" (a frame every {stride} steps instead of {unlimited}: a GIF holds at most "
-            f"{MAX_GIF_FRAMES} frames)" if stride > unlimited else ""))
+        write_gif(args.gif, cfg, log, aggressive)
     if args.trajectories:
         from grdf.sim.trajectories import write_trajectories
 
         styles = [st.name for st in cfg.traffic.styles]
         print(f"trajectories written to {write_trajectories(args.trajectories, log, styles)}")
     return 0
+
+
+def check_times(args: argparse.Namespace, duration: float) -> None:
+    """Refuse --png-time and --slice-times outside the episode or without their figure."""
+    if args.png_time is not None and args.png_time > duration:
+        raise ConfigError("--png-time", args.png_time, f"a time in [0, {duration:g}] s "
+                          "(the episode's duration)")
+    if args.png_time is not None and args.png is None:
+        raise ConfigError("--png-time", args.png_time, "only together with --png")
+    if args.slice_times is not None and args.slice_times[-1] > duration:
+        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
+                          f"times in [0, {duration:g}] s (the episode's duration)")
+    if args.slice_times is not None and args.slices is None:
+        raise ConfigError("--slice-times", ",".join(f"{t:g}" for t in args.slice_times),
+                          "only together with --slices")
+
+
+def print_summary(summary: dict[str, Any], scenario: str, args: argparse.Namespace) -> None:
+    """The episode's summary, as JSON (--json) or one aligned line per entry."""
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return
+    print(f"scenario {scenario}  seed {args.seed}  controller {summary['controller']}")
+    for k, v in summary.items():
+        if k in ("seed", "controller"):
+            continue
+        print(f"  {k:38s} {v:.3f}" if isinstance(v, float) else f"  {k:38s} {v}")
+
+
+def write_snapshot(args: argparse.Namespace, cfg: SimConfig, log: EpisodeLog,
+                   aggressive: np.ndarray) -> None:
+    """The --png snapshot at --png-time (default: the episode's middle)."""
+    from grdf.viz.snapshot import snapshot_png
+
+    when = log.time[-1] / 2 if args.png_time is None else args.png_time
+    t = int(np.argmin(np.abs(log.time - when)))
+    frame = {k: v[t] for k, v in log.arrays.items()}
+    path = snapshot_png(args.png, cfg.road, frame, log.platoon, aggressive, float(log.time[t]))
+    print(f"snapshot at t = {log.time[t]:.1f} s written to {path}")
+
+
+def write_gif(path: str, cfg: SimConfig, log: EpisodeLog, aggressive: np.ndarray) -> None:
+    """The --gif animation, saying so when the frame limit thinned its frames."""
+    from grdf.viz.episode import GIF_FPS, MAX_GIF_FRAMES, animation_gif, gif_stride
+
+    written = animation_gif(path, cfg.road, log, aggressive, GIF_FPS)
+    stride = gif_stride(log.time, GIF_FPS)
+    unlimited = gif_stride(log.time, GIF_FPS, log.time.size)
+    print(f"animation written to {written}" + (
+        f" (a frame every {stride} steps instead of {unlimited}: a GIF holds at most "
+        f"{MAX_GIF_FRAMES} frames)" if stride > unlimited else ""))

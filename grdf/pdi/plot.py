@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
@@ -44,24 +45,8 @@ def pdi_figure(
         ax.axhline(yk, color="black", lw=1.0, ls="-" if k in (0, graph.lanes_count) else "--")
 
     xy = np.column_stack([graph.node_x, graph.node_y])
-    once = graph.edge_i < graph.edge_j  # draw each undirected pair once
-    segs = np.stack([xy[graph.edge_i[once]], xy[graph.edge_j[once]]], axis=1)
-    ax.add_collection(
-        LineCollection(list(segs), colors="grey", linewidths=0.6, alpha=0.5, zorder=1)
-    )
-    if show_weights:
-        mid = segs.mean(axis=1)
-        for (mx, my), wt in zip(mid, graph.edge_w[once], strict=True):
-            ax.text(mx, my, f"{wt:.1f}", fontsize=5, color="grey", ha="center", va="center")
-
-    for kind, style in _STYLE.items():
-        sel = graph.node_kind == kind
-        if np.any(sel):
-            ax.scatter(graph.node_x[sel], graph.node_y[sel], zorder=3, linewidths=1.0, **style)  # type: ignore[arg-type]
-    for v, node in enumerate(graph.platoon_nodes.tolist()):
-        ax.annotate(
-            str(v), xy[node], textcoords="offset points", xytext=(0, 7), ha="center", fontsize=8
-        )
+    _draw_edges(ax, graph, xy, show_weights)
+    _draw_nodes(ax, graph, xy)
 
     label = "PDI"
     if result is not None and len(result.path) > 1:
@@ -83,6 +68,31 @@ def pdi_figure(
     ax.set_title(title or label)
     fig.legend(loc="outside lower center", fontsize=7, ncol=4, frameon=False)
     return fig
+
+
+def _draw_edges(ax: Axes, graph: PDIGraph, xy: np.ndarray, show_weights: bool) -> None:
+    """Every undirected edge once, faint (with its weight ED when ``show_weights``)."""
+    once = graph.edge_i < graph.edge_j
+    segs = np.stack([xy[graph.edge_i[once]], xy[graph.edge_j[once]]], axis=1)
+    ax.add_collection(
+        LineCollection(list(segs), colors="grey", linewidths=0.6, alpha=0.5, zorder=1)
+    )
+    if show_weights:
+        mid = segs.mean(axis=1)
+        for (mx, my), wt in zip(mid, graph.edge_w[once], strict=True):
+            ax.text(mx, my, f"{wt:.1f}", fontsize=5, color="grey", ha="center", va="center")
+
+
+def _draw_nodes(ax: Axes, graph: PDIGraph, xy: np.ndarray) -> None:
+    """Nodes by kind (free / platoon / infeasible), platoon nodes numbered from the leader."""
+    for kind, style in _STYLE.items():
+        sel = graph.node_kind == kind
+        if np.any(sel):
+            ax.scatter(graph.node_x[sel], graph.node_y[sel], zorder=3, linewidths=1.0, **style)  # type: ignore[arg-type]
+    for v, node in enumerate(graph.platoon_nodes.tolist()):
+        ax.annotate(
+            str(v), xy[node], textcoords="offset points", xytext=(0, 7), ha="center", fontsize=8
+        )
 
 
 plot_pdi = png_writer(pdi_figure)

@@ -85,14 +85,8 @@ def risk_field_figure(
     times longer than wide).
     """
     prm = RiskFieldParams() if params is None else params
-    pos = np.asarray(obj_pos, dtype=np.float64).reshape(-1, 2)
-    vel = np.asarray(obj_vel, dtype=np.float64).reshape(-1, 2)
-    n = pos.shape[0]
-    if vel.shape[0] != n:
-        raise ConfigError("obj_vel", vel.shape, f"shape ({n}, 2) like obj_pos")
-    length = np.broadcast_to(np.asarray(obj_length, dtype=np.float64), (n,))
-    width = np.broadcast_to(np.asarray(obj_width, dtype=np.float64), (n,))
-    mask = np.broadcast_to(np.asarray(platoon_mask, dtype=bool), (n,))
+    pos, vel, length, width, mask = _objects(obj_pos, obj_vel, obj_length, obj_width,
+                                             platoon_mask)  # fmt: skip
     check_range("lanes_count", lanes_count, 1, 8)
     check_range("lane_width", lane_width, 0.0, None, low_open=True)
     check_range("resolution", resolution, 0.0, None, low_open=True)
@@ -104,7 +98,7 @@ def risk_field_figure(
     y1 = (lanes_count - 0.5) * lane_width
     xs = np.arange(x0, x1 + 0.5 * resolution, resolution)
     ys = np.arange(y0, y1 + 0.5 * resolution, resolution)
-    src = np.ones(n, dtype=bool) if include_platoon_sources else ~mask
+    src = np.ones(mask.size, dtype=bool) if include_platoon_sources else ~mask
     offset = 0.5 * length - prm.rear_overhang
     z, label = _field_grid(xs, ys, pos[src], vel[src], offset[src], ego_vel, prm, log_scale)
 
@@ -122,6 +116,21 @@ def risk_field_figure(
     ax.set_ylabel("y [m]")
     ax.set_title(title or "Driving risk field (platoon highlighted)")
     return fig
+
+
+def _objects(obj_pos: ArrayLike, obj_vel: ArrayLike, obj_length: float | ArrayLike,
+             obj_width: float | ArrayLike, platoon_mask: ArrayLike
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The objects as (N, 2) positions and velocities and (N,) lengths, widths and mask."""
+    pos = np.asarray(obj_pos, dtype=np.float64).reshape(-1, 2)
+    vel = np.asarray(obj_vel, dtype=np.float64).reshape(-1, 2)
+    n = pos.shape[0]
+    if vel.shape[0] != n:
+        raise ConfigError("obj_vel", vel.shape, f"shape ({n}, 2) like obj_pos")
+    length = np.broadcast_to(np.asarray(obj_length, dtype=np.float64), (n,))
+    width = np.broadcast_to(np.asarray(obj_width, dtype=np.float64), (n,))
+    mask = np.broadcast_to(np.asarray(platoon_mask, dtype=bool), (n,))
+    return pos, vel, length, width, mask
 
 
 def _road_figsize(x_span: float, y_span: float) -> tuple[float, float]:
