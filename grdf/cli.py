@@ -29,7 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "grdf.commands.reproduce",
     "grdf.commands.sweep",
     "grdf.commands.bench",
-    "grdf.rl.train_cli",
+    "grdf.commands.train",
 )
 EXIT_BAD_INPUT = 2  # [-] argparse's and the README's exit code for bad input
 EXIT_INTERRUPTED = 130  # [-] 128 + SIGINT, the shell's code for a Ctrl-C

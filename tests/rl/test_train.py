@@ -347,7 +347,7 @@ def test_the_recorded_command_repeats_the_run_option_for_option() -> None:
     import shlex
 
     from grdf.cli import build_parser
-    from grdf.rl.train_cli import command_of
+    from grdf.commands.train import command_of
 
     argv = ["train", "--method", "grdf", "--scenario", "cut-in,hard-brake", "--steps", "777",
             "--normalize", "--lr", "0.001", "--quiet",
@@ -368,7 +368,7 @@ def test_step_budgets_may_be_written_as_1e6(
         text: str, steps: int) -> None:
     # The help says "default 1e6": the budget options read it as the integer it names.
     from grdf.cli import build_parser
-    from grdf.rl.train_cli import config_from_args
+    from grdf.commands.train import config_from_args
 
     args = build_parser().parse_args(["train", "--steps", text, "--eval-every", text,
                                       "--checkpoint-every", text])
@@ -378,7 +378,7 @@ def test_step_budgets_may_be_written_as_1e6(
 
 def test_the_default_method_is_the_papers_grdf() -> None:
     from grdf.cli import build_parser
-    from grdf.rl.train_cli import config_from_args
+    from grdf.commands.train import config_from_args
 
     args = build_parser().parse_args(["train"])
     assert config_from_args(args).method == args.method == "grdf"
@@ -387,10 +387,10 @@ def test_the_default_method_is_the_papers_grdf() -> None:
 
 def test_env_config_changes_reach_every_scenarios_env_and_nothing_else(tmp_path: Path) -> None:
     from grdf.cli import build_parser
+    from grdf.commands.train import config_from_args
     from grdf.rl import ReorgEnvConfig
     from grdf.rl.observation import ObservationParams
     from grdf.rl.reorg_reward import ReorgRewardParams
-    from grdf.rl.train_cli import config_from_args
     from grdf.sim.scenarios import scenario_config
 
     changes = '{"observation": {"k_nearest": 4}, "reorg": {"w_frequency": 0.6}}'
