@@ -123,3 +123,35 @@ def test_make_vec_takes_a_dict_config() -> None:
 def test_from_mapping_refuses_a_class_that_is_not_a_dataclass() -> None:
     with pytest.raises(TypeError):
         from_mapping(dict, {})
+
+
+def test_keyword_fields_change_the_config_as_its_dict_does() -> None:
+    expected = ReorgEnvConfig(scenario="hard-brake", lower="rrl", duration=4.0,
+                              observation=ObservationParams(k_nearest=4))  # fmt: skip
+    made = [gymnasium.make(REORG_ENV_ID, scenario="hard-brake", lower="rrl", duration=4.0,
+                           observation={"k_nearest": 4}),  # fmt: skip
+            gymnasium.make(REORG_ENV_ID, config={"scenario": "hard-brake", "lower": "rrl"},
+                           duration=4.0, observation={"k_nearest": 4}),  # fmt: skip
+            gymnasium.make(REORG_ENV_ID, config=ReorgEnvConfig(lower="rrl", duration=4.0),
+                           scenario="hard-brake", observation={"k_nearest": 4})]  # fmt: skip
+    assert [m.unwrapped.config for m in made] == [expected] * 3  # type: ignore[attr-defined]
+    vec = gymnasium.make_vec(REORG_ENV_ID, num_envs=2, scenario="hard-brake", lower="rrl",
+                             duration=4.0, observation={"k_nearest": 4})  # fmt: skip
+    assert vec.unwrapped.config == expected  # type: ignore[attr-defined]
+
+
+def test_a_keyword_sim_dict_changes_the_configs_own_scenario() -> None:
+    env = PlatoonReorgEnv(ReorgEnvConfig(scenario="hard-brake"), sim={"frequency": 10.0})
+    want = dataclasses.replace(scenario_config("hard-brake"), frequency=10.0)
+    assert env.sim.config == want
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"scenari": "cut-in"}, "config.scenari"),  # a misspelt keyword
+    ({"config": {"lower": "rrl"}, "lower": "grdf"}, "lower"),  # given both ways
+    ({"decision_period": 0}, "decision_period"),  # the field's own range
+])  # fmt: skip
+def test_bad_keyword_fields_name_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        gymnasium.make(REORG_ENV_ID, **kwargs)
+    assert err.value.field == field

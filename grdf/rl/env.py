@@ -82,16 +82,33 @@ class PlatoonEnvConfig:
 C = TypeVar("C", bound=PlatoonEnvConfig)
 
 
-def env_config_from(cls: type[C], data: Any, field: str = "config") -> C:
+def env_config_from(cls: type[C], data: Any, field: str = "config", base: C | None = None) -> C:
     """The env configuration ``cls`` of a mapping of its fields
-    (:func:`grdf.config_dict.from_mapping`), where a ``sim`` mapping changes the scenario's
-    own simulator configuration (``scenario_config(scenario, duration)``), not SimConfig's
-    defaults: ``{"scenario": "hard-brake", "sim": {"frequency": 10.0}}`` is Case 2 at 10 Hz."""
+    (:func:`grdf.config_dict.from_mapping`; ``base``'s values, or the defaults, elsewhere),
+    where a ``sim`` mapping changes the scenario's own simulator configuration
+    (``scenario_config(scenario, duration)``), not SimConfig's defaults: ``{"scenario":
+    "hard-brake", "sim": {"frequency": 10.0}}`` is Case 2 at 10 Hz."""
     if isinstance(data, Mapping) and isinstance(data.get("sim"), Mapping):
-        plain = from_mapping(cls, {k: v for k, v in data.items() if k != "sim"}, field)
+        plain = from_mapping(cls, {k: v for k, v in data.items() if k != "sim"}, field, base)
         sim = from_mapping(SimConfig, data["sim"], f"{field}.sim", base=plain.sim_config())
         return dataclasses.replace(plain, sim=sim)
-    return from_mapping(cls, data, field)
+    return from_mapping(cls, data, field, base)
+
+
+def env_config(config: Any, cls: type[C], fields: Mapping[str, Any]) -> C:
+    """An env's configuration from its constructor's ``config`` (a ``cls``, a mapping of its
+    fields or None) and keyword ``fields`` (``gymnasium.make(ENV_ID, scenario="hard-brake")``),
+    which change ``config``'s values; a field given both ways is a :class:`ConfigError`."""
+    if not fields:
+        return config_of(config, cls, build=env_config_from)
+    if isinstance(config, Mapping):
+        both = sorted(set(config) & set(fields))
+        if both:
+            raise ConfigError(both[0], fields[both[0]],
+                              "given once: as a keyword or in config, not both")
+        return env_config_from(cls, {**config, **fields})
+    base = config_of(config, cls, build=env_config_from)
+    return env_config_from(cls, fields, base=base)
 
 
 def lanes_action(action: Any, n: int, field: str = "action") -> np.ndarray:
@@ -279,8 +296,10 @@ class PlatoonEnv(gymnasium.Env):
     config_class: type[PlatoonEnvConfig] = PlatoonEnvConfig  # what ``config`` must be
 
     def __init__(self, config: PlatoonEnvConfig | Mapping[str, Any] | None = None,
-                 render_mode: str | None = None) -> None:
-        self.config = config_of(config, self.config_class, build=env_config_from)  # or a dict
+                 render_mode: str | None = None, **fields: Any) -> None:
+        """``config`` (a ``config_class``, a mapping of its fields or None for the defaults)
+        with the keyword ``fields`` changed: ``PlatoonEnv(scenario="hard-brake")``."""
+        self.config = env_config(config, self.config_class, fields)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigError("render_mode", render_mode, "None or 'rgb_array'")
         self.render_mode = render_mode

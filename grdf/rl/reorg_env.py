@@ -279,8 +279,9 @@ class PlatoonReorgEnv(PlatoonEnv):
     config_class = ReorgEnvConfig
 
     def __init__(self, config: ReorgEnvConfig | Mapping[str, Any] | None = None,
-                 render_mode: str | None = None) -> None:
-        super().__init__(config, render_mode)  # self.config: a ReorgEnvConfig (config_class)
+                 render_mode: str | None = None, **fields: Any) -> None:
+        """As :class:`~grdf.rl.env.PlatoonEnv`, with a :class:`ReorgEnvConfig`."""
+        super().__init__(config, render_mode, **fields)  # self.config: a ReorgEnvConfig
         n = self.sim.config.platoon.size
         rows = n + self.config.observation.k_nearest + 1
         self.obs_shape = (rows, len(FEATURES))
@@ -295,5 +296,6 @@ class PlatoonReorgVectorEnv(PlatoonVectorEnv):
     env_class = PlatoonReorgEnv
 
     def __init__(self, num_envs: int, config: ReorgEnvConfig | Mapping[str, Any] | None = None,
-                 autoreset_mode: Any = "NextStep") -> None:
-        super().__init__(num_envs, config, autoreset_mode)
+                 autoreset_mode: Any = "NextStep", **fields: Any) -> None:
+        """As :class:`~grdf.rl.vector.PlatoonVectorEnv`, with a :class:`ReorgEnvConfig`."""
+        super().__init__(num_envs, config, autoreset_mode, **fields)

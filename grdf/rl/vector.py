@@ -28,9 +28,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from grdf.config_dict import config_of
 from grdf.errors import ConfigError, check_int, check_options
-from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands, env_config_from
+from grdf.rl.env import PlatoonEnv, PlatoonEnvConfig, driver_commands, env_config
 from grdf.sim.batch import SimulatorBatch
 
 RESET_OPTIONS = ("reset_mask", "start_states")  # the keys reset(options=...) reads
@@ -51,11 +50,14 @@ class PlatoonVectorEnv(VectorEnv):
     env_class: type[PlatoonEnv] = PlatoonEnv  # the lone env whose episodes these are
 
     def __init__(self, num_envs: int, config: PlatoonEnvConfig | Mapping[str, Any] | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP) -> None:
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **fields: Any
+                 ) -> None:
+        """``num_envs`` episodes of ``config`` (as the lone env takes it, keyword ``fields``
+        included)."""
         check_int("num_envs", num_envs, 1, None)
         self.autoreset_mode = autoreset_mode_of(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
-        self.config = config_of(config, self.env_class.config_class, build=env_config_from)
+        self.config = env_config(config, self.env_class.config_class, fields)
         self.num_envs = int(num_envs)
         single = self.env_class(self.config)  # the spaces of one episode
         self.single_observation_space = single.observation_space
