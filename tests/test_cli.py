@@ -224,7 +224,7 @@ def test_the_parser_is_built_without_the_heavy_libraries() -> None:
     import sys
 
     heavy = ("matplotlib", "scipy.stats", "scipy.optimize", "scipy.sparse", "grdf.rl.reorg_env", "grdf.baselines.cooperative",
-             "grdf.control.platoon", "torch", "stable_baselines3")
+             "grdf.control.platoon", "torch", "stable_baselines3", "numba")
     code = ("import sys; from grdf.cli import build_parser; build_parser(); "
             f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -45,6 +45,7 @@ __all__ = [
     "PredictionParams",
     "lateral_paths",
     "predict_joint",
+    "predict_joint_numpy",
     "predict_others",
     "references",
 ]
@@ -460,7 +461,36 @@ def predict_joint(
     others: OthersPrediction,
     params: PredictionParams,
 ) -> JointPrediction:
-    """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (docstring)."""
+    """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (module
+    docstring): :func:`predict_joint_numpy`'s steps compiled (:mod:`grdf.game.joint_kernel`,
+    bit for bit the same doubles, about 15x faster) when numba is installed and IDM's
+    exponent is 4, else those NumPy steps themselves."""
+    from grdf.game import joint_kernel
+
+    if not joint_kernel.JIT or params.idm_delta != 4.0:
+        return predict_joint_numpy(view, codes, lanes, lat, others, params)
+    flat = flat_actions(np.asarray(codes))
+    ys = np.ascontiguousarray(_rows_of(lat[0], flat))  # (K+1, A, n)
+    half = 0.5 * float(view.width)
+    o_half = half + 0.5 * np.asarray(view.others.width, dtype=np.float64)
+    xs, vs, gap, close, front, ref = joint_kernel.joint_loop(
+        ys, np.ascontiguousarray(lanes, dtype=np.int64), np.asarray(view.x, dtype=np.float64),
+        np.maximum(view.vx, 0.0), np.ascontiguousarray(others.x), np.ascontiguousarray(others.y),
+        np.ascontiguousarray(others.vx), o_half,
+        joint_kernel.kernel_constants(params, half, float(view.length)), params.steps)
+    return JointPrediction(xs, ys, vs, _rows_of(lat[1], flat), gap, close, front, ref)
+
+
+def predict_joint_numpy(
+    view: GameView,
+    codes: NDArray[np.integer],
+    lanes: NDArray[np.int64],
+    lat: tuple[FloatArray, FloatArray],
+    others: OthersPrediction,
+    params: PredictionParams,
+) -> JointPrediction:
+    """:func:`predict_joint` in NumPy steps on whole arrays: the reference of its compiled
+    loop, and its path without numba."""
     p = params
     flat = flat_actions(np.asarray(codes))
     ys = _rows_of(lat[0], flat)  # (K+1, A, n)
