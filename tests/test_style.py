@@ -12,12 +12,13 @@ ROOT = Path(__file__).resolve().parents[1] / "grdf"
 
 # What each part of grdf may import from the others (the guide's arrows: sim -> risk/pdi/game
 # -> planning/control -> rl -> baselines -> eval/viz -> commands/cli; the helpers errors,
-# lazy, run_files, figures and config_dict sit below everything).  Imports inside a function
+# lazy, jit, run_files, figures and config_dict sit below everything).  Imports inside a function
 # are counted too: a lazy import upward is still an arrow upward.
-HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict"}
+HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict", "jit"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "lazy": set(),
+    "jit": set(),
     "run_files": {"errors"},
     "config_dict": {"errors"},
     "figures": {"run_files"},

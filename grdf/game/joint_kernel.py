@@ -10,35 +10,20 @@ reductions are minima and first-minimum searches, whose results do not depend on
 the results are the same doubles bit for bit: ``tests/game/test_joint_kernel.py`` checks that
 on random scenes, and ``benchmarks/game_digest.py`` / ``loop_digest.py`` on whole episodes.
 
-Compiled with numba on the first call (``cache=True``: the machine code is kept beside
-this file, so later processes load it in a fraction of a second instead of compiling for
-seconds).  Without numba (:data:`JIT` False) ``predict_joint`` runs its NumPy steps.  The
-module is imported on the first prediction, not with :mod:`grdf.game` (numba's import
-alone takes 0.3 s).
+Compiled by :func:`grdf.jit.compiled`; without numba ``predict_joint`` runs its NumPy
+steps.  The module is imported on the first prediction, not with :mod:`grdf.game`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # predict_joint runs its NumPy steps then
-    numba = None  # type: ignore[assignment]
+from grdf.jit import compiled
 
-__all__ = ["JIT", "joint_loop", "kernel_constants"]
-
-JIT = numba is not None  # the functions below are compiled (else plain, slow Python)
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def _compiled(fn: F) -> F:
-    """``fn`` compiled by numba on its first call (kept in numba's cache), or ``fn``."""
-    return fn if numba is None else numba.njit(cache=True)(fn)  # type: ignore[return-value]
+__all__ = ["joint_loop", "kernel_constants"]
 
 
 def kernel_constants(p: Any, half: float, length: float) -> np.ndarray:
@@ -50,7 +35,7 @@ def kernel_constants(p: Any, half: float, length: float) -> np.ndarray:
                      p.max_accel, p.dt, 0.5 * p.dt], dtype=np.float64)  # fmt: skip
 
 
-@_compiled
+@compiled
 def _references(lanes: np.ndarray, x0: np.ndarray, follow_range: float) -> np.ndarray:
     """(A, n) nearest member ahead within ``follow_range`` with the same target lane, -1 none
     (:func:`grdf.game.prediction.references`)."""
@@ -67,7 +52,7 @@ def _references(lanes: np.ndarray, x0: np.ndarray, follow_range: float) -> np.nd
     return ref
 
 
-@_compiled
+@compiled
 def joint_loop(ys: np.ndarray, lanes: np.ndarray, x0: np.ndarray, v0: np.ndarray,
                ox: np.ndarray, oy: np.ndarray, ovx: np.ndarray, o_half: np.ndarray,
                c: np.ndarray, steps: int
@@ -110,7 +95,7 @@ def joint_loop(ys: np.ndarray, lanes: np.ndarray, x0: np.ndarray, v0: np.ndarray
     return xs, vs, gap_out, close, front, ref
 
 
-@_compiled
+@compiled
 def _following(x: np.ndarray, v: np.ndarray, i: int, rc: int, over: np.ndarray,
                capped: bool, other: bool, d_o: float, v_o: float, c: np.ndarray,
                cacc: np.ndarray) -> float:
@@ -150,7 +135,7 @@ def _following(x: np.ndarray, v: np.ndarray, i: int, rc: int, over: np.ndarray,
     return goal if goal <= max_accel else max_accel
 
 
-@_compiled
+@compiled
 def _overlaps(ys: np.ndarray, oy: np.ndarray, o_half: np.ndarray, ref: np.ndarray,
               half: float, lat_margin: float
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -179,7 +164,7 @@ def _overlaps(ys: np.ndarray, oy: np.ndarray, o_half: np.ndarray, ref: np.ndarra
     return over_o, over_m, any_o, any_cap
 
 
-@_compiled
+@compiled
 def _nearest_others(k: int, xs: np.ndarray, ox: np.ndarray, ovx: np.ndarray,
                     over_o: np.ndarray, d_o: np.ndarray, v_o: np.ndarray) -> None:
     """Rear-axle distance to, and speed of, the nearest overlapping other vehicle ahead at
@@ -199,7 +184,7 @@ def _nearest_others(k: int, xs: np.ndarray, ox: np.ndarray, ovx: np.ndarray,
             v_o[k, a, i] = ovx[k, first]
 
 
-@_compiled
+@compiled
 def _nearest_members(xs: np.ndarray, vs: np.ndarray, over_m: np.ndarray, d_o: np.ndarray,
                      v_o: np.ndarray, length: float
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

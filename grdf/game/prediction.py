@@ -465,9 +465,10 @@ def predict_joint(
     docstring): :func:`predict_joint_numpy`'s steps compiled (:mod:`grdf.game.joint_kernel`,
     bit for bit the same doubles, about 15x faster) when numba is installed and IDM's
     exponent is 4, else those NumPy steps themselves."""
+    from grdf import jit
     from grdf.game import joint_kernel
 
-    if not joint_kernel.JIT or params.idm_delta != 4.0:
+    if not jit.JIT or params.idm_delta != 4.0:
         return predict_joint_numpy(view, codes, lanes, lat, others, params)
     flat = flat_actions(np.asarray(codes))
     ys = np.ascontiguousarray(_rows_of(lat[0], flat))  # (K+1, A, n)

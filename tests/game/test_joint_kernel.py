@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from joint_scene import every_joint_action
 
+from grdf import jit
 from grdf.game import joint_kernel
 from grdf.game.prediction import (
     JointPrediction,
@@ -34,7 +35,7 @@ def _assert_same(got: JointPrediction, want: JointPrediction) -> None:
 
 def test_numba_compiles_the_loop_here() -> None:
     """CI installs numba (a dependency): the comparisons below are compiled against NumPy."""
-    assert joint_kernel.JIT
+    assert jit.JIT
     assert hasattr(joint_kernel.joint_loop, "py_func")  # a numba dispatcher
 
 
@@ -77,7 +78,7 @@ def test_the_loop_as_plain_python_gives_the_same() -> None:
 def test_without_numba_predict_joint_runs_the_numpy_steps(monkeypatch: pytest.MonkeyPatch) -> None:
     p = PredictionParams()
     s = every_joint_action(np.random.default_rng(3), 3, 10, p)
-    monkeypatch.setattr(joint_kernel, "JIT", False)
+    monkeypatch.setattr(jit, "JIT", False)
     _assert_same(predict_joint(s.view, s.codes, s.lanes, s.lat, s.others, p), s.pred)
 
 
