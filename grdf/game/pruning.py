@@ -35,7 +35,8 @@ from grdf.game.prediction import OthersPrediction, PredictionParams
 from grdf.game.solvers import joint_actions
 from grdf.game.view import GameView
 
-__all__ = ["Pruning", "PruningParams", "prune", "same_space", "unsafe_gaps"]
+__all__ = ["Pruning", "PruningParams", "prune", "same_space", "same_space_numpy", "unsafe_gaps",
+           "unsafe_gaps_numpy"]
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,36 @@ def unsafe_gaps(
     pred: PredictionParams,
     params: PruningParams,
 ) -> NDArray[np.bool_]:
-    """(n, 3) lane changes into a gap the predicted traffic makes unsafe (module docstring)."""
+    """(n, 3) lane changes into a gap the predicted traffic makes unsafe (module docstring):
+    :func:`unsafe_gaps_numpy` compiled (:mod:`grdf.game.pruning_kernel`, the same table)
+    when numba is installed."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return unsafe_gaps_numpy(view, acts, lat_y, others, pred, params)
+    from grdf.game.pruning_kernel import unsafe_gap_loop
+
+    c = np.array([view.lane_width, view.width, view.length, params.jam_gap,
+                  params.time_gap_front, params.time_gap_rear, params.closing_horizon],
+                 dtype=np.float64)  # fmt: skip
+    return unsafe_gap_loop(  # type: ignore[no-any-return]
+        np.ascontiguousarray(lat_y, dtype=np.float64), acts.target * view.lane_width,
+        np.ascontiguousarray(acts.enters), np.asarray(view.x, dtype=np.float64),
+        np.maximum(view.vx, 0.0), pred.times, np.ascontiguousarray(others.x),
+        np.ascontiguousarray(others.y), np.ascontiguousarray(others.vx),
+        np.asarray(view.others.width, dtype=np.float64),
+        np.asarray(view.others.length, dtype=np.float64), c)
+
+
+def unsafe_gaps_numpy(
+    view: GameView,
+    acts: ActionSet,
+    lat_y: NDArray[np.float64],
+    others: OthersPrediction,
+    pred: PredictionParams,
+    params: PruningParams,
+) -> NDArray[np.bool_]:
+    """:func:`unsafe_gaps` in NumPy steps on whole arrays (the compiled loop's reference)."""
     n = acts.target.shape[0]
     if others.x.shape[1] == 0:
         return np.zeros((n, 3), dtype=bool)
@@ -105,7 +135,25 @@ def same_space(
     view: GameView, acts: ActionSet, lat_y: NDArray[np.float64], pred: PredictionParams,
     params: PruningParams,
 ) -> NDArray[np.bool_]:
-    """(n, 3, n, 3): CAV i playing k_i and CAV j playing k_j aim at the same space."""
+    """(n, 3, n, 3): CAV i playing k_i and CAV j playing k_j aim at the same space;
+    :func:`same_space_numpy` compiled (the same table) when numba is installed."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return same_space_numpy(view, acts, lat_y, pred, params)
+    from grdf.game.pruning_kernel import same_space_loop
+
+    return same_space_loop(  # type: ignore[no-any-return]
+        np.ascontiguousarray(lat_y, dtype=np.float64), np.ascontiguousarray(acts.enters),
+        np.asarray(view.x, dtype=np.float64), np.maximum(view.vx, 0.0), pred.times,
+        view.length + params.margin_lon, view.width + params.margin_lat)
+
+
+def same_space_numpy(
+    view: GameView, acts: ActionSet, lat_y: NDArray[np.float64], pred: PredictionParams,
+    params: PruningParams,
+) -> NDArray[np.bool_]:
+    """:func:`same_space` in NumPy steps on whole arrays (the compiled loop's reference)."""
     t = pred.times[1:]
     x = view.x[:, None] + np.maximum(view.vx, 0.0)[:, None] * t[None, :]  # (n, K)
     close_x = np.abs(x[:, None, :] - x[None, :, :]) < view.length + params.margin_lon  # (n,n,K)
