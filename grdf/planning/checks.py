@@ -393,10 +393,9 @@ def _near_now(items: list[CheckItem], f: _Flat, gap: np.ndarray, creep: np.ndarr
     return near0, np.where(close, near0 - creep_v - p.tolerance, p.margin_lon)
 
 
-def _terms_flat(items: list[CheckItem], p: LatticeParams, stacked: Stacked | None = None
-                ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
-    """:func:`collision_terms_batch` of checks that all have candidates and pairs."""
-    f = _flat_entries(items)
+def _stack(items: list[CheckItem], stacked: Stacked | None) -> tuple[Stacked, bool]:
+    """The checks' candidate inputs side by side (``stacked`` if it has what is needed), and
+    whether any check has lane flags."""
     lanes = any(it[2] is not None for it in items)
     if stacked is None or (lanes and stacked.in_lane is None):
         stacked = Stacked(tuple(np.concatenate([it[0][i] for it in items])  # type: ignore[arg-type]
@@ -404,6 +403,95 @@ def _terms_flat(items: list[CheckItem], p: LatticeParams, stacked: Stacked | Non
                           None if not lanes else np.concatenate(
                               [np.zeros(it[1].shape, dtype=bool) if it[2] is None else it[2]
                                for it in items]))  # fmt: skip
+    return stacked, lanes
+
+
+def _creep(items: list[CheckItem], p: LatticeParams) -> np.ndarray:
+    """Per check: what a crawling ego covers while it stops (0 above ``speed_floor``)."""
+    creep = np.zeros(len(items))
+    for j, it in enumerate(items):
+        v0 = max(float(it[1][0, 0]), 0.0)
+        creep[j] = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
+    return creep
+
+
+def _terms_flat(items: list[CheckItem], p: LatticeParams, stacked: Stacked | None = None
+                ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`collision_terms_batch` of checks that all have candidates and pairs: the
+    compiled loop of :mod:`grdf.planning.checks_kernel` (the same doubles) when numba is
+    installed, else :func:`_terms_flat_numpy`."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return _terms_flat_numpy(items, p, stacked)
+    from grdf.planning.checks_kernel import collision_loop
+
+    stacked, lanes = _stack(items, stacked)
+    ex_lo, ex_hi, ey_lo, ey_hi = (np.ascontiguousarray(e, dtype=np.float64) for e in stacked.ext)
+    s_d = np.ascontiguousarray(stacked.s_d, dtype=np.float64)
+    in_lane = (np.ascontiguousarray(stacked.in_lane) if lanes and stacked.in_lane is not None
+               else np.zeros((1, 1), dtype=bool))  # fmt: skip
+    n_p = [it[3].k.size for it in items]
+    offsets = [np.cumsum([0] + sizes).astype(np.int64) for sizes in (
+        [it[1].shape[0] for it in items], n_p, [it[3].n_veh for it in items],
+        [it[3].starts.size for it in items])]  # fmt: skip
+    cat = [np.ascontiguousarray(np.concatenate([getattr(it[3], f) for it in items]), dtype=dt)
+           for f, dt in (("k", np.int64), ("n", np.int64), ("starts", np.int64),
+                         ("k_starts", np.int64))]  # fmt: skip
+    pairs = (cat[0], cat[1], *(np.ascontiguousarray(_cat_pairs(items, f), dtype=np.float64)
+                               for f in ("x_lo", "x_hi", "y_lo", "y_hi")))  # fmt: skip
+    flags, v_last = _pair_flags(items, n_p)
+    c = np.array([p.margin_lat, p.margin_lon, p.tolerance, p.max_decel,
+                  max(p.margin_lon, p.obstacle_gap), p.obstacle_gap, p.obstacle_time_gap])
+    collide, risk, short = collision_loop(
+        (ex_lo, ex_hi, ey_lo, ey_hi), s_d, in_lane, offsets[0], offsets[1], offsets[2], pairs,
+        flags, v_last,
+        cat[2], cat[3], offsets[3], _creep(items, p), c)  # fmt: skip
+    return _split_terms(items, collide, risk, short, p)
+
+
+def _pair_flags(items: list[CheckItem], n_p: list[int]
+                ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """(P,) over the checks' pairs: behind the ego in a check with lane flags, at sample 0,
+    at the last sample with a predicted speed (and that speed), exempt."""
+    behind, first, last = (np.zeros(sum(n_p), dtype=bool) for _ in range(3))
+    v_last = np.zeros(sum(n_p))
+    for it, o in zip(items, np.cumsum([0] + n_p[:-1])):
+        pr = it[3]
+        if it[2] is not None:
+            behind[pr.behind + o] = True
+        first[pr.first + o] = True
+        if pr.v_last is not None and pr.last.size:
+            last[pr.last + o] = True
+            v_last[pr.last + o] = pr.v_last
+    exempt = _cat_pairs(items, "exempt", False).astype(bool)
+    return (behind, first, last, exempt), v_last
+
+
+def _split_terms(items: list[CheckItem], collide: np.ndarray, risk: np.ndarray,
+                 short: np.ndarray, p: LatticeParams
+                 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    """Per check its candidates' (collide, risk, headway); the headway's mean square summed
+    by ``np.einsum`` as :func:`_headway` sums it."""
+    out, c0, s0 = [], 0, 0
+    for it in items:
+        n, m = it[1].shape[0], it[3].starts.size
+        if p.w_headway > 0.0:
+            sh = short[s0 : s0 + n * m].reshape(n, m).copy()
+            headway = np.einsum("ck,ck->c", sh, sh) / it[1].shape[1]
+        else:
+            headway = np.zeros(n)
+        out.append((collide[c0 : c0 + n], risk[c0 : c0 + n], headway))
+        c0, s0 = c0 + n, s0 + n * m
+    return out
+
+
+def _terms_flat_numpy(items: list[CheckItem], p: LatticeParams, stacked: Stacked | None = None
+                      ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    """:func:`_terms_flat` in NumPy steps on the flat array of all (candidate, pair) entries
+    (the compiled loop's reference)."""
+    f = _flat_entries(items)
+    stacked, lanes = _stack(items, stacked)
     ex_lo, ex_hi, ey_lo, ey_hi = (np.ascontiguousarray(e) for e in stacked.ext)
     s_d = np.ascontiguousarray(stacked.s_d)
     pair, at = f.pair, f.row * s_d.shape[1] + f.k  # (entry -> flat (candidate, sample))
@@ -426,10 +514,7 @@ def _terms_flat(items: list[CheckItem], p: LatticeParams, stacked: Stacked | Non
                 behind[it[3].behind + o] = True
         far |= behind.take(pair) & np.ascontiguousarray(stacked.in_lane).ravel().take(at)
     np.copyto(gap, np.inf, where=far)
-    creep = np.zeros(len(items))
-    for j, it in enumerate(items):
-        v0 = max(float(it[1][0, 0]), 0.0)
-        creep[j] = v0 * (p.dt + v0 / p.max_decel) if v0 <= p.speed_floor else 0.0
+    creep = _creep(items, p)
     near0, thr = _near_now(items, f, gap, creep, p)
     collide = np.logical_or.reduceat(gap < thr.take(f.veh), f.cand_start)
     np.copyto(gap, np.inf, where=~ahead)  # vehicles ahead in the ego's corridor
