@@ -59,6 +59,7 @@ __all__ = [
     "pdi_formation",
     "profit_table",
     "safety",
+    "safety_numpy",
     "tracking",
 ]
 
@@ -183,7 +184,31 @@ def _mean_steps(a: FloatArray) -> FloatArray:
 
 def safety(pred: JointPrediction, others: OthersPrediction, view: GameView,
            p: ProfitParams) -> FloatArray:
-    """(A, n) J_s (Eq. 23 as read in the module docstring), unweighted."""
+    """(A, n) J_s (Eq. 23 as read in the module docstring), unweighted:
+    :func:`safety_numpy`'s steps compiled (:mod:`grdf.game.profits_kernel`, the same
+    doubles) when numba is installed."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return safety_numpy(pred, others, view, p)
+    from grdf.game.profits_kernel import safety_steps
+
+    prm, later = p.risk, slice(1, None)
+    ox = others.x[later] + (0.5 * np.asarray(view.others.length) - view.rear_overhang)
+    c = np.array([0.5 * view.length - view.rear_overhang, p.w_ris, p.k_tau, p.k_d, p.ttc_cap,
+                  p.member_gap, p.gap_jam, p.gap_time, prm.grm, prm.d_min, prm.k1, prm.k2,
+                  prm.v_cap, _inv_normaliser(prm), _SELF], dtype=np.float64)  # fmt: skip
+    x, y, vx, vy, gap, closing, front, oy, ovx, ovy = (np.ascontiguousarray(a[later]) for a in (
+        pred.x, pred.y, pred.vx, pred.vy, pred.gap, pred.closing, pred.front_member, others.y,
+        others.vx, others.vy))  # fmt: skip
+    steps = safety_steps(x, y, vx, vy, gap, closing, front,
+                         np.ascontiguousarray(ox, dtype=np.float64), oy, ovx, ovy, c)
+    return _mean_steps(steps)
+
+
+def safety_numpy(pred: JointPrediction, others: OthersPrediction, view: GameView,
+                 p: ProfitParams) -> FloatArray:
+    """:func:`safety` in NumPy steps on whole arrays (the compiled loop's reference)."""
     gap, closing = pred.gap[1:], pred.closing[1:]
     closes = closing > 1e-9  # a finite gap over a positive speed: no division warning
     ttc = np.where(closes, np.maximum(gap, 0.0) / np.where(closes, closing, 1.0), np.inf)
