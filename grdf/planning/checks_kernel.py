@@ -70,12 +70,9 @@ def collision_loop(ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     ``flags`` = (behind in a lane-flagged check, at sample 0, at the last sample with a
     speed ``v_last``, exempt) are (P,) over all pairs.
     """
-    ex_lo, ex_hi, ey_lo, ey_hi = ext
-    pk, pn, x_lo, x_hi, y_lo, y_hi = pairs
-    behind, first, last, exempt = flags
-    n_c, n_k = s_d.shape
+    n_c = s_d.shape[0]
     near0 = np.full(v_off[-1], np.inf)
-    _near_now(ext, in_lane, c_off, p_off, v_off, pairs, behind, first, near0, c)
+    _near_now(ext, in_lane, c_off, p_off, v_off, pairs, flags[0], flags[1], near0, c)
     thr = np.empty(near0.size)
     for j in range(c_off.size - 1):
         for v in range(v_off[j], v_off[j + 1]):
@@ -90,51 +87,67 @@ def collision_loop(ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     out = 0
     for j in range(c_off.size - 1):
         for cand in range(c_off[j], c_off[j + 1]):
-            least = np.inf
-            seg = s_off[j]
-            g_other = np.inf  # the segment's least gap to a vehicle that is not exempt
-            g_ex = np.inf  # and to one that is
-            ve = s_d[cand, n_k - 1] if s_d[cand, n_k - 1] >= 0.0 else 0.0
-            for p in range(p_off[j], p_off[j + 1]):
-                k = pk[p]
-                front = x_lo[p] - ex_hi[cand, k]
-                rear = ex_lo[cand, k] - x_hi[p]
-                ahead = front > rear  # the other's centre is ahead of the ego's
-                gap = front if front >= rear else rear
-                lat = y_lo[p] - ey_hi[cand, k]
-                lat2 = ey_lo[cand, k] - y_hi[p]
-                far = lat >= c[MARGIN_LAT] or lat2 >= c[MARGIN_LAT]
-                if behind[p] and in_lane[cand, k]:
-                    far = True
-                if far:
-                    gap = np.inf
-                if gap < thr[v_off[j] + pn[p]]:
-                    collide[cand] = True
-                if not ahead:  # vehicles ahead in the ego's corridor only from here
-                    gap = np.inf
-                least = gap if gap < least else least
-                if last[p]:  # terminal safety: able to brake behind it to a stop
-                    brake = ve * ve - v_last[p] * v_last[p]
-                    brake = (brake if brake >= 0.0 else 0.0) / (2.0 * c[MAX_DECEL])
-                    now = near0[v_off[j] + pn[p]]
-                    static = (now - creep[j] if now >= 0.0 and now < c[STANDSTILL]
-                              else c[STANDSTILL])  # fmt: skip
-                    if gap < (static + brake) - c[TOLERANCE]:
-                        collide[cand] = True
-                if exempt[p]:
-                    g_ex = gap if gap < g_ex else g_ex
-                else:
-                    g_other = gap if gap < g_other else g_other
-                end = p_off[j + 1] if seg + 1 == s_off[j + 1] else p_off[j] + seg_start[seg + 1]
-                if p + 1 == end:  # the sample's last pair: its headway shortfall
-                    g = np.inf if g_ex < g_other else g_other  # the reference: no cost
-                    v_k = s_d[cand, seg_k[seg]]
-                    want = c[OBSTACLE_GAP] + c[OBSTACLE_TIME_GAP] * (v_k if v_k >= 0.0 else 0.0)
-                    d = want - g
-                    short[out] = d if d >= 0.0 else 0.0
-                    out += 1
-                    seg += 1
-                    g_other = g_ex = np.inf
-            low = least if least >= 0.0 else 0.0
-            risk[cand] = 1.0 / (low + 1.0)
+            collide[cand], risk[cand], out = _candidate(
+                cand, j, ext, s_d, in_lane, p_off, v_off, pairs, flags, v_last, seg_start,
+                seg_k, s_off, creep[j], near0, thr, c, short, out)  # fmt: skip
     return collide, risk, short
+
+
+@compiled
+def _candidate(cand: int, j: int, ext: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+               s_d: np.ndarray, in_lane: np.ndarray, p_off: np.ndarray, v_off: np.ndarray,
+               pairs: tuple[np.ndarray, ...],
+               flags: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+               v_last: np.ndarray, seg_start: np.ndarray, seg_k: np.ndarray,
+               s_off: np.ndarray, creep: float, near0: np.ndarray, thr: np.ndarray,
+               c: np.ndarray, short: np.ndarray, out: int) -> tuple[bool, float, int]:
+    """One candidate of check ``j`` against the check's pairs: (collides, risk term, the
+    next free entry of ``short``), its headway shortfalls written from ``short[out]``."""
+    ex_lo, ex_hi, ey_lo, ey_hi = ext
+    pk, pn, x_lo, x_hi, y_lo, y_hi = pairs
+    behind, _, last, exempt = flags
+    n_k = s_d.shape[1]
+    collide = False
+    least = np.inf
+    seg = s_off[j]
+    g_other = np.inf  # the sample's least gap to a vehicle that is not exempt
+    g_ex = np.inf  # and to one that is
+    ve = s_d[cand, n_k - 1] if s_d[cand, n_k - 1] >= 0.0 else 0.0
+    for p in range(p_off[j], p_off[j + 1]):
+        k = pk[p]
+        front = x_lo[p] - ex_hi[cand, k]
+        rear = ex_lo[cand, k] - x_hi[p]
+        ahead = front > rear  # the other's centre is ahead of the ego's
+        gap = front if front >= rear else rear
+        lat = y_lo[p] - ey_hi[cand, k]
+        lat2 = ey_lo[cand, k] - y_hi[p]
+        if lat >= c[MARGIN_LAT] or lat2 >= c[MARGIN_LAT] or (behind[p] and in_lane[cand, k]):
+            gap = np.inf  # laterally clear
+        if gap < thr[v_off[j] + pn[p]]:
+            collide = True
+        if not ahead:  # vehicles ahead in the ego's corridor only from here
+            gap = np.inf
+        least = gap if gap < least else least
+        if last[p]:  # terminal safety: able to brake behind it to a stop
+            brake = ve * ve - v_last[p] * v_last[p]
+            brake = (brake if brake >= 0.0 else 0.0) / (2.0 * c[MAX_DECEL])
+            now = near0[v_off[j] + pn[p]]
+            static = now - creep if now >= 0.0 and now < c[STANDSTILL] else c[STANDSTILL]
+            if gap < (static + brake) - c[TOLERANCE]:
+                collide = True
+        if exempt[p]:
+            g_ex = gap if gap < g_ex else g_ex
+        else:
+            g_other = gap if gap < g_other else g_other
+        end = p_off[j + 1] if seg + 1 == s_off[j + 1] else p_off[j] + seg_start[seg + 1]
+        if p + 1 == end:  # the sample's last pair: its headway shortfall
+            g = np.inf if g_ex < g_other else g_other  # the reference: no cost
+            v_k = s_d[cand, seg_k[seg]]
+            want = c[OBSTACLE_GAP] + c[OBSTACLE_TIME_GAP] * (v_k if v_k >= 0.0 else 0.0)
+            d = want - g
+            short[out] = d if d >= 0.0 else 0.0
+            out += 1
+            seg += 1
+            g_other = g_ex = np.inf
+    low = least if least >= 0.0 else 0.0
+    return collide, 1.0 / (low + 1.0), out
