@@ -463,7 +463,7 @@ def predict_joint(
 ) -> JointPrediction:
     """Predict every joint action in ``codes`` (A, n) with target ``lanes`` (A, n) (module
     docstring): :func:`predict_joint_numpy`'s steps compiled (:mod:`grdf.game.joint_kernel`,
-    bit for bit the same doubles, about 15x faster) when numba is installed and IDM's
+    bit for bit the same doubles, about 11x faster) when numba is installed and IDM's
     exponent is 4, else those NumPy steps themselves."""
     from grdf import jit
     from grdf.game import joint_kernel
