@@ -13,19 +13,21 @@ from grdf.planning.polynomials import (
     quintic_coeffs,
 )
 
-RNG = np.random.default_rng(7)
 C = 200
 
 
-def _random_bc() -> tuple[np.ndarray, ...]:
-    s0, v0, a0 = RNG.normal(0, 10, C), RNG.normal(20, 5, C), RNG.normal(0, 2, C)
-    s1, v1, a1 = RNG.normal(100, 30, C), RNG.normal(20, 5, C), RNG.normal(0, 2, C)
-    T = RNG.uniform(0.5, 10.0, C)
+def _random_bc(seed: int) -> tuple[np.ndarray, ...]:
+    """C random boundary conditions of one seed (each test its own: a shared generator
+    gave each test draws that depended on which tests its pytest-xdist worker ran first)."""
+    rng = np.random.default_rng(seed)
+    s0, v0, a0 = rng.normal(0, 10, C), rng.normal(20, 5, C), rng.normal(0, 2, C)
+    s1, v1, a1 = rng.normal(100, 30, C), rng.normal(20, 5, C), rng.normal(0, 2, C)
+    T = rng.uniform(0.5, 10.0, C)
     return s0, v0, a0, s1, v1, a1, T
 
 
 def test_quintic_boundary_conditions() -> None:
-    s0, v0, a0, s1, v1, a1, T = _random_bc()
+    s0, v0, a0, s1, v1, a1, T = _random_bc(7)
     c = quintic_coeffs(s0, v0, a0, s1, v1, a1, T)
     assert c.shape == (C, 6)
     start = evaluate(c, np.zeros(1))
@@ -40,7 +42,7 @@ def test_quintic_boundary_conditions() -> None:
 
 def test_quintic_end_state_vectorised() -> None:
     """All candidates at once: the end state at t = T via a per-row horizon grid."""
-    s0, v0, a0, s1, v1, a1, T = _random_bc()
+    s0, v0, a0, s1, v1, a1, T = _random_bc(8)
     c = quintic_coeffs(s0, v0, a0, s1, v1, a1, T)
     # evaluate at t = T for every row using the horizon clamp (t_grid beyond every T)
     ev = evaluate(c, np.array([0.0, 100.0]), T)
@@ -63,7 +65,7 @@ def test_extension_stops_at_zero_speed() -> None:
 
 
 def test_quartic_boundary_conditions() -> None:
-    s0, v0, a0, _, v1, a1, T = _random_bc()
+    s0, v0, a0, _, v1, a1, T = _random_bc(9)
     c = quartic_coeffs(s0, v0, a0, v1, a1, T)
     assert np.all(c[:, 5] == 0.0)
     for i in range(0, C, 13):
@@ -84,7 +86,7 @@ def test_derivatives_match_finite_differences() -> None:
 
 
 def test_jerk_integral_matches_quadrature() -> None:
-    s0, v0, a0, s1, v1, a1, T = _random_bc()
+    s0, v0, a0, s1, v1, a1, T = _random_bc(10)
     c = quintic_coeffs(s0[:5], v0[:5], a0[:5], s1[:5], v1[:5], a1[:5], T[:5])
     exact = jerk_integral(c, T[:5])
     for i in range(5):
