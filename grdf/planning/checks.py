@@ -372,15 +372,10 @@ def _cat_pairs(items: list[CheckItem], name: str, default: float | bool = 0.0) -
 
 
 def _near_now(items: list[CheckItem], f: _Flat, gap: np.ndarray, creep: np.ndarray,
-              p: LatticeParams) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+              first: np.ndarray, p: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
     """Per stacked vehicle: the gap now (inf: none) and the threshold of the approach
-    check (as :func:`collision_terms`)."""
-    n_pairs = int(sum(f.n_p))
-    first = np.zeros(n_pairs, dtype=bool)
-    p_off = np.cumsum([0] + f.n_p[:-1])
-    for it, o in zip(items, p_off):
-        first[it[3].first + o] = True
-    nearest = np.full(n_pairs, np.inf)
+    check (as :func:`collision_terms`); ``first``: the stacked pairs at sample 0."""
+    nearest = np.full(first.size, np.inf)
     sel = first[f.pair]
     np.minimum.at(nearest, f.pair[sel], gap[sel])  # min over the candidates (exact)
     n_veh = [it[3].n_veh for it in items]
@@ -506,21 +501,18 @@ def _terms_flat_numpy(items: list[CheckItem], p: LatticeParams, stacked: Stacked
     lat2 = ey_lo.ravel().take(at)
     np.subtract(lat2, _cat_pairs(items, "y_hi").take(pair), out=lat2)
     far = np.maximum(lat, lat2, out=lat) >= p.margin_lat  # laterally clear
+    (behind, first, last, exempt), v_last = _pair_flags(items, f.n_p)
     if lanes and stacked.in_lane is not None:
         # (rows of checks without lane flags: their pairs are not flagged behind)
-        behind = np.zeros(sum(f.n_p), dtype=bool)
-        for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
-            if it[2] is not None:
-                behind[it[3].behind + o] = True
         far |= behind.take(pair) & np.ascontiguousarray(stacked.in_lane).ravel().take(at)
     np.copyto(gap, np.inf, where=far)
     creep = _creep(items, p)
-    near0, thr = _near_now(items, f, gap, creep, p)
+    near0, thr = _near_now(items, f, gap, creep, first, p)
     collide = np.logical_or.reduceat(gap < thr.take(f.veh), f.cand_start)
     np.copyto(gap, np.inf, where=~ahead)  # vehicles ahead in the ego's corridor
     risk = 1.0 / (np.maximum(np.minimum.reduceat(gap, f.cand_start), 0.0) + 1.0)
-    collide |= _terminal(items, f, gap, s_d, near0, creep, p)
-    headway = _headway(items, f, gap, s_d, p)
+    collide |= _terminal(items, f, gap, s_d, near0, creep, (last, v_last), p)
+    headway = _headway(items, f, gap, s_d, exempt, p)
     out, c0 = [], 0
     for n_c, h in zip(f.n_c, headway):
         out.append((collide[c0 : c0 + n_c], risk[c0 : c0 + n_c], h))
@@ -529,18 +521,13 @@ def _terms_flat_numpy(items: list[CheckItem], p: LatticeParams, stacked: Stacked
 
 
 def _terminal(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
-              near0: np.ndarray, creep: np.ndarray, p: LatticeParams) -> np.ndarray:
-    """Per candidate: the terminal safety check fails (as :func:`collision_terms`)."""
-    last = np.zeros(sum(f.n_p), dtype=bool)
-    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
-        if it[3].v_last is not None and it[3].last.size:
-            last[it[3].last + o] = True
+              near0: np.ndarray, creep: np.ndarray, ends: tuple[np.ndarray, np.ndarray],
+              p: LatticeParams) -> np.ndarray:
+    """Per candidate: the terminal safety check fails (as :func:`collision_terms`);
+    ``ends``: the stacked pairs at the last sample with a predicted speed, and that speed."""
+    last, v_last = ends
     if not last.any():
         return np.zeros(len(f.cand_start), dtype=bool)
-    v_last = np.zeros(sum(f.n_p))
-    for it, o in zip(items, np.cumsum([0] + f.n_p[:-1])):
-        if it[3].v_last is not None and it[3].last.size:
-            v_last[it[3].last + o] = it[3].v_last
     sel = last[f.pair].nonzero()[0]
     ve = np.maximum(s_d[f.row[sel], -1], 0.0)
     vl = v_last[f.pair[sel]]
@@ -579,11 +566,11 @@ def _exempt_minima(exempt: np.ndarray, f: _Flat, gap: np.ndarray, starts: np.nda
 
 
 def _headway(items: list[CheckItem], f: _Flat, gap: np.ndarray, s_d: np.ndarray,
-             p: LatticeParams) -> list[np.ndarray]:
-    """Per check, the headway cost of its candidates (as :func:`collision_terms`)."""
+             exempt: np.ndarray, p: LatticeParams) -> list[np.ndarray]:
+    """Per check, the headway cost of its candidates (as :func:`collision_terms`);
+    ``exempt``: the stacked pairs whose vehicle is the decision's reference."""
     if p.w_headway <= 0.0:
         return [np.zeros(n) for n in f.n_c]
-    exempt = _cat_pairs(items, "exempt", False).astype(bool)
     rows, starts, k_seg = _segments(items, f)
     if exempt.any():
         g_other = np.minimum.reduceat(np.where(exempt.take(f.pair), np.inf, gap), starts)
