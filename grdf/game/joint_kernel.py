@@ -17,16 +17,19 @@ steps.  The module is imported on the first prediction, not with :mod:`grdf.game
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from grdf.jit import compiled
 
+if TYPE_CHECKING:
+    from grdf.game.prediction import PredictionParams
+
 __all__ = ["joint_loop", "kernel_constants"]
 
 
-def kernel_constants(p: Any, half: float, length: float) -> np.ndarray:
+def kernel_constants(p: PredictionParams, half: float, length: float) -> np.ndarray:
     """(17,) the constants of :func:`joint_loop` for PredictionParams ``p``, the members'
     half width and body length [m]: the same doubles ``predict_joint_numpy`` uses."""
     return np.array([half, length, p.lat_margin, p.follow_range, p.d_target, p.k_gap, p.k_rel,
