@@ -57,22 +57,23 @@ def test_compiled_equals_numpy_bit_for_bit(seed: int, n: int, n_others: int, par
 
 
 def test_the_loop_as_plain_python_gives_the_same() -> None:
-    """The kernel's source run by the interpreter (numba's ``py_func``) agrees too: the
-    compiled code is that Python's meaning, not an artefact of compilation."""
+    """The kernel's source run by the interpreter (numba's ``py_func``) gives the NumPy
+    steps' doubles too: the compiled code is that Python's meaning, not an artefact of
+    compilation (and a wrong line in the source shows here without the compiler)."""
     p = PredictionParams()
-    s = every_joint_action(np.random.default_rng(7), 3, 12, p)
-    k1, n = p.steps + 1, 3
-    flat_y = s.pred.y
-    half = 0.5 * float(s.view.width)
-    o_half = half + 0.5 * np.asarray(s.view.others.width, dtype=np.float64)
-    out = joint_kernel.joint_loop.py_func(  # type: ignore[attr-defined]
-        np.ascontiguousarray(flat_y), s.lanes.astype(np.int64), s.view.x.astype(np.float64),
-        np.maximum(s.view.vx, 0.0), s.others.x, s.others.y, s.others.vx, o_half,
-        joint_kernel.kernel_constants(p, half, float(s.view.length)), p.steps)
-    assert out[0].shape == (k1, s.codes.shape[0], n)
-    for got, want in zip(out, (s.pred.x, s.pred.vx, s.pred.gap, s.pred.closing,
-                               s.pred.front_member, s.pred.reference)):  # fmt: skip
-        assert _bits(got) == _bits(want)
+    for seed in range(4):
+        s = every_joint_action(np.random.default_rng(seed), 3, 25, p)
+        want = predict_joint_numpy(s.view, s.codes, s.lanes, s.lat, s.others, p)
+        half = 0.5 * float(s.view.width)
+        o_half = half + 0.5 * np.asarray(s.view.others.width, dtype=np.float64)
+        out = joint_kernel.joint_loop.py_func(  # type: ignore[attr-defined]
+            np.ascontiguousarray(want.y), s.lanes.astype(np.int64), s.view.x.astype(np.float64),
+            np.maximum(s.view.vx, 0.0), s.others.x, s.others.y, s.others.vx, o_half,
+            joint_kernel.kernel_constants(p, half, float(s.view.length)), p.steps)
+        assert out[0].shape == (p.steps + 1, s.codes.shape[0], 3)
+        for got, ref in zip(out, (want.x, want.vx, want.gap, want.closing, want.front_member,
+                                  want.reference)):  # fmt: skip
+            assert _bits(got) == _bits(ref)
 
 
 def test_without_numba_predict_joint_runs_the_numpy_steps(monkeypatch: pytest.MonkeyPatch) -> None:
