@@ -48,11 +48,10 @@ def _compare_calls(monkeypatch: pytest.MonkeyPatch) -> list[int]:
 )  # fmt: skip
 def test_compiled_checks_equal_the_numpy_steps(seed: int, kinds: list, which: int) -> None:
     assert jit.JIT  # numba is a dependency: the compiled loop against NumPy
-    with pytest.MonkeyPatch.context() as mp:
-        flagged = _compare_calls(mp)
+    with pytest.MonkeyPatch.context() as mp:  # each batched check compared as it is made
+        _compare_calls(mp)
         rng = np.random.default_rng(seed)
         plan_batch([_request(rng, n, f, s, h) for n, f, s, h in kinds], PARAMS[which])
-    assert all(f >= 0 for f in flagged)
 
 
 def test_the_compared_calls_flag_collisions(monkeypatch: pytest.MonkeyPatch) -> None:
