@@ -29,6 +29,7 @@ keeps its current lane and follows its platoon predecessor; the leader keeps
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import NamedTuple
@@ -445,17 +446,91 @@ def _gather(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlInput]
     return _Tracked(plat + off, r, valid, np.repeat(tau, n), cat)
 
 
+class _Held(NamedTuple):
+    """What a group's controllers keep per CAV, concatenated (controller-major)."""
+
+    emergency: np.ndarray  # (R,) the plan is an emergency stop
+    speed_int: np.ndarray  # (R,) speed-tracking integral
+    pid_int: np.ndarray  # (R,) PID integral
+    follow_ok: np.ndarray  # (R,) following the reference is among the plan's candidates
+
+
 def _track_group(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlInput]
                  ) -> list[tuple[np.ndarray, np.ndarray]]:  # fmt: skip
     """:func:`track_together` of controllers that share platoon size, parameters and
-    plan grid: the formulas of :meth:`ExecutionController.track`, row per CAV."""
+    plan grid: the formulas of :meth:`ExecutionController.track`, row per CAV (one
+    compiled loop, :mod:`grdf.control.tracking_kernel`, when numba is there; the same
+    doubles as :func:`_track_numpy`)."""
+    from grdf import jit
+
     c0, dt = ctrls[0], float(inputs[0].dt)
-    prm, g = c0.params, _gather(ctrls, inputs)
+    g = _gather(ctrls, inputs)
     pa = {k: np.concatenate([c._plan_arr[k] for c in ctrls])
           for k in PLAN_PROFILES}  # fmt: skip
-    t, tau, v = c0._plan_t, g.tau, g.cat
-    emergency = np.concatenate([c._emergency for c in ctrls])
-    speed_int = np.concatenate([c._speed_int for c in ctrls])
+    held = _Held(*(np.concatenate([getattr(c, name) for c in ctrls])
+                   for name in ("_emergency", "_speed_int", "_pid_int", "_follow_ok")))
+    track = _track_compiled if jit.JIT else _track_numpy
+    accel, steering, speed_int, pid_int = track(c0, dt, g, pa, held)
+    n = int(np.asarray(inputs[0].platoon).size)
+    out = []
+    for b, c in enumerate(ctrls):
+        c._speed_int, c._pid_int = speed_int[b * n : (b + 1) * n], pid_int[b * n : (b + 1) * n]
+        out.append((accel[b * n : (b + 1) * n], steering[b * n : (b + 1) * n]))
+    return out
+
+
+def _track_compiled(c0: ExecutionController, dt: float, g: _Tracked,
+                    pa: dict[str, np.ndarray], held: _Held) -> tuple[np.ndarray, ...]:
+    """:func:`_track_numpy` as :func:`grdf.control.tracking_kernel.track_rows`."""
+    from grdf.control.tracking_kernel import track_rows
+
+    t = c0._plan_t
+    c = _kernel_constants(c0.params, c0.lqr, c0._lqr_hard, c0.pid, dt,
+                          float(t[1] - t[0]) if t.size > 1 else 1.0)
+    v = g.cat
+    f = {k: np.asarray(v[k], dtype=float)
+         for k in ("x", "y", "heading", "speed", "accel", "steering")}  # fmt: skip
+    out = track_rows((pa["s_d"], pa["s_dd"], pa["d"], pa["d_d"], pa["d_dd"]),
+                     (f["x"], f["y"], f["heading"], f["speed"], f["accel"], f["steering"]),
+                     g.plat.astype(np.int64), g.r.astype(np.int64),
+                     (g.valid, held.emergency, held.follow_ok), g.tau,
+                     held.speed_int.astype(float), held.pid_int.astype(float), c0._n, c)
+    return out[0], out[1], out[2], out[3]
+
+
+@functools.lru_cache(maxsize=64)
+def _kernel_constants(prm: ExecutionParams, lqr: LQRParams, hard: LQRParams, pid: PIDParams,
+                      dt: float, t_step: float) -> np.ndarray:
+    """The constants of :func:`grdf.control.tracking_kernel.track_rows`, in its order
+    (read-only)."""
+    from grdf.control import tracking_kernel as tk
+
+    k_track, k_follow = track_gain(lqr), follow_gain(lqr)
+    c = np.zeros(tk.N_CONSTANTS)
+    for index, value in (
+        (tk.DT, dt), (tk.T_STEP, t_step), (tk.D_TARGET, prm.d_target),
+        (tk.HOLD_SPEED, prm.hold_speed), (tk.MARGIN, prm.planner_accel_margin),
+        (tk.MEASURED, float(prm.feedforward == "measured")),
+        (tk.K_TRACK0, k_track[0]), (tk.K_TRACK1, k_track[1]),
+        (tk.K_FOLLOW0, k_follow[0]), (tk.K_FOLLOW1, k_follow[1]), (tk.LQR_DT, lqr.dt),
+        (tk.INT_LIMIT, lqr.int_limit), (tk.DECEL, lqr.max_decel), (tk.ACCEL, lqr.max_accel),
+        (tk.JERK, lqr.max_jerk), (tk.HARD_DECEL, hard.max_decel),
+        (tk.HARD_ACCEL, hard.max_accel), (tk.HARD_JERK, hard.max_jerk),
+        (tk.LOOKAHEAD, pid.lookahead_time), (tk.KP, pid.kp), (tk.KI, pid.ki), (tk.KD, pid.kd),
+        (tk.MAX_LAT, pid.max_lat_accel), (tk.MAX_STEER, pid.max_steer),
+        (tk.STEER_RATE, pid.max_steer_rate), (tk.PID_DT, pid.dt),
+        (tk.PID_INT_LIMIT, pid.int_limit), (tk.INT_BAND, pid.int_band),
+        (tk.SPEED_FLOOR, pid.speed_floor), (tk.WHEELBASE, pid.wheelbase),
+    ):  # fmt: skip
+        c[index] = value
+    c.setflags(write=False)
+    return c
+
+
+def _track_numpy(c0: ExecutionController, dt: float, g: _Tracked, pa: dict[str, np.ndarray],
+                 held: _Held) -> tuple[np.ndarray, ...]:
+    """Acceleration, wheel angle, speed-error integral and PID integral of every row."""
+    prm, t, tau, v = c0.params, c0._plan_t, g.tau, g.cat
     v_plan = _interp_rows(pa["s_d"], t, tau)
     # the command holds over [tau, tau + dt]: the planned acceleration of that interval
     # is the one at its middle (at tau itself, the first step of a new plan would
@@ -469,7 +544,7 @@ def _track_group(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlI
     rel_v = v["speed"][g.r] * c_r - vx
     a_ff = v["accel"][g.r] * c_r
     v_err = v_plan - vx
-    a_track = track_speed_unlimited(v_err, speed_int, a_plan, c0._k_track)
+    a_track = track_speed_unlimited(v_err, held.speed_int, a_plan, c0._k_track)
     # standstill hold: when the plan stops within this step, brake the remaining crawl
     # away (the tracking law alone lets the speed decay exponentially, never to 0)
     hold = (_interp_rows(pa["s_d"], t, tau + dt) <= 1e-3) & (vx < prm.hold_speed)
@@ -477,26 +552,21 @@ def _track_group(ctrls: Sequence[ExecutionController], inputs: Sequence[ControlI
     # the plan caps the command when it is an emergency stop, when the CAV tracks it
     # (no reference), or when following the reference is not among its feasible
     # candidates (e.g. a vehicle cut in between): it then brakes for what the planner saw
-    capped = ~(g.valid & np.concatenate([c._follow_ok for c in ctrls]))
+    emergency = held.emergency
+    capped = ~(g.valid & held.follow_ok)
     cap = np.where(emergency, a_plan, a_plan + prm.planner_accel_margin)
     cap = np.where(capped | emergency, cap, np.inf)
     accel = _longitudinal_rows(c0, g, emergency, (gap_err, rel_v, a_ff, a_track, cap))
-    speed_int = np.where(g.valid, 0.0,
-                         update_speed_integral(speed_int, v_err, accel != a_track, c0.lqr))
+    speed_int = np.where(g.valid, 0.0, update_speed_integral(held.speed_int, v_err,
+                                                             accel != a_track, c0.lqr))
     # lateral: PID onto the planned path at the look-ahead point
     d_la = _interp_rows(pa["d"], t, tau + c0.pid.lookahead_time)
     heading_ref = np.arctan2(_interp_rows(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
-    pid_int = np.concatenate([c._pid_int for c in ctrls])
     cmd = pid_steering(
         v["y"][g.plat], psi, speed, v["accel"][g.plat], v["steering"][g.plat], d_la,
-        heading_ref, _interp_rows(pa["d_dd"], t, tau), pid_int, c0.pid,
+        heading_ref, _interp_rows(pa["d_dd"], t, tau), held.pid_int, c0.pid,
     )  # fmt: skip
-    n = int(np.asarray(inputs[0].platoon).size)
-    out = []
-    for b, c in enumerate(ctrls):
-        c._speed_int, c._pid_int = speed_int[b * n : (b + 1) * n], cmd.integral[b * n : (b + 1) * n]
-        out.append((accel[b * n : (b + 1) * n], cmd.steering[b * n : (b + 1) * n]))
-    return out
+    return accel, cmd.steering, speed_int, cmd.integral
 
 
 def _longitudinal_rows(c0: ExecutionController, g: _Tracked, emergency: np.ndarray,
