@@ -135,7 +135,31 @@ def pair_acceleration(
 def pair_terms(
     v: VehicleArrays, c: Centres, ego: np.ndarray, front: np.ndarray, params: IDMParams
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(:func:`pair_acceleration`, the pairs' bumper gaps; garbage where either is NONE)."""
+    """(:func:`pair_acceleration`, the pairs' bumper gaps; garbage where either is NONE):
+    one compiled loop (:func:`grdf.sim.driving_kernel.pair_loop`) when numba is there,
+    the same doubles as :func:`pair_terms_numpy`."""
+    from grdf import jit
+
+    ego, front = np.asarray(ego), np.asarray(front)
+    n = ego.shape[-1] if ego.ndim else 0
+    if not (jit.JIT and ego.ndim in (1, 2) and front.shape == ego.shape and ego.size
+            and all(np.ndim(f) == 0 or np.shape(f) == (n,) for f in params)):
+        return pair_terms_numpy(v, c, ego, front, params)
+    from grdf.sim.driving_kernel import pair_loop
+
+    p = np.empty((6, n))
+    for row, field in enumerate(params):
+        p[row] = field
+    acc, gap = pair_loop(ego.reshape(-1, n).astype(np.int64, copy=False),
+                         front.reshape(-1, n).astype(np.int64, copy=False),
+                         (v.speed, v.heading, v.target_speed, c.x, v.length), p)
+    return acc.reshape(ego.shape), gap.reshape(ego.shape)
+
+
+def pair_terms_numpy(
+    v: VehicleArrays, c: Centres, ego: np.ndarray, front: np.ndarray, params: IDMParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_terms` in NumPy steps (its reference)."""
     e = np.maximum(ego, 0)
     f = np.maximum(front, 0)
     dv = v.speed[e] - v.speed[f] * np.cos(v.heading[f] - v.heading[e])

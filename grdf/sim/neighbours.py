@@ -81,8 +81,28 @@ def neighbours_in_lane(
 
     Front: the nearest other vehicle with x >= x_query; rear: nearest with x < x_query
     (highway-env's ``Road.neighbour_vehicles`` rule).  ``NONE`` where there is none or
-    the lane index is out of range (e.g. -1).
+    the lane index is out of range (e.g. -1).  One compiled loop
+    (:func:`grdf.sim.driving_kernel.neighbours_loop`) when numba is there, the same
+    answers as :func:`neighbours_in_lane_numpy`.
     """
+    from grdf import jit
+
+    lane, query = np.asarray(lane), np.asarray(query)
+    if not (jit.JIT and lane.ndim == 1 and query.shape == lane.shape):
+        return neighbours_in_lane_numpy(occ, lane, query, x)
+    from grdf.sim.driving_kernel import neighbours_loop
+
+    group = np.zeros(0, np.int64) if occ.group is None else occ.group.astype(np.int64, copy=False)
+    return neighbours_loop(occ.keys, occ.vehicle.astype(np.int64, copy=False),
+                           occ.lane.astype(np.int64, copy=False), occ.member, group,
+                           lane.astype(np.int64, copy=False), query.astype(np.int64, copy=False),
+                           np.asarray(x, dtype=float))
+
+
+def neighbours_in_lane_numpy(
+    occ: LaneOccupancy, lane: np.ndarray, query: np.ndarray, x: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`neighbours_in_lane` in NumPy steps (its reference)."""
     n_lanes = occ.member.shape[0]
     valid = (lane >= 0) & (lane < n_lanes)
     ln = np.where(valid, lane, 0)

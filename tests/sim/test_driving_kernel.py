@@ -1,0 +1,168 @@
+"""grdf.sim.driving_kernel: the compiled neighbour queries and IDM pair terms give the NumPy
+steps' answers and doubles, bit for bit, on random roads (several groups, equal positions,
+signalled members, lanes out of range) and random drivers (highway-env's and Treiber's
+IDM, standing and reversing speeds, missing vehicles)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from grdf import jit
+from grdf.sim import driving_kernel as dk
+from grdf.sim.drivers import Centres, pair_terms, pair_terms_numpy
+from grdf.sim.idm import IDMParams
+from grdf.sim.neighbours import NONE, lane_occupancy, neighbours_in_lane, neighbours_in_lane_numpy
+from grdf.sim.state import VehicleArrays
+
+
+def _road(rng: np.random.Generator, n: int, groups: int) -> tuple[Any, np.ndarray]:
+    """An occupancy of ``n`` vehicles on 3 lanes of ``groups`` roads, some x repeated."""
+    x = rng.uniform(0, 300, n)
+    if n > 3:
+        x[rng.integers(0, n, n // 3)] = x[0]  # equal keys: the sort's ties
+        x[rng.integers(0, n, 1)] = np.nan  # on no lane, but asked about (NaN sorts last)
+    y = rng.choice([0.0, 4.0, 8.0], n) + rng.uniform(-2.5, 2.5, n)
+    active = rng.random(n) < 0.9
+    group = rng.integers(0, groups, n) if groups > 1 else None
+    extra_v = rng.integers(0, n, n // 4)
+    extra = (rng.integers(0, 3, extra_v.size), extra_v)
+    occ = lane_occupancy(x, y, active, np.array([0.0, 4.0, 8.0]), 4.0, np.full(3, -1.0),
+                         np.full(3, 250.0), group=group, extra=extra)
+    return occ, x
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(0, 60), groups=st.integers(1, 4), seed=st.integers(0, 2**31 - 1))
+def test_compiled_neighbours_equal_numpy(n: int, groups: int, seed: int) -> None:
+    assert jit.JIT
+    rng = np.random.default_rng(seed)
+    occ, x = _road(rng, n, groups)
+    q = rng.integers(0, max(n, 1), 3 * n) if n else np.zeros(0, np.int64)
+    lane = rng.integers(-2, 5, q.size)  # out of range too
+    got, want = neighbours_in_lane(occ, lane, q, x), neighbours_in_lane_numpy(occ, lane, q, x)
+    for a, b in zip(got, want):
+        assert a.dtype == b.dtype == np.int64 and np.array_equal(a, b)
+
+
+def test_the_neighbour_queries_find_vehicles_and_miss_some() -> None:
+    """The random roads give both answers, and fronts at equal positions."""
+    rng = np.random.default_rng(1)
+    occ, x = _road(rng, 40, 2)
+    q = np.repeat(np.arange(40), 3)
+    f, r = neighbours_in_lane(occ, np.tile([0, 1, 2], 40), q, x)
+    assert (f != NONE).any() and (f == NONE).any() and (r != NONE).any()
+    assert (x[f[f != NONE]] == x[q[f != NONE]]).any()
+
+
+def _vehicles(rng: np.random.Generator, n: int) -> VehicleArrays:
+    v = VehicleArrays.empty(n)
+    v.speed[:] = rng.choice([0.0, -0.0, 1e-3, 30.0], n) * rng.random(n) + rng.choice(
+        [0.0, -0.0, 20.0], n)  # fmt: skip
+    v.heading[:] = rng.normal(0.0, 0.05, n)
+    v.target_speed[:] = rng.choice([0.0, -0.0, 25.0, 33.0, -5.0], n)
+    v.length[:] = rng.uniform(4.0, 12.0, n)
+    return v
+
+
+def _params(rng: np.random.Generator, n: int) -> IDMParams:
+    return IDMParams(rng.uniform(0.5, 3.0, n), -rng.uniform(1.0, 6.0, n), rng.uniform(0, 5, n),
+                     rng.uniform(0.5, 2.0, n), rng.uniform(1.0, 6.0, n),
+                     rng.choice([0.0, 5.0], n))  # fmt: skip
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(1, 40), rows=st.integers(0, 9), seed=st.integers(0, 2**31 - 1))
+def test_compiled_pair_terms_equal_numpy_bit_for_bit(n: int, rows: int, seed: int) -> None:
+    assert jit.JIT
+    rng = np.random.default_rng(seed)
+    v = _vehicles(rng, n)
+    c = Centres(rng.uniform(0, 200, n), np.zeros(n))
+    k = max(rows, 1)
+    shape = (k, n) if rows else (n,)
+    ego = np.where(rng.random(shape) < 0.15, NONE, rng.integers(0, n, shape))
+    front = np.where(rng.random(shape) < 0.25, NONE, rng.integers(0, n, shape))
+    p = _params(rng, n)
+    got, want = pair_terms(v, c, ego, front, p), pair_terms_numpy(v, c, ego, front, p)
+    for a, b in zip(got, want):
+        assert a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_scalar_constants_and_the_treiber_floor() -> None:
+    """Scalar IDM constants broadcast as in NumPy; a leader pulling away fast gives
+    Treiber's floored desired gap (c = 0) another acceleration than highway-env's."""
+    rng = np.random.default_rng(5)
+    v = _vehicles(rng, 12)
+    v.speed[:] = 20.0
+    v.speed[1::2] = 35.0  # the fronts pull away
+    c = Centres(np.arange(12) * 15.0, np.zeros(12))
+    ego, front = np.arange(0, 12, 2), np.arange(1, 12, 2)
+    out = {}
+    for offset in (0.0, 5.0):
+        p = IDMParams(1.5, -3.0, 2.0, 1.5, 4.0, offset)
+        got, want = pair_terms(v, c, ego, front, p), pair_terms_numpy(v, c, ego, front, p)
+        assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
+        out[offset] = got[0]
+    assert not np.array_equal(out[0.0], out[5.0])
+
+
+def test_the_plain_python_loops_equal_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernels' source itself (not its compiled code) against the NumPy steps."""
+    rng = np.random.default_rng(9)
+    for name in ("_less", "_search", "_maximum", "_idm"):
+        fn = getattr(dk, name)
+        assert hasattr(fn, "py_func")
+        monkeypatch.setattr(dk, name, fn.py_func)
+    occ, x = _road(rng, 30, 2)
+    q, lane = rng.integers(0, 30, 60), rng.integers(-1, 4, 60)
+    group = occ.group.astype(np.int64)
+    got = dk.neighbours_loop.py_func(occ.keys, occ.vehicle, occ.lane, occ.member, group,  # type: ignore[attr-defined]
+                                     lane, q, x)
+    for a, b in zip(got, neighbours_in_lane_numpy(occ, lane, q, x)):
+        assert np.array_equal(a, b)
+    v, p = _vehicles(rng, 20), _params(rng, 20)
+    c = Centres(rng.uniform(0, 200, 20), np.zeros(20))
+    ego = np.where(rng.random((3, 20)) < 0.2, NONE, rng.integers(0, 20, (3, 20)))
+    front = np.where(rng.random((3, 20)) < 0.2, NONE, rng.integers(0, 20, (3, 20)))
+    got = dk.pair_loop.py_func(ego, front, (v.speed, v.heading, v.target_speed, c.x, v.length),  # type: ignore[attr-defined]
+                               np.array([np.broadcast_to(f, (20,)) for f in p]))
+    for a, b in zip(got, pair_terms_numpy(v, c, ego, front, p)):
+        assert a.tobytes() == b.tobytes()
+
+
+def test_without_numba_the_numpy_steps_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(2)
+    occ, x = _road(rng, 20, 1)
+    q, lane = np.arange(20), np.zeros(20, np.int64)
+    want = neighbours_in_lane(occ, lane, q, x)
+    monkeypatch.setattr(dk, "neighbours_loop", None)  # (would fail if called)
+    monkeypatch.setattr(dk, "pair_loop", None)
+    monkeypatch.setattr(jit, "JIT", False)
+    got = neighbours_in_lane(occ, lane, q, x)
+    assert all(np.array_equal(a, b) for a, b in zip(got, want))
+    v = _vehicles(rng, 20)
+    c = Centres(x, np.zeros(20))
+    acc, _ = pair_terms(v, c, q, want[0], _params(rng, 20))
+    assert acc.shape == (20,)
+
+
+def test_overlapping_pairs_meet_the_distance_floor() -> None:
+    """Gaps within 1 cm of -c (wrecks overlapping) divide by highway-env's not_zero floor."""
+    n = 8
+    v = _vehicles(np.random.default_rng(3), n)
+    v.length[:] = 5.0
+    offset = np.array([5.0, 5.0, 0.0, 0.0] * 2)
+    ego, front = np.arange(0, n, 2), np.arange(1, n, 2)
+    # the fronts' centres 5 m ahead minus the wanted gap: gap = -c + (0.004, -0.003, ...)
+    wanted = -offset[ego] + np.array([0.004, -0.003, 0.002, -0.0])
+    x = np.zeros(n)
+    x[front] = x[ego] + 5.0 + wanted
+    p = IDMParams(1.5, -3.0, 2.0, 1.5, 4.0, offset[ego])
+    c = Centres(x, np.zeros(n))
+    got, want = pair_terms(v, c, ego, front, p), pair_terms_numpy(v, c, ego, front, p)
+    assert np.all(np.abs(want[1] + offset[ego]) < 0.01)
+    assert got[0].tobytes() == want[0].tobytes()
