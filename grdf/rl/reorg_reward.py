@@ -30,7 +30,7 @@ import numpy as np
 from grdf.errors import ConfigError, check_range
 from grdf.game.coalitions import detect_subplatoons
 from grdf.risk.ttc import ttc_to_front
-from grdf.sim.interface import ControlInput
+from grdf.sim.interface import ControlInput, non_members
 
 
 @dataclass(frozen=True)
@@ -133,8 +133,7 @@ def leader_ttc(inp: ControlInput) -> float:
 def road_is_one_subplatoon(inp: ControlInput) -> bool:
     """Eq. 20 on the true state: the members form one physical sub-platoon."""
     pl = np.asarray(inp.platoon, dtype=np.int64)
-    others = np.flatnonzero(inp.active)
-    others = others[~np.isin(others, pl)]
+    others = non_members(inp)
     parts = detect_subplatoons(inp.x[pl], inp.y[pl], other_x=inp.x[others],
                                other_y=inp.y[others], lane_width=inp.lane_width)
     return len(parts) == 1

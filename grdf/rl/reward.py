@@ -26,7 +26,7 @@ import numpy as np
 from grdf.errors import ConfigError, check_range
 from grdf.risk.field import RiskFieldParams, platoon_risk
 from grdf.rl.observation import velocities
-from grdf.sim.interface import ControlInput
+from grdf.sim.interface import ControlInput, non_members
 
 
 @dataclass(frozen=True)
@@ -113,8 +113,7 @@ def platoon_reward(inp: ControlInput, collided: bool, params: RewardParams,
         raise ConfigError("platoon", "empty", "at least one vehicle")
     if not isinstance(params, RewardParams):
         raise ConfigError("params", params, "a RewardParams")
-    others = np.flatnonzero(inp.active)
-    others = others[~np.isin(others, pl)]
+    others = non_members(inp)
     r_ris = platoon_risk(_points(inp.x, inp.y, pl), velocities(inp, pl),
                          _points(inp.x, inp.y, others), velocities(inp, others), p.risk)
     safety = p.w_collision * (-1.0 if collided else 0.0) - p.w_risk * r_ris

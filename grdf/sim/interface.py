@@ -58,6 +58,18 @@ class ControlInput:
 _STATE_FIELDS = ("x", "y", "heading", "speed", "accel")  # what check_control_input checks
 
 
+def non_members(inp: ControlInput) -> np.ndarray:
+    """The active vehicles that are not platoon CAVs, ascending (what
+    ``np.flatnonzero(active)[~np.isin(..., platoon)]`` gives, by a mask)."""
+    pl = np.asarray(inp.platoon)
+    if pl.dtype.kind not in "iu":  # (isin's comparison by value)
+        others = np.flatnonzero(inp.active)
+        return others[~np.isin(others, pl)]
+    keep = np.array(inp.active, dtype=bool)
+    keep[pl[(pl >= 0) & (pl < keep.size)]] = False
+    return np.flatnonzero(keep)
+
+
 def check_control_input(inp: ControlInput) -> None:
     """:class:`~grdf.errors.ConfigError` naming ``inp.<field>`` unless the active vehicles'
     states are finite and ``platoon`` lists active slots (for a ControlInput built outside

@@ -285,7 +285,7 @@ class Simulator:
         lo, hi = x_ref - tr.window_behind, x_ref + tr.window_ahead
         u = rng.random(road.lanes_count)
         # At most one vehicle per lane per step, with probability tied to the deficit.
-        for k in lanes_to_top_up(self._lane_quota, counts, u).tolist():
+        for k in lanes_to_top_up(self._lane_quota, counts, u):
             lt = tr.lanes[k]
             desired = float(draw_lane_speeds(rng, lt, 1)[0])
             # Slower drivers enter ahead (the window will catch them up), faster ones

@@ -200,12 +200,17 @@ def lane_quota(cfg: SimConfig) -> np.ndarray:
     return np.array([lt.density for lt in tr.lanes], dtype=float) * span_km
 
 
-def lanes_to_top_up(quota: np.ndarray, counts: np.ndarray, u: np.ndarray) -> np.ndarray:
+def lanes_to_top_up(quota: np.ndarray, counts: np.ndarray, u: np.ndarray) -> list[int]:
     """The main lanes that try to spawn a vehicle in this step: those holding fewer than
     their ``quota``, each with probability half its deficit (at most 1/2), decided by
-    its uniform draw ``u``."""
-    deficit = quota - counts
-    return np.flatnonzero((deficit > 0) & ~(u[:quota.size] > np.minimum(1.0, deficit) * 0.5))
+    its uniform draw ``u``.  (A few lanes: plain floats, the doubles of the array form
+    ``(quota - counts > 0) & ~(u > minimum(1, quota - counts) / 2)``.)"""
+    lanes = []
+    for k, (q, c, x) in enumerate(zip(quota.tolist(), counts.tolist(), u.tolist())):
+        deficit = q - c
+        if deficit > 0 and not x > min(1.0, deficit) * 0.5:
+            lanes.append(k)
+    return lanes
 
 
 # Safe insertion (SUMO inserts a vehicle only where it is safe for it and its follower):

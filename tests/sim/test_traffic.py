@@ -16,6 +16,7 @@ from grdf.sim.traffic import (
     INSERT_JAM,
     initial_positions,
     insertion_speed,
+    lanes_to_top_up,
 )
 
 ROAD = Road(RoadConfig(lanes_count=3))
@@ -82,3 +83,17 @@ def test_initial_positions_any_interval(density: float, lo: float, hi: float, se
     else:
         assert np.all((xs >= lo) & (xs <= hi))
         assert np.all(np.diff(xs) >= 12.0 - 1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), lanes=st.integers(1, 6))
+def test_lanes_to_top_up_equals_the_array_form(seed: int, lanes: int) -> None:
+    """The plain-float loop against the deficit rule on arrays (quota - counts > 0, and u
+    at most half the deficit capped at 1), ties included."""
+    rng = np.random.default_rng(seed)
+    quota = rng.choice([0.0, 0.5, 1.0, 2.0, 7.3, 12.0], lanes) + rng.choice([0.0, 0.25], lanes)
+    counts = rng.integers(0, 14, lanes)
+    deficit = quota - counts
+    u = np.where(rng.random(lanes) < 0.3, np.minimum(1.0, deficit) * 0.5, rng.random(lanes))
+    want = np.flatnonzero((deficit > 0) & ~(u > np.minimum(1.0, deficit) * 0.5))
+    assert lanes_to_top_up(quota, counts, u) == want.tolist()
