@@ -30,11 +30,12 @@ extensions (each one a field of :class:`~grdf.sim.config.DriverModel`, all off i
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
 
-from grdf.sim.config import DriverModel
+from grdf.sim.config import DriverModel, RoadConfig
 from grdf.sim.idm import (
     IDMParams,
     acc_blend,
@@ -281,8 +282,38 @@ def mobil_from_table(
     that force (aggressive ones) replace the new follower's safety test by
     :func:`forced_change_ok` when it fails.  With ``model.gap_acceptance`` every change
     also needs :func:`gaps_acceptable` at the physical limit.  Both sides are judged in
-    one (2, n) batch.
+    one (2, n) batch.  One compiled loop (:func:`grdf.sim.driving_kernel.mobil_loop`)
+    when numba is there, the same lanes as :func:`mobil_from_table_numpy`.
     """
+    from grdf import jit
+
+    if not jit.JIT:
+        return mobil_from_table_numpy(v, road, table, model, me)
+    from grdf.sim.driving_kernel import mobil_loop
+
+    idx = np.arange(v.capacity) if me is None else np.asarray(me, dtype=np.int64)
+    drivers = (v.speed, v.max_braking_imposed, v.forced_decel, v.held, v.forced_patience,
+               v.forced_gap, v.comfort_acc_min, v.politeness, v.min_acc_gain)
+    parts = (table.acc, table.gap, table.front, table.rear)
+    return mobil_loop(idx, v.lane[idx].astype(np.int64, copy=False), v.x, parts, drivers,
+                      _mobil_constants(road.config, model))
+
+
+@functools.lru_cache(maxsize=64)
+def _mobil_constants(road: RoadConfig, model: DriverModel) -> np.ndarray:
+    """:func:`grdf.sim.driving_kernel.mobil_loop`'s constants, in its order (read-only)."""
+    c = np.array([road.lanes_count, float(road.ramp), road.merge_start, road.merge_end,
+                  float(model.gap_acceptance), model.min_change_gap, model.emergency_decel],
+                 dtype=float)  # fmt: skip
+    c.setflags(write=False)
+    return c
+
+
+def mobil_from_table_numpy(
+    v: VehicleArrays, road: Road, table: DriverTable, model: DriverModel,
+    me: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`mobil_from_table` in NumPy steps (its reference)."""
     sel: np.ndarray | slice = slice(None) if me is None else me
     idx = np.arange(v.capacity) if me is None else me
     lane = v.lane[sel]

@@ -119,3 +119,77 @@ def pair_loop(ego: np.ndarray, front: np.ndarray, state: tuple[np.ndarray, np.nd
             a = _idm(speed[e], target[e], g, dv, front[r, j] != NONE, p, j)
             acc[r, j] = a if ego[r, j] != NONE else 0.0
     return acc, gap
+
+
+# the constants' order in ``mobil_loop``'s ``c``
+(LANES, HAS_RAMP, MERGE_START, MERGE_END, GAP_ACCEPTANCE, MIN_CHANGE_GAP,
+ EMERGENCY_DECEL) = range(7)
+NO_GAP = 1.0e6  # [m] grdf.sim.drivers.NO_GAP
+
+
+@compiled
+def _gaps_ok(g_front: float, g_rear: float, dv2_rear: float, dv2_front: float,
+             gap_min: float, b_rear: float, b_own: float) -> bool:
+    """:func:`grdf.sim.drivers.gaps_acceptable` of one side lane."""
+    room_r, room_f = g_rear - gap_min, g_front - gap_min
+    return (room_f >= 0.0 and room_r >= 0.0 and dv2_rear <= 2.0 * b_rear * room_r
+            and dv2_front <= 2.0 * b_own * room_f)
+
+
+@compiled
+def _side_ok(side: int, j: int, i: int, table: tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                      np.ndarray],
+             drivers: tuple[np.ndarray, ...], c: np.ndarray) -> bool:
+    """The safety part of MOBIL for changing to side lane ``side`` (0 left, 1 right) of the
+    decider in column ``j`` (slot ``i``): the new follower's braking, or for a forcing
+    driver its making room, and the physical gap acceptance."""
+    acc, gap, front, rear = table
+    speed, b_safe, f_decel, held, patience, f_gap, acc_min = drivers[:7]
+    f, r = front[1 + side, j], rear[1 + side, j]
+    g_front = gap[5 + 3 * side, j] if f != NONE else NO_GAP
+    g_rear = gap[4 + 3 * side, j] if r != NONE else NO_GAP
+    dv_r = _maximum(speed[max(r, 0)] - speed[i], 0.0)
+    dv_f = _maximum(speed[i] - speed[max(f, 0)], 0.0)
+    dv2_r, dv2_f = dv_r * dv_r, dv_f * dv_f
+    safe = acc[4 + 3 * side, j] >= -b_safe[i]
+    if not safe and f_decel[i] > 0 and held[i] >= patience[i]:
+        safe = _gaps_ok(g_front, g_rear, dv2_r, dv2_f, f_gap[i], f_decel[i], -acc_min[i])
+    if safe and c[GAP_ACCEPTANCE] != 0.0:
+        b_max = c[EMERGENCY_DECEL]
+        safe = _gaps_ok(g_front, g_rear, dv2_r, dv2_f, c[MIN_CHANGE_GAP], b_max, b_max)
+    return safe
+
+
+@compiled
+def mobil_loop(me: np.ndarray, lane: np.ndarray, x: np.ndarray,
+               table: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+               drivers: tuple[np.ndarray, ...], c: np.ndarray) -> np.ndarray:
+    """:func:`grdf.sim.drivers.mobil_from_table`'s new target lane of the deciders ``me``
+    (lanes ``lane``); ``table`` their driver table's acc, gap, front, rear; ``drivers`` the
+    slots' speed, max_braking_imposed, forced_decel, held, forced_patience, forced_gap,
+    comfort_acc_min, politeness, min_acc_gain; ``c`` the constants in the order above."""
+    acc = table[0]
+    politeness, min_gain, b_safe = drivers[7], drivers[8], drivers[1]
+    out = np.empty(me.size, dtype=np.int64)
+    for j in range(me.size):
+        i, ln = me[j], lane[j]
+        on_ramp = c[HAS_RAMP] != 0.0 and ln == c[LANES]
+        new = ln
+        for side in range(2):  # left, then right: the last that passes wins
+            cand = ln - 1 if side == 0 else ln + 1
+            allowed = 0 <= cand < c[LANES]
+            if on_ramp:
+                allowed = allowed and side == 0 and c[MERGE_START] <= x[i] <= c[MERGE_END]
+            if not (allowed and _side_ok(side, j, i, table, drivers, c)):
+                continue
+            self_pred = acc[5 + 3 * side, j]
+            if on_ramp:
+                passed = self_pred >= -b_safe[i]
+            else:
+                gain = self_pred - acc[0, j] + politeness[i] * (
+                    acc[4 + 3 * side, j] - acc[3 + 3 * side, j] + acc[2, j] - acc[1, j])
+                passed = gain >= min_gain[i]
+            if passed:
+                new = cand
+        out[j] = new
+    return out

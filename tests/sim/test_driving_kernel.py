@@ -14,9 +14,18 @@ from hypothesis import strategies as st
 
 from grdf import jit
 from grdf.sim import driving_kernel as dk
-from grdf.sim.drivers import Centres, pair_terms, pair_terms_numpy
+from grdf.sim.config import DriverModel, RoadConfig
+from grdf.sim.drivers import (
+    Centres,
+    DriverTable,
+    mobil_from_table,
+    mobil_from_table_numpy,
+    pair_terms,
+    pair_terms_numpy,
+)
 from grdf.sim.idm import IDMParams
 from grdf.sim.neighbours import NONE, lane_occupancy, neighbours_in_lane, neighbours_in_lane_numpy
+from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
 
 
@@ -166,3 +175,62 @@ def test_overlapping_pairs_meet_the_distance_floor() -> None:
     got, want = pair_terms(v, c, ego, front, p), pair_terms_numpy(v, c, ego, front, p)
     assert np.all(np.abs(want[1] + offset[ego]) < 0.01)
     assert got[0].tobytes() == want[0].tobytes()
+
+
+def _mobil_scene(rng: np.random.Generator, n: int) -> tuple[VehicleArrays, DriverTable,
+                                                            np.ndarray]:  # fmt: skip
+    """Slots on 3 lanes and a ramp, with random drivers (some forcing) and a random table."""
+    v = _vehicles(rng, n)
+    v.x[:] = rng.uniform(0.0, 700.0, n)
+    v.lane[:] = rng.integers(0, 4, n)
+    v.max_braking_imposed[:] = rng.uniform(0.0, 4.0, n)
+    v.forced_decel[:] = np.where(rng.random(n) < 0.5, 0.0, rng.uniform(0.5, 4.0, n))
+    v.held[:] = rng.uniform(0.0, 10.0, n)
+    v.forced_patience[:] = rng.uniform(0.0, 10.0, n)
+    v.forced_gap[:] = rng.uniform(0.0, 5.0, n)
+    v.comfort_acc_min[:] = -rng.uniform(1.0, 5.0, n)
+    v.politeness[:] = rng.choice([0.0, 0.1, 0.5], n)
+    v.min_acc_gain[:] = rng.choice([0.0, 0.1, 0.2], n)
+    front = np.where(rng.random((3, n)) < 0.3, NONE, rng.integers(0, n, (3, n)))
+    rear = np.where(rng.random((3, n)) < 0.3, NONE, rng.integers(0, n, (3, n)))
+    acc = rng.normal(0.0, 2.0, (9, n))
+    acc[rng.random((9, n)) < 0.2] = 0.0  # ties with the thresholds
+    gap = rng.normal(8.0, 10.0, (9, n))
+    me = np.flatnonzero(rng.random(n) < 0.7)
+    return v, DriverTable(front, rear, acc, gap), me
+
+
+@settings(max_examples=100, deadline=None)
+@given(n=st.integers(1, 40), seed=st.integers(0, 2**31 - 1), ramp=st.booleans(),
+       acceptance=st.booleans(), everyone=st.booleans())  # fmt: skip
+def test_compiled_mobil_equals_numpy(n: int, seed: int, ramp: bool, acceptance: bool,
+                                     everyone: bool) -> None:
+    assert jit.JIT
+    rng = np.random.default_rng(seed)
+    v, table, me = _mobil_scene(rng, n)
+    road = Road(RoadConfig(lanes_count=3, ramp=ramp, merge_start=200.0))
+    model = DriverModel(gap_acceptance=acceptance, min_change_gap=float(rng.uniform(0, 3)))
+    if everyone:  # all slots decide (me None)
+        got = mobil_from_table(v, road, table, model)
+        want = mobil_from_table_numpy(v, road, table, model)
+    else:
+        cols = DriverTable(*(a[:, me] for a in table))
+        got = mobil_from_table(v, road, cols, model, me)
+        want = mobil_from_table_numpy(v, road, cols, model, me)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_the_mobil_scenes_change_lanes_both_ways_and_by_force() -> None:
+    seen: set[int] = set()
+    forced = 0
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        v, table, _ = _mobil_scene(rng, 30)
+        road = Road(RoadConfig(lanes_count=3, ramp=True, merge_start=200.0))
+        model = DriverModel()
+        new = mobil_from_table_numpy(v, road, table, model)
+        seen |= set((new - v.lane).tolist())
+        nofo = v.copy()
+        nofo.forced_decel[:] = 0.0
+        forced += int((mobil_from_table_numpy(nofo, road, table, model) != new).sum())
+    assert seen == {-1, 0, 1} and forced > 0
