@@ -378,7 +378,33 @@ def abort_conflicting_changes(
     than its desired gap.  highway-env counts every controlled vehicle there, so the
     simulator passes all vehicles changing lane, CAVs included.  With ``group`` (the
     road of every slot, for a batch of episodes) only vehicles of one road interact.
+    One compiled loop (:func:`grdf.sim.driving_kernel.abort_loop`) when numba is there,
+    the same answers as :func:`abort_conflicting_changes_numpy`.
     """
+    from grdf import jit
+
+    o = changing if others is None else others
+    if not jit.JIT or changing.size == 0 or o.size == 0:
+        return abort_conflicting_changes_numpy(v, c, changing, group, others)
+    from grdf.sim.driving_kernel import abort_loop
+
+    e = np.asarray(changing, dtype=np.int64)
+    p = np.array(v.idm(e), dtype=float).reshape(6, -1)
+    roads = np.zeros(0, np.int64) if group is None else np.asarray(group, dtype=np.int64)
+    return abort_loop(e, np.asarray(o, dtype=np.int64),
+                      (v.lane.astype(np.int64, copy=False),
+                       v.target_lane.astype(np.int64, copy=False)),
+                      roads, (c.x, v.length, v.speed, v.heading), p)
+
+
+def abort_conflicting_changes_numpy(
+    v: VehicleArrays,
+    c: Centres,
+    changing: np.ndarray,
+    group: np.ndarray | None = None,
+    others: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`abort_conflicting_changes` in NumPy steps (its reference)."""
     o = changing if others is None else others
     if changing.size == 0 or o.size == 0:
         return np.zeros(changing.shape, dtype=bool)

@@ -20,7 +20,7 @@ import numpy as np
 
 from grdf.jit import compiled
 
-__all__ = ["neighbours_loop", "pair_loop"]
+__all__ = ["abort_loop", "mobil_loop", "neighbours_loop", "pair_loop"]
 
 LANE_KEY = 1.0e7  # [m] grdf.sim.neighbours.LANE_KEY
 NOT_ZERO_EPS = 1e-2  # grdf.sim.idm.NOT_ZERO_EPS
@@ -84,19 +84,26 @@ def _idm(speed: float, target: float, gap: float, dv: float, has_front: bool,
          p: np.ndarray, j: int) -> float:
     """:func:`grdf.sim.idm.idm_acceleration` of one pair with the constants ``p[:, j]``
     (rows a, -b, s0, T, delta, gap offset)."""
-    a_max, a_min, s0, t_h, delta, c_off = p[0, j], p[1, j], p[2, j], p[3, j], p[4, j], p[5, j]
+    a_max, delta, c_off = p[0, j], p[4, j], p[5, j]
     free = a_max * (1.0 - (_maximum(speed, 0.0) / _maximum(abs(target), NOT_ZERO_EPS)) ** delta)
     if not has_front:
         return free - 0.0
+    s_star = _desired_gap(speed, dv, p, j)
+    ratio = (s_star + c_off) / _maximum(abs(gap + c_off), NOT_ZERO_EPS)
+    return free - a_max * (ratio * ratio)
+
+
+@compiled
+def _desired_gap(speed: float, dv: float, p: np.ndarray, j: int) -> float:
+    """:func:`grdf.sim.idm.desired_gap` with the constants ``p[:, j]``: Treiber's floor
+    where the gap offset is 0."""
+    a_max, a_min, s0, t_h, c_off = p[0, j], p[1, j], p[2, j], p[3, j], p[5, j]
     ab = -a_max * a_min
     headway = speed * t_h
     closing = speed * dv / (2.0 * math.sqrt(ab))
     if c_off == 0.0:
-        s_star = s0 + _maximum(headway + closing, 0.0)
-    else:
-        s_star = s0 + headway + closing
-    ratio = (s_star + c_off) / _maximum(abs(gap + c_off), NOT_ZERO_EPS)
-    return free - a_max * (ratio * ratio)
+        return s0 + _maximum(headway + closing, 0.0)
+    return s0 + headway + closing
 
 
 @compiled
@@ -192,4 +199,32 @@ def mobil_loop(me: np.ndarray, lane: np.ndarray, x: np.ndarray,
             if passed:
                 new = cand
         out[j] = new
+    return out
+
+
+@compiled
+def abort_loop(e: np.ndarray, o: np.ndarray, lanes: tuple[np.ndarray, np.ndarray],
+               group: np.ndarray, state: tuple[np.ndarray, np.ndarray, np.ndarray,
+                                               np.ndarray], p: np.ndarray) -> np.ndarray:
+    """:func:`grdf.sim.drivers.abort_conflicting_changes`: whether each changer ``e``
+    has another vehicle of ``o`` changing into its target lane (not yet in it, same road)
+    ahead of it closer than its desired gap; ``lanes`` the slots' lane and target lane,
+    ``group`` their roads (empty: one), ``state`` their body-centre x, length, speed and
+    heading, ``p`` the changers' IDM constants (6, len(e))."""
+    lane, target = lanes
+    xc, length, speed, heading = state
+    out = np.zeros(e.size, dtype=np.bool_)
+    for a in range(e.size):
+        i = e[a]
+        for k in range(o.size):
+            j = o[k]
+            if target[j] != target[i] or i == j or lane[j] == target[i] or not xc[j] > xc[i]:
+                continue
+            if group.size and group[i] != group[j]:
+                continue
+            gap = xc[j] - xc[i] - 0.5 * (length[j] + length[i])
+            dv = speed[i] - speed[j] * math.cos(heading[j] - heading[i])
+            if gap < _desired_gap(speed[i], dv, p, a):
+                out[a] = True
+                break
     return out

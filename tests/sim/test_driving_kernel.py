@@ -18,6 +18,8 @@ from grdf.sim.config import DriverModel, RoadConfig
 from grdf.sim.drivers import (
     Centres,
     DriverTable,
+    abort_conflicting_changes,
+    abort_conflicting_changes_numpy,
     mobil_from_table,
     mobil_from_table_numpy,
     pair_terms,
@@ -234,3 +236,65 @@ def test_the_mobil_scenes_change_lanes_both_ways_and_by_force() -> None:
         nofo.forced_decel[:] = 0.0
         forced += int((mobil_from_table_numpy(nofo, road, table, model) != new).sum())
     assert seen == {-1, 0, 1} and forced > 0
+
+
+@settings(max_examples=100, deadline=None)
+@given(n=st.integers(1, 40), seed=st.integers(0, 2**31 - 1), groups=st.integers(1, 3),
+       separate=st.booleans())  # fmt: skip
+def test_compiled_abort_rule_equals_numpy(n: int, seed: int, groups: int,
+                                          separate: bool) -> None:
+    assert jit.JIT
+    rng = np.random.default_rng(seed)
+    v = _vehicles(rng, n)
+    v.lane[:] = rng.integers(0, 3, n)
+    v.target_lane[:] = np.clip(v.lane + rng.integers(-1, 2, n), 0, 2)
+    p = _params(rng, n)
+    for name, field in zip(("comfort_acc_max", "comfort_acc_min", "jam_distance",
+                            "time_headway", "delta", "gap_offset"), p):  # fmt: skip
+        getattr(v, name)[:] = field
+    x = rng.uniform(0.0, 80.0, n)
+    x[rng.random(n) < 0.1] = np.nan
+    c = Centres(x, np.zeros(n))
+    group = rng.integers(0, groups, n) if groups > 1 else None
+    changing = np.flatnonzero(rng.random(n) < 0.5)
+    others = np.flatnonzero(rng.random(n) < 0.6) if separate else None
+    got = abort_conflicting_changes(v, c, changing, group, others)
+    want = abort_conflicting_changes_numpy(v, c, changing, group, others)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_the_abort_scenes_abort_some_changes() -> None:
+    hits = 0
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        v = _vehicles(rng, 30)
+        v.lane[:] = rng.integers(0, 3, 30)
+        v.target_lane[:] = np.clip(v.lane + rng.integers(-1, 2, 30), 0, 2)
+        c = Centres(rng.uniform(0.0, 80.0, 30), np.zeros(30))
+        got = abort_conflicting_changes_numpy(v, c, np.arange(30), None, None)
+        hits += int(got.sum())
+    assert 0 < hits < 300
+
+
+def test_the_abort_rule_at_the_desired_gap() -> None:
+    """Others placed just inside and just beyond each changer's desired gap (its IDM's
+    s*, with the heading-projected closing speed): the compiled rule splits them as NumPy."""
+    from grdf.sim.idm import desired_gap
+
+    rng = np.random.default_rng(4)
+    n = 20  # changers 0..9 in lane 0 to lane 1, others 10..19 changing from 2 to 1
+    v = _vehicles(rng, n)
+    v.heading[:] = rng.uniform(-0.4, 0.4, n)
+    v.lane[:10], v.target_lane[:10] = 0, 1
+    v.lane[10:], v.target_lane[10:] = 2, 1
+    v.length[:] = 5.0
+    e, o = np.arange(10), np.arange(10, 20)
+    dv = v.speed[e] - v.speed[o] * np.cos(v.heading[o] - v.heading[e])
+    s_star = desired_gap(v.speed[e], dv, v.idm(e))
+    x = np.zeros(n)
+    x[e] = np.arange(10) * 1000.0  # one pair per kilometre
+    x[o] = x[e] + 5.0 + s_star + np.where(np.arange(10) % 2 == 0, -1e-6, 1e-6)
+    c = Centres(x, np.zeros(n))
+    got = abort_conflicting_changes(v, c, e, None, o)
+    want = abort_conflicting_changes_numpy(v, c, e, None, o)
+    assert np.array_equal(got, want) and want.tolist() == [True, False] * 5
