@@ -173,7 +173,22 @@ def ramp_obstacle_acceleration(
     v: VehicleArrays, c: Centres, idx: np.ndarray, merge_end: float, params: IDMParams
 ) -> np.ndarray:
     """IDM acceleration towards the stationary obstacle (centred on the merge zone's end)
-    that closes the ramp lane."""
+    that closes the ramp lane (one compiled loop when numba is there,
+    :func:`grdf.sim.driving_kernel.ramp_loop`, the same doubles)."""
+    from grdf import jit
+
+    idx = np.asarray(idx)
+    n = idx.size
+    if jit.JIT and idx.ndim == 1 and all(np.ndim(f) == 0 or np.shape(f) == (n,)
+                                         for f in params):
+        from grdf.sim.driving_kernel import ramp_loop
+
+        p = np.empty((6, n))
+        for row, field in enumerate(params):
+            p[row] = field
+        return ramp_loop(idx.astype(np.int64, copy=False),
+                         (c.x, v.length, v.speed, v.target_speed), p, float(merge_end),
+                         RAMP_OBSTACLE_LENGTH)
     gap = merge_end - c.x[idx] - 0.5 * (v.length[idx] + RAMP_OBSTACLE_LENGTH)
     return idm_acceleration(v.speed[idx], v.target_speed[idx], gap, v.speed[idx],
                             np.ones(idx.shape, dtype=bool), params)
@@ -522,8 +537,38 @@ def steering_cascade(
     never overshoots it) and the lateral gain at 0.5 / dt (the lateral loop, one step
     behind the heading, then has poles of modulus 0.71).  At highway-env's 15 Hz both
     caps (15 /s, 7.5 /s) are above KP_HEADING = 5 /s and KP_LATERAL = 1.67 /s and change
-    nothing; at 2 Hz the uncapped loops diverge (heading up to 2.4 rad).
+    nothing; at 2 Hz the uncapped loops diverge (heading up to 2.4 rad).  One compiled
+    loop (:func:`grdf.sim.driving_kernel.steering_loop`) for 1-D inputs when numba is
+    there, the same doubles as :func:`steering_cascade_numpy`.
     """
+    from grdf import jit
+
+    cols = [np.asarray(a) for a in (y, heading, speed, y_target, wheelbase)]
+    lim = np.asarray(max_steering, dtype=float).reshape(-1)
+    n = cols[0].size
+    if not (jit.JIT and all(a.ndim == 1 and a.size == n and a.dtype == np.float64
+                            for a in cols) and lim.size in (1, n)):
+        return steering_cascade_numpy(y, heading, speed, y_target, wheelbase, max_steering,
+                                      dt, max_heading)
+    from grdf.sim.driving_kernel import steering_loop
+
+    gains = (KP_LATERAL if dt <= 0.0 else min(KP_LATERAL, 0.5 / dt),
+             KP_HEADING if dt <= 0.0 else min(KP_HEADING, 1.0 / dt))
+    return steering_loop((cols[0], cols[1], cols[2], cols[3], cols[4]), lim, gains,
+                         float(max_heading))
+
+
+def steering_cascade_numpy(
+    y: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    y_target: np.ndarray,
+    wheelbase: np.ndarray,
+    max_steering: float | np.ndarray = MAX_STEERING_ANGLE,
+    dt: float = 0.0,
+    max_heading: float = np.pi / 4,
+) -> np.ndarray:
+    """:func:`steering_cascade` in NumPy steps (its reference)."""
     v_nz = np.where(np.abs(speed) > 1e-2, speed, np.where(speed >= 0, 1e-2, -1e-2))
     kp_lat = KP_LATERAL if dt <= 0.0 else min(KP_LATERAL, 0.5 / dt)
     lateral_speed_command = -kp_lat * (y - y_target)

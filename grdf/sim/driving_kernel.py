@@ -20,7 +20,7 @@ import numpy as np
 
 from grdf.jit import compiled
 
-__all__ = ["abort_loop", "mobil_loop", "neighbours_loop", "pair_loop"]
+__all__ = ["abort_loop", "mobil_loop", "neighbours_loop", "pair_loop", "ramp_loop", "steering_loop"]
 
 LANE_KEY = 1.0e7  # [m] grdf.sim.neighbours.LANE_KEY
 NOT_ZERO_EPS = 1e-2  # grdf.sim.idm.NOT_ZERO_EPS
@@ -227,4 +227,49 @@ def abort_loop(e: np.ndarray, o: np.ndarray, lanes: tuple[np.ndarray, np.ndarray
             if gap < _desired_gap(speed[i], dv, p, a):
                 out[a] = True
                 break
+    return out
+
+
+@compiled
+def ramp_loop(idx: np.ndarray, state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+              p: np.ndarray, merge_end: float, obstacle_length: float) -> np.ndarray:
+    """:func:`grdf.sim.drivers.ramp_obstacle_acceleration`: the IDM acceleration of each
+    slot ``idx`` towards the standing obstacle at the merge zone's end; ``state`` the
+    slots' body-centre x, length, speed and target speed, ``p`` their IDM constants."""
+    xc, length, speed, target = state
+    out = np.empty(idx.size)
+    for j in range(idx.size):
+        i = idx[j]
+        gap = merge_end - xc[i] - 0.5 * (length[i] + obstacle_length)
+        out[j] = _idm(speed[i], target[i], gap, speed[i], True, p, j)
+    return out
+
+
+@compiled
+def _clamp(x: float, lo: float, hi: float) -> float:
+    """:func:`grdf.sim.idm.clamp`: ``np.minimum(np.maximum(x, lo), hi)``."""
+    m = _maximum(x, lo)
+    return m if (m < hi or m != m) else hi
+
+
+@compiled
+def steering_loop(lateral: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  max_steering: np.ndarray, gains: tuple[float, float],
+                  max_heading: float) -> np.ndarray:
+    """:func:`grdf.sim.drivers.steering_cascade` of each vehicle: ``lateral`` its y,
+    heading, speed, lane-centre y and wheelbase, ``max_steering`` its limit (one or one
+    each), ``gains`` the (capped) lateral and heading gains."""
+    y, heading, speed, y_target, wheelbase = lateral
+    kp_lat, kp = gains
+    out = np.empty(y.size)
+    for i in range(y.size):
+        s = speed[i]
+        v_nz = s if abs(s) > 1e-2 else (1e-2 if s >= 0 else -1e-2)
+        lateral_speed_command = -kp_lat * (y[i] - y_target[i])
+        heading_command = math.asin(_clamp(lateral_speed_command / v_nz, -1.0, 1.0))
+        heading_ref = _clamp(heading_command, -max_heading, max_heading)
+        err = (heading_ref - heading[i] + math.pi) % (2 * math.pi) - math.pi
+        steering = math.atan(wheelbase[i] * (kp * err) / v_nz)
+        lim = max_steering[i] if max_steering.size > 1 else max_steering[0]
+        out[i] = _clamp(steering, -lim, lim)
     return out

@@ -24,6 +24,9 @@ from grdf.sim.drivers import (
     mobil_from_table_numpy,
     pair_terms,
     pair_terms_numpy,
+    ramp_obstacle_acceleration,
+    steering_cascade,
+    steering_cascade_numpy,
 )
 from grdf.sim.idm import IDMParams
 from grdf.sim.neighbours import NONE, lane_occupancy, neighbours_in_lane, neighbours_in_lane_numpy
@@ -298,3 +301,45 @@ def test_the_abort_rule_at_the_desired_gap() -> None:
     got = abort_conflicting_changes(v, c, e, None, o)
     want = abort_conflicting_changes_numpy(v, c, e, None, o)
     assert np.array_equal(got, want) and want.tolist() == [True, False] * 5
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(1, 30), seed=st.integers(0, 2**31 - 1), scalar=st.booleans())
+def test_compiled_ramp_obstacle_equals_numpy(n: int, seed: int, scalar: bool) -> None:
+    rng = np.random.default_rng(seed)
+    v = _vehicles(rng, n)
+    c = Centres(rng.uniform(400.0, 560.0, n), np.zeros(n))  # up to past the end at 550 m
+    idx = np.flatnonzero(rng.random(n) < 0.7)
+    p = IDMParams(1.5, -3.0, 2.0, 1.5, 4.0, float(rng.choice([0.0, 5.0]))) if scalar else \
+        _params(rng, idx.size)  # fmt: skip
+    got = ramp_obstacle_acceleration(v, c, idx, 550.0, p)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(jit, "JIT", False)
+        want = ramp_obstacle_acceleration(v, c, idx, 550.0, p)
+    assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(1, 30), seed=st.integers(0, 2**31 - 1), dt=st.sampled_from([0.0, 1 / 15, 0.5]),
+       per_vehicle=st.booleans())  # fmt: skip
+def test_compiled_steering_equals_numpy(n: int, seed: int, dt: float, per_vehicle: bool) -> None:
+    rng = np.random.default_rng(seed)
+    y = rng.normal(4.0, 3.0, n)
+    heading = rng.choice([0.0, -0.0, np.pi, -np.pi, 3.0], n) * rng.random(n)
+    speed = rng.choice([0.0, -0.0, 1e-2, -1e-2, 5e-3, -3.0, 30.0], n) * rng.choice([1.0, 0.5], n)
+    y_target = rng.choice([0.0, 4.0, 8.0], n)
+    wheelbase = rng.uniform(2.5, 3.5, n)
+    lim = rng.uniform(0.1, 1.2, n) if per_vehicle else float(np.pi / 3)
+    args = (y, heading, speed, y_target, wheelbase, lim, dt, float(rng.uniform(0.2, 1.0)))
+    got, want = steering_cascade(*args), steering_cascade_numpy(*args)
+    assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+
+
+def test_the_steering_cases_saturate_and_wrap() -> None:
+    rng = np.random.default_rng(0)
+    n = 200
+    y, heading = rng.normal(4.0, 3.0, n), rng.uniform(-3.1, 3.1, n)
+    speed = rng.choice([0.0, 5e-3, 30.0], n)
+    out = steering_cascade_numpy(y, heading, speed, np.full(n, 4.0), np.full(n, 3.0), 0.5,
+                                 1 / 15, 0.5)
+    assert (np.abs(out) == 0.5).any() and (np.abs(out) < 0.5).any()
