@@ -49,6 +49,7 @@ from grdf.sim.neighbours import (
     LaneOccupancy,
     lane_occupancy,
     neighbours_in_lane,
+    occupancy_arrays,
     on_lane,
 )
 from grdf.sim.road import Road
@@ -214,7 +215,34 @@ class DriverTable(NamedTuple):
 
 def driver_table(v: VehicleArrays, occ: LaneOccupancy, c: Centres,
                  idx: np.ndarray | None = None) -> DriverTable:
-    """One neighbour query (3 lanes per vehicle) and one batched IDM evaluation."""
+    """One neighbour query (3 lanes per vehicle) and one batched IDM evaluation (one
+    compiled loop, :func:`grdf.sim.driving_kernel.table_loop`, when numba is there: the
+    same table as :func:`driver_table_numpy`)."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return driver_table_numpy(v, occ, c, idx)
+    from grdf.sim.driving_kernel import table_loop
+
+    me = np.arange(v.capacity) if idx is None else np.asarray(idx, dtype=np.int64)
+    state, p = _slot_arrays(v, c)
+    return DriverTable(*table_loop(occupancy_arrays(occ), me,
+                                   v.lane[me].astype(np.int64, copy=False), state, p))
+
+
+SlotState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _slot_arrays(v: VehicleArrays, c: Centres) -> tuple[SlotState, np.ndarray]:
+    """The slots' speed, heading, target speed, body-centre x and length, and their IDM
+    constants (6, capacity), as the compiled loops take them."""
+    return ((v.speed, v.heading, v.target_speed, c.x, v.length),
+            np.array(v.idm(), dtype=float).reshape(6, -1))
+
+
+def driver_table_numpy(v: VehicleArrays, occ: LaneOccupancy, c: Centres,
+                       idx: np.ndarray | None = None) -> DriverTable:
+    """:func:`driver_table` in NumPy steps (its reference)."""
     me = np.arange(v.capacity) if idx is None else idx
     sel: np.ndarray | slice = slice(None) if idx is None else idx
     lane = v.lane[sel]
@@ -483,7 +511,16 @@ def lane_following(v: VehicleArrays, occ: LaneOccupancy, c: Centres, me: np.ndar
     """Leader of each vehicle ``me`` on lane ``lane`` (NONE where there is none), the
     vehicle's IDM acceleration behind it with its own constants and their bumper gap:
     one column of a :class:`DriverTable` (row self_a for the own lane, self_pred_a for a
-    side lane)."""
+    side lane).  One compiled loop (:func:`grdf.sim.driving_kernel.follow_loop`) when
+    numba is there, the same numbers."""
+    from grdf import jit
+
+    if jit.JIT:
+        from grdf.sim.driving_kernel import follow_loop
+
+        state, p = _slot_arrays(v, c)
+        return follow_loop(occupancy_arrays(occ), np.asarray(me, dtype=np.int64),
+                           np.asarray(lane, dtype=np.int64), state, p)
     front, _ = neighbours_in_lane(occ, lane, me, c.x)
     acc, gap = pair_terms(v, c, me, front, v.idm(me))
     return front, acc, gap

@@ -20,7 +20,8 @@ import numpy as np
 
 from grdf.jit import compiled
 
-__all__ = ["abort_loop", "mobil_loop", "neighbours_loop", "pair_loop", "ramp_loop", "steering_loop"]
+__all__ = ["abort_loop", "follow_loop", "mobil_loop", "neighbours_loop", "pair_loop", "ramp_loop",
+           "steering_loop", "table_loop"]
 
 LANE_KEY = 1.0e7  # [m] grdf.sim.neighbours.LANE_KEY
 NOT_ZERO_EPS = 1e-2  # grdf.sim.idm.NOT_ZERO_EPS
@@ -48,28 +49,35 @@ def _search(keys: np.ndarray, q: float, right: bool) -> int:
 
 
 @compiled
-def neighbours_loop(keys: np.ndarray, vehicle: np.ndarray, key_lane: np.ndarray,
-                    member: np.ndarray, group: np.ndarray, lane: np.ndarray,
-                    query: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Front and rear vehicle of each ``query`` on lane ``lane`` (``NONE``: none, or a lane
-    out of range); ``group`` the road of every vehicle (empty: one road)."""
+def _neighbour(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+               ln: int, qv: int, x: np.ndarray) -> tuple[int, int]:
+    """Front and rear vehicle of vehicle ``qv`` on lane ``ln`` (``NONE``: none, or a lane
+    out of range); ``occ`` the occupancy's keys, vehicles, key lanes, membership and the
+    vehicles' roads (empty: one road)."""
+    keys, vehicle, key_lane, member, group = occ
     n_lanes, m = member.shape[0], keys.size
-    front = np.full(query.size, NONE, dtype=np.int64)
-    rear = np.full(query.size, NONE, dtype=np.int64)
+    if ln < 0 or ln >= n_lanes or m == 0:
+        return NONE, NONE
+    is_member = member[ln, qv]
+    if group.size:
+        ln = group[qv] * n_lanes + ln
+    q = ln * LANE_KEY + x[qv]
+    left = _search(keys, q, False)
+    pos_f = _search(keys, q, True) if is_member else left
+    front = vehicle[pos_f] if pos_f < m and key_lane[pos_f] == ln else NONE
+    rear = vehicle[left - 1] if left - 1 >= 0 and key_lane[left - 1] == ln else NONE
+    return front, rear
+
+
+@compiled
+def neighbours_loop(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                    lane: np.ndarray, query: np.ndarray,
+                    x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Front and rear vehicle of each ``query`` on lane ``lane`` (:func:`_neighbour`)."""
+    front = np.empty(query.size, dtype=np.int64)
+    rear = np.empty(query.size, dtype=np.int64)
     for k in range(query.size):
-        ln, qv = lane[k], query[k]
-        if ln < 0 or ln >= n_lanes or m == 0:
-            continue
-        is_member = member[ln, qv]
-        if group.size:
-            ln = group[qv] * n_lanes + ln
-        q = ln * LANE_KEY + x[qv]
-        left = _search(keys, q, False)
-        pos_f = _search(keys, q, True) if is_member else left
-        if pos_f < m and key_lane[pos_f] == ln:
-            front[k] = vehicle[pos_f]
-        if left - 1 >= 0 and key_lane[left - 1] == ln:
-            rear[k] = vehicle[left - 1]
+        front[k], rear[k] = _neighbour(occ, lane[k], query[k], x)
     return front, rear
 
 
@@ -107,6 +115,19 @@ def _desired_gap(speed: float, dv: float, p: np.ndarray, j: int) -> float:
 
 
 @compiled
+def _pair(e: int, f: int, state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray], p: np.ndarray, j: int) -> tuple[float, float]:
+    """IDM acceleration of ``e`` behind ``f`` (``NONE``: none) with the constants ``p[:, j]``,
+    and their bumper gap (:func:`grdf.sim.drivers.pair_terms_numpy` of one pair)."""
+    speed, heading, target, xc, length = state
+    a, b = max(e, 0), max(f, 0)
+    dv = speed[a] - speed[b] * math.cos(heading[b] - heading[a])
+    gap = xc[b] - xc[a] - 0.5 * (length[b] + length[a])
+    acc = _idm(speed[a], target[a], gap, dv, f != NONE, p, j)
+    return (acc if e != NONE else 0.0), gap
+
+
+@compiled
 def pair_loop(ego: np.ndarray, front: np.ndarray, state: tuple[np.ndarray, np.ndarray,
                                                                 np.ndarray, np.ndarray,
                                                                 np.ndarray],
@@ -114,18 +135,59 @@ def pair_loop(ego: np.ndarray, front: np.ndarray, state: tuple[np.ndarray, np.nd
     """(k, n) IDM accelerations and bumper gaps of the pairs ``ego`` behind ``front``
     ((k, n) slots, ``NONE`` for none), column j judged with the constants ``p[:, j]``;
     ``state`` the slots' speed, heading, target speed, body-centre x and length."""
-    speed, heading, target, xc, length = state
     acc = np.empty(ego.shape)
     gap = np.empty(ego.shape)
     for r in range(ego.shape[0]):
         for j in range(ego.shape[1]):
-            e, f = max(ego[r, j], 0), max(front[r, j], 0)
-            dv = speed[e] - speed[f] * math.cos(heading[f] - heading[e])
-            g = xc[f] - xc[e] - 0.5 * (length[f] + length[e])
-            gap[r, j] = g
-            a = _idm(speed[e], target[e], g, dv, front[r, j] != NONE, p, j)
-            acc[r, j] = a if ego[r, j] != NONE else 0.0
+            acc[r, j], gap[r, j] = _pair(ego[r, j], front[r, j], state, p, j)
     return acc, gap
+
+
+@compiled
+def table_loop(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+               me: np.ndarray, lane: np.ndarray, state: tuple[np.ndarray, np.ndarray,
+                                                              np.ndarray, np.ndarray,
+                                                              np.ndarray],
+               p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`grdf.sim.drivers.driver_table` of the vehicles ``me`` (lanes ``lane``): their
+    front and rear on the current, left and right lane (3, n) and the nine pairs' IDM
+    accelerations and gaps (9, n), each with the decider's constants ``p[:, me[j]]``
+    (``p`` over all slots)."""
+    n = me.size
+    front = np.empty((3, n), dtype=np.int64)
+    rear = np.empty((3, n), dtype=np.int64)
+    acc = np.empty((9, n))
+    gap = np.empty((9, n))
+    xc = state[3]
+    for j in range(n):
+        i = me[j]
+        for k in range(3):
+            ln = lane[j] if k == 0 else (lane[j] - 1 if k == 1 else lane[j] + 1)
+            front[k, j], rear[k, j] = _neighbour(occ, ln, i, xc)
+        cf, cr = front[0, j], rear[0, j]
+        egos = (i, cr, cr, rear[1, j], rear[1, j], i, rear[2, j], rear[2, j], i)
+        fronts = (cf, i, cf, front[1, j], i, front[1, j], front[2, j], i, front[2, j])
+        for r in range(9):
+            acc[r, j], gap[r, j] = _pair(egos[r], fronts[r], state, p, i)
+    return front, rear, acc, gap
+
+
+@compiled
+def follow_loop(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                me: np.ndarray, lane: np.ndarray, state: tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray, np.ndarray,
+                                                               np.ndarray],
+                p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`grdf.sim.drivers.lane_following`: each vehicle's leader on lane ``lane[j]``,
+    its IDM acceleration behind it with its own constants ``p[:, me[j]]`` and their gap."""
+    front = np.empty(me.size, dtype=np.int64)
+    acc = np.empty(me.size)
+    gap = np.empty(me.size)
+    for j in range(me.size):
+        i = me[j]
+        front[j] = _neighbour(occ, lane[j], i, state[3])[0]
+        acc[j], gap[j] = _pair(i, front[j], state, p, i)
+    return front, acc, gap
 
 
 # the constants' order in ``mobil_loop``'s ``c``

@@ -92,11 +92,17 @@ def neighbours_in_lane(
         return neighbours_in_lane_numpy(occ, lane, query, x)
     from grdf.sim.driving_kernel import neighbours_loop
 
+    return neighbours_loop(occupancy_arrays(occ), lane.astype(np.int64, copy=False),
+                           query.astype(np.int64, copy=False), np.asarray(x, dtype=float))
+
+
+def occupancy_arrays(occ: LaneOccupancy
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The occupancy as the compiled loops take it: keys, vehicles and key lanes (int64),
+    membership, and the vehicles' roads (empty for one road)."""
     group = np.zeros(0, np.int64) if occ.group is None else occ.group.astype(np.int64, copy=False)
-    return neighbours_loop(occ.keys, occ.vehicle.astype(np.int64, copy=False),
-                           occ.lane.astype(np.int64, copy=False), occ.member, group,
-                           lane.astype(np.int64, copy=False), query.astype(np.int64, copy=False),
-                           np.asarray(x, dtype=float))
+    return (occ.keys, occ.vehicle.astype(np.int64, copy=False),
+            occ.lane.astype(np.int64, copy=False), occ.member, group)
 
 
 def neighbours_in_lane_numpy(

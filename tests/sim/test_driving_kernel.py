@@ -20,6 +20,9 @@ from grdf.sim.drivers import (
     DriverTable,
     abort_conflicting_changes,
     abort_conflicting_changes_numpy,
+    driver_table,
+    driver_table_numpy,
+    lane_following,
     mobil_from_table,
     mobil_from_table_numpy,
     pair_terms,
@@ -29,7 +32,13 @@ from grdf.sim.drivers import (
     steering_cascade_numpy,
 )
 from grdf.sim.idm import IDMParams
-from grdf.sim.neighbours import NONE, lane_occupancy, neighbours_in_lane, neighbours_in_lane_numpy
+from grdf.sim.neighbours import (
+    NONE,
+    lane_occupancy,
+    neighbours_in_lane,
+    neighbours_in_lane_numpy,
+    occupancy_arrays,
+)
 from grdf.sim.road import Road
 from grdf.sim.state import VehicleArrays
 
@@ -127,15 +136,13 @@ def test_scalar_constants_and_the_treiber_floor() -> None:
 def test_the_plain_python_loops_equal_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
     """The kernels' source itself (not its compiled code) against the NumPy steps."""
     rng = np.random.default_rng(9)
-    for name in ("_less", "_search", "_maximum", "_idm"):
+    for name in ("_less", "_search", "_maximum", "_idm", "_desired_gap", "_neighbour", "_pair"):
         fn = getattr(dk, name)
         assert hasattr(fn, "py_func")
         monkeypatch.setattr(dk, name, fn.py_func)
     occ, x = _road(rng, 30, 2)
     q, lane = rng.integers(0, 30, 60), rng.integers(-1, 4, 60)
-    group = occ.group.astype(np.int64)
-    got = dk.neighbours_loop.py_func(occ.keys, occ.vehicle, occ.lane, occ.member, group,  # type: ignore[attr-defined]
-                                     lane, q, x)
+    got = dk.neighbours_loop.py_func(occupancy_arrays(occ), lane, q, x)  # type: ignore[attr-defined]
     for a, b in zip(got, neighbours_in_lane_numpy(occ, lane, q, x)):
         assert np.array_equal(a, b)
     v, p = _vehicles(rng, 20), _params(rng, 20)
@@ -343,3 +350,42 @@ def test_the_steering_cases_saturate_and_wrap() -> None:
     out = steering_cascade_numpy(y, heading, speed, np.full(n, 4.0), np.full(n, 3.0), 0.5,
                                  1 / 15, 0.5)
     assert (np.abs(out) == 0.5).any() and (np.abs(out) < 0.5).any()
+
+
+def _slots_on_road(rng: np.random.Generator, n: int, groups: int) -> tuple[Any, ...]:
+    """Vehicles with random drivers on the occupancy of :func:`_road` (their body centres)."""
+    occ, x = _road(rng, n, groups)
+    v = _vehicles(rng, n)
+    for name, field in zip(("comfort_acc_max", "comfort_acc_min", "jam_distance",
+                            "time_headway", "delta", "gap_offset"), _params(rng, n)):  # fmt: skip
+        getattr(v, name)[:] = field
+    v.lane[:] = rng.integers(0, 3, n)
+    return v, occ, Centres(x, np.zeros(n))
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 40), groups=st.integers(1, 3), seed=st.integers(0, 2**31 - 1),
+       everyone=st.booleans())  # fmt: skip
+def test_compiled_driver_table_equals_numpy(n: int, groups: int, seed: int,
+                                            everyone: bool) -> None:
+    rng = np.random.default_rng(seed)
+    v, occ, c = _slots_on_road(rng, n, groups)
+    idx = None if everyone else np.flatnonzero(rng.random(n) < 0.6)
+    got, want = driver_table(v, occ, c, idx), driver_table_numpy(v, occ, c, idx)
+    for name, a, b in zip(DriverTable._fields, got, want):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 40), groups=st.integers(1, 3), seed=st.integers(0, 2**31 - 1))
+def test_compiled_lane_following_equals_numpy(n: int, groups: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    v, occ, c = _slots_on_road(rng, n, groups)
+    me = rng.integers(0, n, 2 * n)
+    lane = rng.integers(-1, 4, me.size)
+    got = lane_following(v, occ, c, me, lane)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(jit, "JIT", False)
+        want = lane_following(v, occ, c, me, lane)
+    for a, b in zip(got, want):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
