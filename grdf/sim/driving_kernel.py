@@ -21,7 +21,7 @@ import numpy as np
 from grdf.jit import compiled
 
 __all__ = ["abort_loop", "follow_loop", "mobil_loop", "neighbours_loop", "pair_loop", "ramp_loop",
-           "steering_loop", "table_loop"]
+           "steering_loop", "table_loop", "integrate_loop", "membership_loop"]
 
 LANE_KEY = 1.0e7  # [m] grdf.sim.neighbours.LANE_KEY
 NOT_ZERO_EPS = 1e-2  # grdf.sim.idm.NOT_ZERO_EPS
@@ -85,6 +85,11 @@ def neighbours_loop(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, n
 def _maximum(a: float, b: float) -> float:
     """``np.maximum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
     return a if (a > b or a != a) else b
+
+@compiled
+def _minimum(a: float, b: float) -> float:
+    """``np.minimum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
+    return a if (a < b or a != a) else b
 
 
 @compiled
@@ -335,3 +340,73 @@ def steering_loop(lateral: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
         lim = max_steering[i] if max_steering.size > 1 else max_steering[0]
         out[i] = _clamp(steering, -lim, lim)
     return out
+
+
+@compiled
+def integrate_loop(motion: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                 np.ndarray],
+                   body: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                   timers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                   dt: float, max_speed: float) -> None:
+    """:func:`grdf.sim.step.integrate` in place: the kinematic bicycle about the rear axle
+    by explicit Euler (``motion``: x, y, heading, speed, accel, steering; ``body``:
+    wheelbase, length, rear overhang and the body centres xc, yc to refresh; ``timers``:
+    MOBIL timer, time held, forced_below, target speed)."""
+    x, y, heading, speed, accel, steering = motion
+    wheelbase, length, overhang, xc, yc = body
+    timer, held, forced_below, target = timers
+    for i in range(x.size):
+        spd, hdg = speed[i], heading[i]
+        a = _minimum(accel[i], max_speed - spd) if spd > max_speed else accel[i]
+        a = _maximum(a, -spd / dt)
+        accel[i] = a
+        x[i] = x[i] + spd * math.cos(hdg) * dt
+        y[i] = y[i] + spd * math.sin(hdg) * dt
+        h = hdg + spd * math.tan(steering[i]) / _maximum(wheelbase[i], 1e-3) * dt
+        heading[i] = h
+        off = 0.5 * length[i] - overhang[i]
+        xc[i] = x[i] + off * math.cos(h)
+        yc[i] = y[i] + off * math.sin(h)
+        s = _maximum(spd + a * dt, 0.0)
+        speed[i] = s
+        timer[i] = timer[i] + dt
+        held[i] = held[i] + dt if s < forced_below[i] * target[i] else 0.0
+
+
+@compiled
+def membership_loop(road: tuple[np.ndarray, np.ndarray, np.ndarray, float],
+                    bodies: tuple[np.ndarray, np.ndarray, np.ndarray], margin: np.ndarray,
+                    group: np.ndarray, extra: tuple[np.ndarray, np.ndarray]
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """:func:`grdf.sim.neighbours.lane_occupancy` before its sort: the (lanes, N)
+    membership and, lane by lane then vehicle by vehicle (``np.nonzero``'s order), each
+    membership's lane (``group * lanes + lane`` with roads), vehicle and key.  ``road``:
+    lane centres, x extents and width; ``bodies``: x, y, active; ``margin`` one or one
+    per vehicle; ``extra`` (lanes, vehicles) memberships to add."""
+    lane_y, x_min, x_max, width = road
+    x, y, active = bodies
+    n_l, n = lane_y.size, x.size
+    member = np.zeros((n_l, n), dtype=np.bool_)
+    for k in range(n_l):
+        for i in range(n):
+            m = margin[i] if margin.size > 1 else margin[0]
+            member[k, i] = (active[i] and abs(y[i] - lane_y[k]) <= 0.5 * width + m
+                            and x[i] >= x_min[k] and x[i] <= x_max[k])
+    for e in range(extra[0].size):
+        member[extra[0][e], extra[1][e]] = True
+    count = 0
+    for k in range(n_l):
+        for i in range(n):
+            count += member[k, i]
+    lane = np.empty(count, dtype=np.int64)
+    veh = np.empty(count, dtype=np.int64)
+    keys = np.empty(count)
+    c = 0
+    for k in range(n_l):
+        for i in range(n):
+            if member[k, i]:
+                lane[c] = group[i] * n_l + k if group.size else k
+                veh[c] = i
+                keys[c] = lane[c] * LANE_KEY + x[i]
+                c += 1
+    return member, lane, veh, keys

@@ -56,7 +56,45 @@ def lane_occupancy(
     ``margin``: [m] beyond the half lane width, one for all or one per vehicle.
     ``group``: the road (batch episode) of each vehicle, None when all share one road.
     ``extra``: (lanes, vehicles) memberships to add (e.g. signalled lane changes).
+    The memberships come from one compiled loop
+    (:func:`grdf.sim.driving_kernel.membership_loop`) when numba is there, the same
+    arrays as :func:`lane_occupancy_numpy`; the sort is NumPy's in both.
     """
+    from grdf import jit
+
+    m = np.asarray(margin, dtype=float).reshape(-1)
+    args = (x, y, active, lane_y, lane_x_min, lane_x_max)
+    if not (jit.JIT and all(np.ndim(a) == 1 for a in args) and m.size in (1, x.size)):
+        return lane_occupancy_numpy(x, y, active, lane_y, lane_width, lane_x_min, lane_x_max,
+                                    margin, group, extra)
+    from grdf.sim.driving_kernel import membership_loop
+
+    no = np.zeros(0, np.int64)
+    ex = (no, no) if extra is None else (np.asarray(extra[0], dtype=np.int64),
+                                         np.asarray(extra[1], dtype=np.int64))
+    roads = no if group is None else np.asarray(group, dtype=np.int64)
+    member, lane, veh, keys = membership_loop(
+        (np.asarray(lane_y, dtype=float), np.asarray(lane_x_min, dtype=float),
+         np.asarray(lane_x_max, dtype=float), float(lane_width)),
+        (np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(active, dtype=bool)),
+        m, roads, ex)
+    order = np.argsort(keys, kind="stable")
+    return LaneOccupancy(keys[order], veh[order], lane[order], member, group)
+
+
+def lane_occupancy_numpy(
+    x: np.ndarray,
+    y: np.ndarray,
+    active: np.ndarray,
+    lane_y: np.ndarray,
+    lane_width: float,
+    lane_x_min: np.ndarray,
+    lane_x_max: np.ndarray,
+    margin: np.ndarray | float = ON_LANE_MARGIN,
+    group: np.ndarray | None = None,
+    extra: tuple[np.ndarray, np.ndarray] | None = None,
+) -> LaneOccupancy:
+    """:func:`lane_occupancy` in NumPy steps (its reference)."""
     m = np.asarray(margin)
     member = (
         active[None, :]

@@ -218,7 +218,23 @@ def _mobil_step(v: VehicleArrays, road: Road, occ: LaneOccupancy, c: Centres,
 
 
 def integrate(v: VehicleArrays, dt: float) -> None:
-    """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order."""
+    """Kinematic bicycle about the rear axle, explicit Euler in highway-env's order (one
+    compiled loop, :func:`grdf.sim.driving_kernel.integrate_loop`, when numba is there:
+    the same doubles as :func:`integrate_numpy`)."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return integrate_numpy(v, dt)
+    from grdf.sim.driving_kernel import integrate_loop
+
+    integrate_loop((v.x, v.y, v.heading, v.speed, v.accel, v.steering),
+                   (v.wheelbase, v.length, v.rear_overhang, v.xc, v.yc),
+                   (v.timer, v.held, v.forced_below, v.target_speed), float(dt), MAX_SPEED)
+    return None
+
+
+def integrate_numpy(v: VehicleArrays, dt: float) -> None:
+    """:func:`integrate` in NumPy steps (its reference)."""
     # Inactive slots have zero speed and acceleration, so updating every slot is harmless.
     spd, hdg = v.speed.copy(), v.heading.copy()
     acc = np.where(spd > MAX_SPEED, np.minimum(v.accel, MAX_SPEED - spd), v.accel)

@@ -389,3 +389,50 @@ def test_compiled_lane_following_equals_numpy(n: int, groups: int, seed: int) ->
         want = lane_following(v, occ, c, me, lane)
     for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 40), seed=st.integers(0, 2**31 - 1), dt=st.sampled_from([1 / 15, 0.1, 0.5]))
+def test_compiled_integration_equals_numpy(n: int, seed: int, dt: float) -> None:
+    from grdf.sim.step import MAX_SPEED, integrate, integrate_numpy
+
+    rng = np.random.default_rng(seed)
+    v = _vehicles(rng, n)
+    v.speed[rng.random(n) < 0.2] = MAX_SPEED + rng.uniform(-1.0, 3.0)  # over the cap
+    v.accel[:] = rng.choice([0.0, -0.0, 3.0, -9.0, -400.0, 6.0], n)  # and reversing ones
+    v.steering[:] = rng.normal(0.0, 0.2, n)
+    v.wheelbase[:] = rng.choice([3.0, 0.0, 1e-4], n)
+    v.rear_overhang[:] = rng.uniform(0.5, 1.5, n)
+    v.x[:], v.y[:] = rng.uniform(0.0, 500.0, n), rng.uniform(-2.0, 10.0, n)
+    v.timer[:], v.held[:] = rng.uniform(0.0, 3.0, n), rng.uniform(0.0, 3.0, n)
+    v.forced_below[:] = rng.uniform(0.0, 1.0, n)
+    a, b = v.copy(), v.copy()
+    integrate(a, dt)
+    integrate_numpy(b, dt)
+    for name in ("x", "y", "heading", "speed", "accel", "xc", "yc", "timer", "held"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+    assert np.array_equal(a.x == v.x, v.speed == 0.0)  # (the moving ones moved)
+
+
+@settings(max_examples=80, deadline=None)
+@given(n=st.integers(0, 50), groups=st.integers(1, 3), seed=st.integers(0, 2**31 - 1),
+       per_vehicle=st.booleans())  # fmt: skip
+def test_compiled_occupancy_equals_numpy(n: int, groups: int, seed: int,
+                                         per_vehicle: bool) -> None:
+    from grdf.sim.neighbours import lane_occupancy_numpy
+
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-20.0, 300.0, n)
+    x[rng.random(n) < 0.1] = np.nan
+    x[rng.random(n) < 0.2] = 100.0  # ties
+    y = rng.choice([0.0, 4.0, 8.0, 12.0], n) + rng.uniform(-3.0, 3.0, n)
+    active = rng.random(n) < 0.85
+    margin = rng.uniform(0.0, 2.0, n) if per_vehicle else 1.0
+    group = rng.integers(0, groups, n) if groups > 1 else None
+    ev = rng.integers(0, max(n, 1), n // 3) if n else np.zeros(0, np.int64)
+    extra = (rng.integers(0, 4, ev.size), ev)
+    args = (x, y, active, np.array([0.0, 4.0, 8.0, 12.0]), 4.0, np.array([-np.inf, 0.0, 0.0, 50.0]),
+            np.array([np.inf, 250.0, np.inf, 150.0]), margin, group, extra)
+    got, want = lane_occupancy(*args), lane_occupancy_numpy(*args)
+    for name, a, b in zip(("keys", "vehicle", "lane", "member"), got, want):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
