@@ -434,5 +434,6 @@ def test_compiled_occupancy_equals_numpy(n: int, groups: int, seed: int,
     args = (x, y, active, np.array([0.0, 4.0, 8.0, 12.0]), 4.0, np.array([-np.inf, 0.0, 0.0, 50.0]),
             np.array([np.inf, 250.0, np.inf, 150.0]), margin, group, extra)
     got, want = lane_occupancy(*args), lane_occupancy_numpy(*args)
-    for name, a, b in zip(("keys", "vehicle", "lane", "member"), got, want):
+    for name in ("keys", "vehicle", "lane", "member"):
+        a, b = getattr(got, name), getattr(want, name)
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
