@@ -18,6 +18,7 @@ from grdf.sim.state import CAV, VehicleArrays
 from grdf.sim.step import Commands, step_episodes
 from grdf.sim.traffic import (
     HDV_LENGTH,
+    HDV_REAR_OVERHANG,
     INSERT_DECEL,
     INSERT_JAM,
     draw_lane_speeds,
@@ -292,7 +293,7 @@ class Simulator:
             # behind, judged against the window's own speed (its leader's).
             ahead = desired < v_ref
             xs = hi - 1.0 if ahead else lo + 1.0
-            sp = insertion_speed(v, self._lane_members(k), xs, desired, tr.spawn_gap)
+            sp = self._insertion_speed(k, xs, desired, tr.spawn_gap)
             if sp is None:
                 continue
             self._next_vid = place_hdvs(v, rng, cfg, road, np.array([xs]), np.array([k]),
@@ -306,6 +307,31 @@ class Simulator:
         placement refreshed."""
         v = self.v
         return lane_members(v, self.road, lane, self.config.drivers, Centres(v.xc, v.yc))
+
+    def _insertion_speed(self, lane: int, x: float, desired: float, min_gap: float,
+                         stop_at: float = np.inf, ramp_only: bool = False) -> float | None:
+        """:func:`~grdf.sim.traffic.insertion_speed` among the members of ``lane`` (only
+        where the ramp exists with ``ramp_only``): one compiled loop
+        (:func:`grdf.sim.traffic_kernel.insertion_loop`) when numba is there, the same
+        speed."""
+        from grdf import jit
+
+        v, road = self.v, self.road
+        if not jit.JIT:
+            members = self._lane_members(lane)
+            if ramp_only:
+                members &= road.on_ramp(v.x)
+            return insertion_speed(v, members, x, desired, min_gap, stop_at)
+        from grdf.sim import traffic_kernel as tk
+
+        rc = road.config
+        c = np.array([x, desired, min_gap, stop_at, lane, road.lane_width,
+                      float(self.config.drivers.blinker), float(ramp_only), rc.ramp_start,
+                      rc.merge_end, HDV_REAR_OVERHANG, HDV_LENGTH, INSERT_DECEL, INSERT_JAM],
+                     dtype=float)  # fmt: skip
+        sp = tk.insertion_loop((v.active, v.x, v.yc, v.target_lane.astype(np.int64, copy=False)),
+                               (v.rear_overhang, v.length, v.speed), c)
+        return None if math.isnan(sp) else sp
 
     def _ramp_arrivals(self, lo: float, hi: float, v_ref: float) -> None:
         """Ramp vehicles entering the window, at two entrances: the ramp's own start when
@@ -326,8 +352,8 @@ class Simulator:
             if self._ramp_pending[k] == 0 or not usable[k]:
                 continue
             xs = where[k]
-            members = self._lane_members(lane_r) & road.on_ramp(v.x)
-            sp = insertion_speed(v, members, xs, tr.ramp_speed, RAMP_SPAWN_GAP, rc.merge_end)
+            sp = self._insertion_speed(lane_r, xs, tr.ramp_speed, RAMP_SPAWN_GAP, rc.merge_end,
+                                       ramp_only=True)
             if sp is None:
                 continue
             self._next_vid = place_hdvs(
