@@ -1,15 +1,30 @@
-"""The simulator's neighbour queries and IDM pair terms as compiled loops.
+"""The simulator's per-vehicle steps as compiled loops.
 
-:func:`neighbours_loop` is :func:`grdf.sim.neighbours.neighbours_in_lane`'s query (two
-binary searches per query on the sorted lane keys, NumPy's ``searchsorted`` rules, NaN
-last); :func:`pair_loop` is :func:`grdf.sim.drivers.pair_terms` (the IDM acceleration of
-each (ego, front) pair with the given driver's constants, and the pair's bumper gap).
+Each loop does what a NumPy function of :mod:`grdf.sim` does, vehicle by vehicle (the
+NumPy steps stay as the reference, most as a ``*_numpy`` function, and run when numba is
+missing or ``grdf.jit.JIT`` is off):
+
+* :func:`neighbours_loop` -- :func:`grdf.sim.neighbours.neighbours_in_lane` (two binary
+  searches per query on the sorted lane keys, NumPy's ``searchsorted`` rules, NaN last);
+* :func:`pair_loop` -- :func:`grdf.sim.drivers.pair_terms` (the IDM acceleration of each
+  (ego, front) pair with the given driver's constants, and the pair's bumper gap);
+* :func:`table_loop`, :func:`follow_loop` -- :func:`grdf.sim.drivers.driver_table` and
+  :func:`grdf.sim.drivers.lane_following` (neighbours and pairs in one pass);
+* :func:`mobil_loop` -- :func:`grdf.sim.drivers.mobil_from_table`;
+* :func:`abort_loop` -- :func:`grdf.sim.drivers.abort_conflicting_changes`;
+* :func:`ramp_loop`, :func:`steering_loop` -- the ramp obstacle's IDM and
+  :func:`grdf.sim.drivers.steering_cascade`;
+* :func:`integrate_loop` -- :func:`grdf.sim.step.integrate`;
+* :func:`membership_loop` -- the memberships of :func:`grdf.sim.neighbours.lane_occupancy`
+  (its sort stays NumPy's).
+
 Every value is the same IEEE operation on the same operands in the same order as the
-NumPy steps: ``np.maximum(a, b)`` returns ``b`` when the two are equal, ``np.square`` is
-``x * x``, ``np.power``, ``sqrt`` and ``cos`` are the C library's as NumPy's are here
-(checked on 2,000,000 arguments each), and nothing is summed, so the results are the same
-doubles (``tests/sim/test_driving_kernel.py``; ``benchmarks/loop_digest.py`` on whole
-episodes).
+NumPy steps: ``np.maximum(a, b)`` and ``np.minimum(a, b)`` return ``b`` when the two are
+equal, Python's ``min`` / ``max`` where the reference uses them, ``np.square`` is ``x * x``,
+``np.power``, ``sqrt``, ``cos``, ``sin``, ``tan``, ``asin`` and ``atan`` are the C library's
+as NumPy's are here (checked on 2,000,000 arguments each), and nothing is summed, so the
+results are the same doubles (``tests/sim/test_driving_kernel.py``;
+``benchmarks/loop_digest.py`` on whole episodes).
 """
 
 from __future__ import annotations
