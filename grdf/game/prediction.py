@@ -165,7 +165,25 @@ def _lateral_layout(n: int, steps: int, dt: float) -> tuple[NDArray[np.int64], N
 
 def lateral_paths(view: GameView, target: NDArray[np.int64],
                   params: PredictionParams) -> tuple[FloatArray, FloatArray]:
-    """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions."""
+    """(n, 3, K+1) lateral position and speed of every CAV for each of its 3 actions (one
+    compiled loop, :func:`grdf.game.paths_kernel.lateral_loop`, when numba is there: the
+    same doubles as :func:`lateral_paths_numpy`)."""
+    from grdf import jit
+
+    if not jit.JIT:
+        return lateral_paths_numpy(view, target, params)
+    from grdf.game.paths_kernel import lateral_loop
+
+    t = _grid(params.steps, float(params.dt))
+    return lateral_loop(np.ascontiguousarray(view.states, dtype=np.float64),
+                        np.asarray(target, dtype=np.int64), (F_Y, F_VY, F_AY), t,
+                        (float(view.lane_width), float(params.lane_change_time),
+                         float(params.min_change_time)))
+
+
+def lateral_paths_numpy(view: GameView, target: NDArray[np.int64],
+                        params: PredictionParams) -> tuple[FloatArray, FloatArray]:
+    """:func:`lateral_paths` in NumPy steps (its reference)."""
     state, action, t = _lateral_layout(target.shape[0], params.steps, float(params.dt))
     d0, v0, a0 = np.ascontiguousarray(view.states).reshape(-1).take(state)
     d1 = np.multiply(target, view.lane_width, dtype=np.float64).reshape(-1).take(action)
@@ -197,7 +215,26 @@ def _over_steps(fields: int, steps: int, dt: float, m: int) -> tuple[NDArray[np.
 
 def predict_others(others: Others, lane_width: float, params: PredictionParams) -> OthersPrediction:
     """Constant velocity, braking cars keep braking to a stop; lateral motion ends at the
-    indicated lane's centre (module docstring)."""
+    indicated lane's centre (module docstring).  One compiled loop
+    (:func:`grdf.game.paths_kernel.others_loop`) when numba is there, the same doubles as
+    :func:`predict_others_numpy`."""
+    from grdf import jit
+
+    if not jit.JIT or others.x.size == 0:
+        return predict_others_numpy(others, lane_width, params)
+    from grdf.game.paths_kernel import others_loop
+
+    f = [np.asarray(a, dtype=np.float64) for a in (others.x, others.vx, others.ax, others.y,
+                                                   others.vy)]
+    out = others_loop((f[0], f[1], f[2], f[3], f[4]),
+                      np.asarray(others.target_lane, dtype=np.int64), float(lane_width),
+                      _grid(params.steps, float(params.dt)))
+    return OthersPrediction(out[0], out[1], out[2], out[3])
+
+
+def predict_others_numpy(others: Others, lane_width: float,
+                         params: PredictionParams) -> OthersPrediction:
+    """:func:`predict_others` in NumPy steps (its reference)."""
     m = others.x.size
     if m == 0:  # nobody sensed: (K+1, 0) tables
         empty = np.zeros((params.steps + 1, 0))
