@@ -126,7 +126,24 @@ class GameView(NamedTuple):
 
 
 def eq2_states(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]:
-    """(n, 7) Eq. 2 messages (target lane, x, y, vx, vy, ax, ay) of vehicles ``idx``."""
+    """(n, 7) Eq. 2 messages (target lane, x, y, vx, vy, ax, ay) of vehicles ``idx`` (one
+    compiled loop, :func:`grdf.game.view_kernel.eq2_loop`, when numba is there: the same
+    doubles as :func:`eq2_states_numpy`)."""
+    from grdf import jit
+
+    idx = np.asarray(idx)
+    if not (jit.JIT and idx.ndim == 1):
+        return eq2_states_numpy(inp, idx)
+    from grdf.game.view_kernel import eq2_loop
+
+    f = [np.asarray(getattr(inp, k), dtype=np.float64)
+         for k in ("x", "y", "heading", "speed", "accel", "steering")]  # fmt: skip
+    return eq2_loop(idx.astype(np.int64, copy=False), np.asarray(inp.target_lane),
+                    (f[0], f[1], f[2], f[3], f[4], f[5]), float(inp.wheelbase))
+
+
+def eq2_states_numpy(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]:
+    """:func:`eq2_states` in NumPy steps (its reference)."""
     h, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
     yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # kinematic bicycle
     c, s = np.cos(h), np.sin(h)
