@@ -68,6 +68,8 @@ def candidate_pairs(
     each body, for a batch of episodes) bodies sort by (group, x) and only bodies of one
     group pair up; each group's pairs come out in the order one road alone gives.
     """
+    from grdf import jit
+
     n = cx.shape[0]
     empty = np.zeros(0, dtype=np.int64)
     if n < 2:
@@ -75,6 +77,12 @@ def candidate_pairs(
     order = np.argsort(cx, kind="stable") if group is None else np.lexsort((cx, group))
     xs, ys, rxs, rys = cx[order], cy[order], rx[order], ry[order]
     gs = None if group is None else group[order]
+    if jit.JIT:  # one compiled loop (grdf.sim.collision_kernel), the same pairs in order
+        from grdf.sim.collision_kernel import sweep_loop
+
+        f = [np.asarray(a, dtype=np.float64) for a in (xs, ys, rxs, rys)]
+        return sweep_loop(order.astype(np.int64, copy=False), (f[0], f[1], f[2], f[3]),
+                          np.zeros(0, np.int64) if gs is None else gs.astype(np.int64))
     max_reach = 2.0 * float(rxs.max())
     ii, jj = [], []
     for k in range(1, n):
