@@ -15,7 +15,26 @@ from grdf.planning.types import EPS, FrenetState, LatticeParams, Surroundings
 def predict_constant_accel(
     x: np.ndarray, vx: np.ndarray, ax: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Positions, speeds and accelerations (K, N) with constant accel, speed clipped >= 0."""
+    """Positions, speeds and accelerations (K, N) with constant accel, speed clipped >= 0
+    (one compiled loop, :func:`grdf.planning.prediction_kernel.constant_accel_loop`, for
+    1-D inputs when numba is there: the same doubles as
+    :func:`predict_constant_accel_numpy`)."""
+    from grdf import jit
+
+    cols = [np.asarray(a, dtype=float) for a in (x, vx, ax, t)]
+    if not (jit.JIT and all(c.ndim == 1 for c in cols) and cols[0].shape == cols[1].shape
+            == cols[2].shape):
+        return predict_constant_accel_numpy(x, vx, ax, t)
+    from grdf.planning.prediction_kernel import constant_accel_loop
+
+    out = constant_accel_loop(cols[0], cols[1], cols[2], cols[3], EPS)
+    return out[0], out[1], out[2]
+
+
+def predict_constant_accel_numpy(
+    x: np.ndarray, vx: np.ndarray, ax: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`predict_constant_accel` in NumPy steps (its reference)."""
     v0 = np.maximum(vx, 0.0)[None, :]
     a = np.asarray(ax, dtype=float)[None, :]
     # time at which a braking vehicle stops; it then stays put (no reversing)
