@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 from grdf import __version__
 from grdf.cliargs import Parser
-from grdf.errors import ConfigError, Interrupted, one_line
+from grdf.errors import ConfigError, Interrupted, is_interrupt, one_line
 
 COMMANDS: tuple[str, ...] = (
     "grdf.commands.simulate",
@@ -71,7 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _stop_further_interrupts()
         print(one_line(exc), file=sys.stderr)
         return EXIT_INTERRUPTED
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # (SystemError: Ctrl-C in a numba loop)
+        if not is_interrupt(exc):
+            raise
         _stop_further_interrupts()
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -50,6 +50,22 @@ class Interrupted(Exception):
     what was saved and how to resume."""
 
 
+def is_interrupt(exc: BaseException | None) -> bool:
+    """Whether ``exc`` is a Ctrl-C: a KeyboardInterrupt, or an error raised because of one.
+
+    A SIGINT that lands while a compiled loop (:mod:`grdf.jit`) calls back into Python
+    raises KeyboardInterrupt in the callback, and numba hands it on as a SystemError
+    ("returned a result with an exception set") whose cause is that KeyboardInterrupt.
+    """
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def one_line(message: object) -> str:
     """``message`` as one line: newlines and runs of blanks folded into single spaces."""
     return " ".join(str(message).split())

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from grdf.cliargs import count, json_object, names, out_dir, prepare_out_dir
-from grdf.errors import Interrupted
+from grdf.errors import Interrupted, is_interrupt
 from grdf.sim.config import SCENARIOS
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
@@ -128,7 +128,9 @@ def run(args: argparse.Namespace) -> int:
     prepare_out_dir(args.out, "--out")
     try:
         res = train(config, args.out, progress=not args.quiet, command=command_of(args))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # (SystemError: Ctrl-C in a numba loop)
+        if not is_interrupt(exc):
+            raise
         raise Interrupted(f"interrupted: {args.out} keeps its last checkpoint; run the same "
                           "command to resume from it") from None
     how = f"resumed from {res.resumed_from} steps, " if res.resumed_from is not None else ""

@@ -34,7 +34,7 @@ from grdf.baselines.registry import (
     method_refusal,
     policy_method,
 )
-from grdf.errors import ConfigError, Interrupted
+from grdf.errors import ConfigError, Interrupted, is_interrupt
 from grdf.eval.decisions import controller_decisions
 from grdf.eval.metrics import METRICS, episode_metrics
 from grdf.eval.ray_backend import check_ray, run_ray
@@ -273,7 +273,9 @@ def _evaluate_held(cfg: SimConfig, methods: list[str], episodes: int, seed: int,
     with _interrupt_once():
         try:
             _append_records(cfg, jobs, workers, out, progress, records.append, backend, address)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as exc:  # (SystemError: Ctrl-C in a numba loop)
+            if not is_interrupt(exc):
+                raise
             saved = len(read_records(out, RECORD_FIELDS))
             raise Interrupted(f"interrupted: {saved} episodes saved in {out}; run the same "
                               "command to resume") from None
