@@ -14,11 +14,12 @@ ROOT = Path(__file__).resolve().parents[1] / "grdf"
 # -> planning/control -> rl -> baselines -> eval/viz -> commands/cli; the helpers errors,
 # lazy, jit, run_files, figures and config_dict sit below everything).  Imports inside a function
 # are counted too: a lazy import upward is still an arrow upward.
-HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict", "jit"}
+HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict", "jit", "jit_rules"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "lazy": set(),
     "jit": set(),
+    "jit_rules": {"jit"},
     "run_files": {"errors"},
     "config_dict": {"errors"},
     "figures": {"run_files"},

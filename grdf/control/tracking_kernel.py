@@ -23,6 +23,10 @@ import math
 import numpy as np
 
 from grdf.jit import compiled
+from grdf.jit_rules import clamp as _clip_array
+from grdf.jit_rules import clip_scalar as _clip_scalar
+from grdf.jit_rules import maximum as _maximum
+from grdf.jit_rules import minimum as _minimum
 
 __all__ = ["track_rows"]
 
@@ -34,32 +38,8 @@ __all__ = ["track_rows"]
 N_CONSTANTS = 30
 
 
-@compiled
-def _maximum(a: float, b: float) -> float:
-    """``np.maximum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a > b or a != a) else b
 
 
-@compiled
-def _minimum(a: float, b: float) -> float:
-    """``np.minimum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a < b or a != a) else b
-
-
-@compiled
-def _clip_scalar(x: float, lo: float, hi: float) -> float:
-    """``np.clip(x, lo, hi)`` with scalar bounds: ``x`` itself at a bound."""
-    if x < lo:
-        return lo
-    if x > hi:
-        return hi
-    return x
-
-
-@compiled
-def _clip_array(x: float, lo: float, hi: float) -> float:
-    """``np.clip(x, lo, hi)`` with array bounds: ``minimum(maximum(x, lo), hi)``."""
-    return _minimum(_maximum(x, lo), hi)
 
 
 @compiled

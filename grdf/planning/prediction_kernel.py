@@ -14,20 +14,12 @@ from __future__ import annotations
 import numpy as np
 
 from grdf.jit import compiled
+from grdf.jit_rules import maximum as _maximum
+from grdf.jit_rules import minimum as _minimum
 
 __all__ = ["constant_accel_loop"]
 
 
-@compiled
-def _maximum(a: float, b: float) -> float:
-    """``np.maximum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a > b or a != a) else b
-
-
-@compiled
-def _minimum(a: float, b: float) -> float:
-    """``np.minimum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a < b or a != a) else b
 
 
 @compiled

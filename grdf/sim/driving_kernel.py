@@ -34,6 +34,9 @@ import math
 import numpy as np
 
 from grdf.jit import compiled
+from grdf.jit_rules import clamp as _clamp
+from grdf.jit_rules import maximum as _maximum
+from grdf.jit_rules import minimum as _minimum
 
 __all__ = ["abort_loop", "follow_loop", "mobil_loop", "neighbours_loop", "pair_loop", "ramp_loop",
            "steering_loop", "table_loop", "integrate_loop", "membership_loop"]
@@ -94,17 +97,6 @@ def neighbours_loop(occ: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, n
     for k in range(query.size):
         front[k], rear[k] = _neighbour(occ, lane[k], query[k], x)
     return front, rear
-
-
-@compiled
-def _maximum(a: float, b: float) -> float:
-    """``np.maximum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a > b or a != a) else b
-
-@compiled
-def _minimum(a: float, b: float) -> float:
-    """``np.minimum`` of two doubles: ``b`` when equal, NaN when either is NaN."""
-    return a if (a < b or a != a) else b
 
 
 @compiled
@@ -325,13 +317,6 @@ def ramp_loop(idx: np.ndarray, state: tuple[np.ndarray, np.ndarray, np.ndarray, 
         gap = merge_end - xc[i] - 0.5 * (length[i] + obstacle_length)
         out[j] = _idm(speed[i], target[i], gap, speed[i], True, p, j)
     return out
-
-
-@compiled
-def _clamp(x: float, lo: float, hi: float) -> float:
-    """:func:`grdf.sim.idm.clamp`: ``np.minimum(np.maximum(x, lo), hi)``."""
-    m = _maximum(x, lo)
-    return m if (m < hi or m != m) else hi
 
 
 @compiled

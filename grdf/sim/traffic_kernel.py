@@ -17,6 +17,8 @@ import math
 import numpy as np
 
 from grdf.jit import compiled
+from grdf.jit_rules import py_max as _py_max
+from grdf.jit_rules import py_min as _py_min
 
 __all__ = ["insertion_loop"]
 
@@ -25,18 +27,6 @@ __all__ = ["insertion_loop"]
  REAR_OVERHANG, LENGTH, DECEL, JAM) = range(14)
 N_CONSTANTS = 14
 ON_LANE_MARGIN = 1.0  # [m] grdf.sim.neighbours.ON_LANE_MARGIN
-
-
-@compiled
-def _py_min(a: float, b: float) -> float:
-    """Python's ``min(a, b)``: ``a`` unless ``b`` is smaller."""
-    return b if b < a else a
-
-
-@compiled
-def _py_max(a: float, b: float) -> float:
-    """Python's ``max(a, b)``: ``a`` unless ``b`` is larger."""
-    return b if b > a else a
 
 
 @compiled

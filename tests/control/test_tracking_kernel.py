@@ -116,28 +116,6 @@ def _plain(fn: Any) -> Any:
     return fn.py_func
 
 
-def test_the_element_rules_are_numpys() -> None:
-    """The kernel's maximum, minimum and two clips against NumPy's, signed zeros and NaN
-    included (the plain-Python run of the helpers)."""
-    vals = [-0.0, 0.0, 1.0, -1.0, np.nan, np.inf]
-    for a in vals:
-        for b in vals:
-            for ours, theirs in ((_plain(tk._maximum), np.maximum),
-                                 (_plain(tk._minimum), np.minimum)):  # fmt: skip
-                want = float(theirs(np.array([a]), np.array([b]))[0])
-                got = ours(a, b)
-                assert np.array_equal([got], [want], equal_nan=True), (ours, a, b)
-                assert np.signbit(got) == np.signbit(want)
-    for x in vals:
-        for lo, hi in ((0.0, 1.0), (-0.0, 1.0), (-1.0, 0.0), (-1.0, -0.0)):
-            for ours, lo_a, hi_a in ((_plain(tk._clip_scalar), lo, hi),
-                                     (_plain(tk._clip_array), np.array([lo]), np.array([hi]))):
-                want = float(np.clip(np.array([x]), lo_a, hi_a)[0])
-                got = ours(x, lo, hi)
-                assert np.array_equal([got], [want], equal_nan=True), (ours, x, lo, hi)
-                assert np.signbit(got) == np.signbit(want), (ours, x, lo, hi)
-
-
 def test_the_plain_python_loop_equals_numpy() -> None:
     """The kernel's source itself (not its compiled code) against the NumPy steps."""
     args = _perturbed(7, "hard-brake", "command")
