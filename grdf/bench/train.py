@@ -245,7 +245,7 @@ def run(args: argparse.Namespace) -> None:
         r = grdf_loop(cfg, args.rollouts)
         measured[w] = r
         cpu = ", ".join(f"{c:.3f}" for c in r.cpu)
-        print(f"  grdf, {w} process(es): {r.steps} env steps in {r.seconds:.3f} s: "
+        print(f"  {args.method}, {w} process(es): {r.steps} env steps in {r.seconds:.3f} s: "
               f"{r.per_second:.1f} steps/s (CPU s per process: {cpu}; "
               f"{r.per_cpu_second:.1f} steps/s with a core each)")
     best_w = max(measured, key=lambda w: measured[w].per_second)
@@ -258,7 +258,7 @@ def run(args: argparse.Namespace) -> None:
               f"{p.seconds:.3f} s: {p.per_second:.2f} steps/s (CPU {p.cpu[0]:.3f} s; "
               f"{p.per_cpu_second:.2f} steps/s with a core)")
         for w, r in measured.items():
-            print(f"  grdf ({w} process(es)) / peer = {r.per_second / p.per_second:.1f}x wall, "
+            print(f"  {args.method} ({w} process(es)) / peer = {r.per_second / p.per_second:.1f}x wall, "
                   f"{r.per_cpu_second / p.per_cpu_second:.1f}x with a core each")
     if args.profile:
         prof = cProfile.Profile()

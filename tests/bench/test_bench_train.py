@@ -63,6 +63,19 @@ def test_train_bench_rates_ratios_verdict_and_profile_agree(
         part["policy forward (ActorCriticPolicy.forward)"] - 0.01)
 
 
+def test_train_bench_names_the_method_it_measured(capsys: pytest.CaptureFixture[str]) -> None:
+    """The rate lines name the method measured (they once said "grdf" for every method)."""
+    pytest.importorskip("stable_baselines3")
+    from grdf.bench import train
+
+    train.main(["--method", "rrl", "--envs", "2", "--workers", "1", "--rollouts", "1",
+                "--n-steps", "4", "--batch-size", "4", "--no-peer"])
+    out = capsys.readouterr().out
+    assert "(rrl, cut-in)" in out
+    assert re.search(r"^  rrl, 1 process\(es\): 8 env steps in ", out, re.M) is not None
+    assert "grdf, 1 process" not in out
+
+
 @pytest.mark.parametrize("args, field", [(["--rollouts", "0"], "--rollouts"),
                                          (["--rollouts", "-1"], "--rollouts"),
                                          (["--peer-steps", "0"], "--peer-steps"),
