@@ -19,7 +19,7 @@ try:
 except ImportError:  # the callers run their NumPy steps then
     numba = None  # type: ignore[assignment]
 
-__all__ = ["JIT", "compiled"]
+__all__ = ["JIT", "compiled", "vectorized"]
 
 JIT = numba is not None  # [-] the loops are compiled (else plain, slow Python)
 F = TypeVar("F", bound=Callable[..., Any])
@@ -28,3 +28,12 @@ F = TypeVar("F", bound=Callable[..., Any])
 def compiled(fn: F) -> F:
     """``fn`` compiled by numba on its first call (kept in numba's cache), or ``fn``."""
     return fn if numba is None else numba.njit(cache=True)(fn)  # type: ignore[return-value]
+
+
+def vectorized(fn: Callable[..., float], nargs: int) -> Any:
+    """``fn``, a function of ``nargs`` doubles, as a NumPy ufunc of float64 compiled by numba
+    (``numba.vectorize``, kept in numba's cache: broadcasting and ``out=`` as any ufunc), or
+    None where numba is not installed."""
+    if numba is None:
+        return None
+    return numba.vectorize([f"float64({', '.join(['float64'] * nargs)})"], cache=True)(fn)

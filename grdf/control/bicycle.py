@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.errors import check_range
 
 
@@ -47,7 +48,7 @@ def step_bicycle(
     t_move = np.where((acc < 0.0) & (v0 + acc * dt < 0.0), v0 / np.maximum(-acc, 1e-12), dt)
     dist = v0 * t_move + 0.5 * acc * t_move * t_move
     dist = np.maximum(dist, 0.0)
-    curv = np.tan(np.asarray(delta, dtype=float)) / wheelbase  # [1/m] path curvature
+    curv = libm.tan(np.asarray(delta, dtype=float)) / wheelbase  # [1/m] path curvature
     dpsi = curv * dist
     psi_mid = np.asarray(psi, dtype=float) + 0.5 * dpsi
     x1 = np.asarray(x, dtype=float) + dist * np.cos(psi_mid)
@@ -60,4 +61,4 @@ def step_bicycle(
 def lateral_accel(v: np.ndarray, delta: np.ndarray, wheelbase: float = 3.0) -> np.ndarray:
     """Centripetal acceleration v^2 tan(delta) / L of the kinematic bicycle [m/s^2]."""
     v_ = np.asarray(v, dtype=float)
-    return v_ * v_ * np.tan(np.asarray(delta, dtype=float)) / wheelbase
+    return v_ * v_ * libm.tan(np.asarray(delta, dtype=float)) / wheelbase

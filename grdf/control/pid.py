@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.errors import check_range
 
 
@@ -99,7 +100,7 @@ def steering_from_lat_accel(
     v = np.maximum(np.asarray(speed, dtype=float), params.speed_floor)
     cos_h = np.maximum(np.cos(heading), 0.5)  # |heading| stays far below 60 deg on a highway
     yaw_rate = (np.asarray(lat_accel) - np.asarray(accel) * np.sin(heading)) / (v * cos_h)
-    return np.arctan(params.wheelbase * yaw_rate / v)
+    return libm.arctan(params.wheelbase * yaw_rate / v)
 
 
 def pid_steering(

@@ -37,6 +37,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from grdf import libm
 from grdf.control.lqr import (
     LQRParams,
     apply_actuator_limits,
@@ -101,7 +102,7 @@ class ExecutionParams:
 def frenet_states(inp: ControlInput, idx: np.ndarray) -> np.ndarray:
     """Road-frame states (n, 6) = (s, s', s'', d, d', d'') of vehicles idx (bicycle model)."""
     psi, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
-    yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # psi' of the kinematic bicycle
+    yaw_rate = v * libm.tan(inp.steering[idx]) / inp.wheelbase  # psi' of the kinematic bicycle
     c, s = np.cos(psi), np.sin(psi)
     return np.stack(
         [inp.x[idx], v * c, a * c - v * s * yaw_rate, inp.y[idx], v * s, a * s + v * c * yaw_rate],
@@ -561,7 +562,7 @@ def _track_numpy(c0: ExecutionController, dt: float, g: _Tracked, pa: dict[str, 
                                                              accel != a_track, c0.lqr))
     # lateral: PID onto the planned path at the look-ahead point
     d_la = _interp_rows(pa["d"], t, tau + c0.pid.lookahead_time)
-    heading_ref = np.arctan2(_interp_rows(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
+    heading_ref = libm.arctan2(_interp_rows(pa["d_d"], t, tau), np.maximum(v_plan, 0.0))
     cmd = pid_steering(
         v["y"][g.plat], psi, speed, v["accel"][g.plat], v["steering"][g.plat], d_la,
         heading_ref, _interp_rows(pa["d_dd"], t, tau), held.pid_int, c0.pid,

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from grdf import libm
 from grdf.errors import check_range
 from grdf.game.actions import flat_actions
 from grdf.game.communication import N_FIELDS
@@ -133,13 +134,13 @@ _Q3, _Q4, _Q5, _Q6, _Q7, _Q10, _QM15 = (_const(v) for v in (3.0, 4.0, 5.0, 6.0, 
 def _quintic(d0: FloatArray, v0: FloatArray, a0: FloatArray, d1: FloatArray, T: FloatArray,
              t: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Quintic from (d0, v0, a0) to (d1, 0, 0) in T, evaluated (position, speed) at t (held after T)."""
-    T2, T3, T4 = T**2, T**3, T**4
+    T2, T3, T4 = T**2, libm.array_power(T, 3), libm.array_power(T, 4)
     h = d1 - d0 - v0 * T - _HALF * a0 * T2
     dv = -v0 - a0 * T
     da = -a0
     c3 = _Q10 * h / T3 - _Q4 * dv / T2 + _HALF * da / T
     c4 = _QM15 * h / T4 + _Q7 * dv / T3 - da / T2
-    c5 = _Q6 * h / T**5 - _Q3 * dv / T4 + _HALF * da / T3
+    c5 = _Q6 * h / libm.array_power(T, 5) - _Q3 * dv / T4 + _HALF * da / T3
     tau = np.minimum(t, T)
     pos = d0 + tau * (v0 + tau * (_HALF * a0 + tau * (c3 + tau * (c4 + tau * c5))))  # Horner
     vel = v0 + tau * (a0 + tau * (_Q3 * c3 + tau * (_Q4 * c4 + tau * _Q5 * c5)))
@@ -317,7 +318,7 @@ def cacc_accel(dx: FloatLike, dv: FloatLike, p: PredictionParams) -> FloatArray:
 
 def free_accel(v: FloatLike, p: PredictionParams) -> FloatArray:
     """IDM's free-road term a (1 - (v / v_cruise)^delta)."""
-    return np.asarray(p.idm_accel * (1.0 - (np.maximum(v, 0.0) / p.cruise_speed) ** p.idm_delta))
+    return np.asarray(p.idm_accel * (1.0 - libm.array_power(np.maximum(v, 0.0) / p.cruise_speed, p.idm_delta)))
 
 
 def interaction_accel(v: FloatLike, gap: FloatLike, v_front: FloatLike,

@@ -43,6 +43,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from grdf import libm
 from grdf.errors import ConfigError, check_range
 from grdf.game.prediction import JointPrediction, OthersPrediction
 from grdf.game.view import GameView
@@ -260,7 +261,7 @@ def integrity(lanes: NDArray[np.int64], groups: Sequence[Sequence[int]], lanes_c
     member, size = _membership_of(_as_groups(groups), n)  # (n, C), (C,)
     one_hot = (lanes[:, None, :] == np.arange(lanes_count)[None, :, None]).astype(np.float64)
     p = (one_hot @ member) / size  # (A, L, C) share of each coalition per lane
-    h = -np.add.reduce(p * np.log(np.maximum(p, 1e-300)), axis=1)  # (A, C); p = 0 adds 0 * finite
+    h = -np.add.reduce(p * libm.log(np.maximum(p, 1e-300)), axis=1)  # (A, C); p = 0 adds 0 * finite
     return -(h @ member.T)
 
 

@@ -4,10 +4,9 @@
 steps: minus w_ris times the normalised risk field at the CAV's body centre (Eq. 12, the
 strongest kernel over the other vehicles and the other members), plus the capped TTC part
 and the clipped distance part (Eq. 23).  Every value is the same IEEE operation on the same
-operands in the same order, the field's ``exp`` and ``hypot`` are the C library's as
-NumPy's are on an AVX2 CPU (checked on 2,000,000 arguments; where NumPy dispatches its own
-AVX-512 ``exp`` the last bit may differ), ``d ** 2`` is ``d * d`` as NumPy's power
-makes it, and the one reduction is a maximum; the mean over the steps stays NumPy's
+operands in the same order, the field's ``exp``, ``hypot`` and ``d ** k1`` are the
+C library's in both (:mod:`grdf.libm`; NumPy's ``hypot`` is the C library's), ``d ** 2`` is
+``d * d`` as NumPy's power makes it, and the one reduction is a maximum; the mean over the steps stays NumPy's
 (``np.add.reduce`` does not always add the steps in order), so the profits are the same
 doubles (``tests/game/test_profits_kernel.py``, ``benchmarks/game_digest.py``).
 """

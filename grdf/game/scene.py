@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.errors import ConfigError, check_int, check_range
 from grdf.sim.interface import ControlInput
 
@@ -81,7 +82,7 @@ def make_scene(
                        for k, c in enumerate(cars)], dtype=np.int64)  # fmt: skip
     return ControlInput(
         time=float(time), step=int(step), dt=float(dt), x=x, y=y,
-        heading=np.arctan2(vy, vx), speed=np.hypot(vx, vy),
+        heading=libm.arctan2(vy, vx), speed=np.hypot(vx, vy),
         accel=np.array([c.accel for c in cars], dtype=float), steering=np.zeros(n_all),
         length=np.full(n_all, float(length)), width=np.full(n_all, float(width)),
         lane=lane, target_lane=target, active=np.ones(n_all, dtype=bool),

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from grdf import libm
 from grdf.errors import ConfigError, check_range
 from grdf.game.communication import (
     N_FIELDS,
@@ -145,7 +146,7 @@ def eq2_states(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]
 def eq2_states_numpy(inp: ControlInput, idx: NDArray[np.int64]) -> NDArray[np.float64]:
     """:func:`eq2_states` in NumPy steps (its reference)."""
     h, v, a = inp.heading[idx], inp.speed[idx], inp.accel[idx]
-    yaw_rate = v * np.tan(inp.steering[idx]) / inp.wheelbase  # kinematic bicycle
+    yaw_rate = v * libm.tan(inp.steering[idx]) / inp.wheelbase  # kinematic bicycle
     c, s = np.cos(h), np.sin(h)
     vc, vs = v * c, v * s  # (v s yaw_rate is (v s) yaw_rate: the same products)
     return np.array([inp.target_lane[idx], inp.x[idx], inp.y[idx], vc, vs,

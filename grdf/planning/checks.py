@@ -6,6 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.planning.prediction import Boxes, half_extents
 from grdf.planning.types import FrenetState, LatticeParams, Surroundings
 from grdf.sim.road import lane_index
@@ -30,7 +31,7 @@ def lateral_dynamics_ok(
     cross = s_d * d_dd - d_d * s_dd
     kappa = cross / (v * v * v)  # exact curvature of the Cartesian path (straight road)
     a_lat = cross / v  # = v^2 kappa, centripetal acceleration
-    heading_ok = np.abs(d_d) <= np.tan(p.max_heading) * np.maximum(s_d, p.speed_floor)
+    heading_ok = np.abs(d_d) <= libm.tan(p.max_heading) * np.maximum(s_d, p.speed_floor)
     ok = (np.abs(kappa) <= p.max_curvature + p.tolerance) & heading_ok
     ok &= np.abs(a_lat) <= p.max_lat_accel + p.tolerance
     return np.asarray(ok.all(axis=1))

@@ -76,6 +76,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.errors import ConfigError, params_or_default
 from grdf.planning.checks import (
     _Pairs,
@@ -135,13 +136,13 @@ def _grid(horizons: tuple[float, ...], dt: float) -> _Grid:
     for h in range(n_h):
         te = np.minimum(t, T[h])
         for i in range(6):
-            basis[h, i, 0] = te**i
+            basis[h, i, 0] = libm.array_power(te, i)
             if i >= 1:
-                basis[h, i, 1] = i * te ** (i - 1)
+                basis[h, i, 1] = i * libm.array_power(te, i - 1)
             if i >= 2:
-                basis[h, i, 2] = i * (i - 1) * te ** (i - 2)
+                basis[h, i, 2] = i * (i - 1) * libm.array_power(te, i - 2)
             if i >= 3:
-                basis[h, i, 3] = np.where(t > T[h], 0.0, i * (i - 1) * (i - 2) * te ** (i - 3))
+                basis[h, i, 3] = np.where(t > T[h], 0.0, i * (i - 1) * (i - 2) * libm.array_power(te, i - 3))
     past = np.maximum(t[None, :] - T[:, None], 0.0)
     for a in (t, T, h_idx, basis, past):
         a.setflags(write=False)
@@ -219,7 +220,7 @@ def _quartic_into(
     dv = v1 - v0 - a0 * T
     out[:, 0], out[:, 1], out[:, 2], out[:, 5] = s0, v0, 0.5 * a0, 0.0
     out[:, 3] = (3.0 * dv + a0 * T) / (3.0 * T * T)
-    out[:, 4] = (-a0 * T - 2.0 * dv) / (4.0 * T**3)
+    out[:, 4] = (-a0 * T - 2.0 * dv) / (4.0 * libm.array_power(T, 3))
 
 
 def _jerk2(c: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -428,7 +429,7 @@ def brake_profiles(
     s1c = s1[:, None]
     acc = a0 + s1c * (tt - u[0]) + j * (u[1] - u[2])
     vel = v0 + a0 * tt + 0.5 * s1c * (tt * tt - u2[0]) + 0.5 * j * (u2[1] - u2[2])
-    pos = (state.s + v0 * tt + 0.5 * a0 * tt * tt + s1c / 6.0 * (tt**3 - u2[0] * u[0])
+    pos = (state.s + v0 * tt + 0.5 * a0 * tt * tt + s1c / 6.0 * (libm.array_power(tt, 3) - u2[0] * u[0])
            + j / 6.0 * (u2[1] * u[1] - u2[2] * u[2]))  # fmt: skip
     jerk2 = j * j * (t1 + (t3 - t2))
     return pos, np.maximum(vel, 0.0), acc, jerk2, valid

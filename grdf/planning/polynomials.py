@@ -21,6 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.errors import ConfigError
 
 ArrayLike = np.ndarray | float
@@ -104,7 +105,7 @@ def quartic_coeffs(
     c[:, 1] = v0_
     c[:, 2] = 0.5 * a0_
     c[:, 3] = (3.0 * dv - da * T_) / (3.0 * T_ * T_)
-    c[:, 4] = (da * T_ - 2.0 * dv) / (4.0 * T_**3)
+    c[:, 4] = (da * T_ - 2.0 * dv) / (4.0 * libm.array_power(T_, 3))
     return c
 
 
@@ -167,7 +168,7 @@ def jerk_integral(coeffs: np.ndarray, horizon: ArrayLike) -> np.ndarray:
     return (
         A * A * T
         + A * B * T**2
-        + (B * B + 2.0 * A * D) * T**3 / 3.0
-        + B * D * T**4 / 2.0
-        + D * D * T**5 / 5.0
+        + (B * B + 2.0 * A * D) * libm.array_power(T, 3) / 3.0
+        + B * D * libm.array_power(T, 4) / 2.0
+        + D * D * libm.array_power(T, 5) / 5.0
     )

@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from grdf import libm
 from grdf.errors import ConfigError, check_finite, check_range, number_array, params_or_default
 
 __all__ = [
@@ -146,12 +147,12 @@ def kinetic_field(dist: FloatArray, v_close: FloatArray, params: RiskFieldParams
     """
     d = np.maximum(dist, params.d_min)
     v = np.minimum(np.maximum(v_close, -params.v_cap), params.v_cap)  # (np.clip is slower)
-    return params.grm / d**params.k1 * np.exp(params.k2 * v)
+    return params.grm / libm.array_power(d, params.k1) * libm.exp(params.k2 * v)
 
 
 def field_normaliser(params: RiskFieldParams) -> float:
     """Eq. 12 denominator: the field at d = d_min and closing speed v_max."""
-    return float(params.grm / params.d_min**params.k1 * np.exp(params.k2 * params.v_max))
+    return float(params.grm / params.d_min**params.k1 * libm.exp(params.k2 * params.v_max))
 
 
 def _field_matrix(

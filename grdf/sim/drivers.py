@@ -35,6 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
 from grdf.sim.config import DriverModel, RoadConfig
 from grdf.sim.idm import (
     IDMParams,
@@ -609,10 +610,10 @@ def steering_cascade_numpy(
     v_nz = np.where(np.abs(speed) > 1e-2, speed, np.where(speed >= 0, 1e-2, -1e-2))
     kp_lat = KP_LATERAL if dt <= 0.0 else min(KP_LATERAL, 0.5 / dt)
     lateral_speed_command = -kp_lat * (y - y_target)
-    heading_command = np.arcsin(clamp(lateral_speed_command / v_nz, -1.0, 1.0))
+    heading_command = libm.arcsin(clamp(lateral_speed_command / v_nz, -1.0, 1.0))
     heading_ref = clamp(heading_command, -max_heading, max_heading)
     err = (heading_ref - heading + np.pi) % (2 * np.pi) - np.pi
     kp = KP_HEADING if dt <= 0.0 else min(KP_HEADING, 1.0 / dt)
     heading_rate_command = kp * err
-    steering = np.arctan(wheelbase * heading_rate_command / v_nz)
+    steering = libm.arctan(wheelbase * heading_rate_command / v_nz)
     return clamp(steering, -max_steering, max_steering)

@@ -30,6 +30,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from grdf import libm
+
 NOT_ZERO_EPS = 1e-2  # highway-env utils.not_zero
 HIGHWAY_ENV_GAP_OFFSET = 5.0  # [m] highway-env's IDM distances are centre to centre of 5 m cars
 CAH_MIN_GAP = 0.1  # [m] below this bumper gap the CAH is undefined: IDM alone decides
@@ -82,7 +84,7 @@ def idm_acceleration(
     # |not_zero(x)| == max(|x|, eps): the target speed enters as |.| and the distance
     # squared, so the cheaper form gives highway-env's values exactly.
     free = p.comfort_acc_max * (
-        1.0 - np.power(np.maximum(speed, 0.0) / np.maximum(np.abs(target_speed), NOT_ZERO_EPS),
+        1.0 - libm.power(np.maximum(speed, 0.0) / np.maximum(np.abs(target_speed), NOT_ZERO_EPS),
                        p.delta)
     )
     ratio = (desired_gap(speed, dv, p) + p.gap_offset) / np.maximum(
@@ -122,5 +124,5 @@ def acc_blend(a_idm: np.ndarray, a_cah: np.ndarray, comfort_decel: np.ndarray,
     if coolness == 0.0:
         return a_idm
     blend = (1.0 - coolness) * a_idm + coolness * (
-        a_cah + comfort_decel * np.tanh((a_idm - a_cah) / comfort_decel))
+        a_cah + comfort_decel * libm.tanh((a_idm - a_cah) / comfort_decel))
     return np.where(a_idm >= a_cah, a_idm, blend)

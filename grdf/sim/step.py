@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from grdf import libm
 from grdf.sim.collision import find_collisions
 from grdf.sim.config import DriverModel
 from grdf.sim.drivers import (
@@ -242,7 +243,7 @@ def integrate_numpy(v: VehicleArrays, dt: float) -> None:
     v.accel[:] = np.maximum(acc, -spd / dt)
     v.x += spd * np.cos(hdg) * dt
     v.y += spd * np.sin(hdg) * dt
-    v.heading += spd * np.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
+    v.heading += spd * libm.tan(v.steering) / np.maximum(v.wheelbase, 1e-3) * dt
     v.refresh_centres()
     v.speed[:] = np.maximum(spd + v.accel * dt, 0.0)
     v.timer += dt

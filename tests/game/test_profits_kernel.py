@@ -4,7 +4,6 @@ bit, on random scenes and parameters (every joint action of the platoon as one c
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -16,16 +15,6 @@ from grdf import jit
 from grdf.game.prediction import PredictionParams
 from grdf.game.profits import ProfitParams, safety, safety_numpy
 from grdf.risk.field import RiskFieldParams
-
-
-def _numpy_exp_is_libm() -> bool:
-    """Whether NumPy's float64 exp gives the C library's doubles here (the compiled loop's
-    ``math.exp``): true on AVX2 CPUs, where NumPy calls the C library."""
-    x = np.random.default_rng(0).normal(0.0, 5.0, 100_000)
-    return np.array_equal(np.exp(x), np.array([math.exp(v) for v in x.tolist()]))
-
-
-NUMPY_EXP_IS_LIBM = _numpy_exp_is_libm()
 
 
 @settings(max_examples=40, deadline=None)
@@ -43,10 +32,7 @@ def test_compiled_safety_equals_numpy_bit_for_bit(seed: int, n: int, n_others: i
     got = safety(s.pred, s.others, s.view, p)
     want = safety_numpy(s.pred, s.others, s.view, p)
     assert got.dtype == want.dtype and got.shape == want.shape
-    if NUMPY_EXP_IS_LIBM:
-        assert got.tobytes() == want.tobytes()
-    else:  # NumPy's own SIMD exp (AVX-512): the field may differ in its last bit
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    assert got.tobytes() == want.tobytes()  # on every CPU: the field's exp is grdf.libm's
 
 
 def test_the_risk_field_matters_in_these_scenes() -> None:
