@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import ctypes
 import ctypes.util
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,3 +102,29 @@ def test_array_power_is_the_operator_where_numpy_is_exact_and_pow_elsewhere() ->
     assert libm.array_power(3.0, 3) == 27.0 and isinstance(libm.array_power(3.0, 3), float)
     t = np.array(1.7)  # a 0-d array is an array
     assert float(libm.array_power(t, 5)).hex() == _c("power")(1.7, 5.0).hex()
+
+
+ROOT = Path(__file__).resolve().parents[1] / "grdf"
+# where NumPy's own function stays, and why
+NUMPY_KEPT = {"libm.py": "the fallback without numba",
+              "rl/policy.py": "the MLP's float32 tanh, compared with torch's, not with a loop"}
+
+
+def _numpy_calls(tree: ast.AST) -> list[str]:
+    """The ``np.<f>`` / ``numpy.<f>`` of grdf.libm's functions that a module names."""
+    return [n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)
+            and isinstance(n.value, ast.Name) and n.value.id in ("np", "numpy")
+            and n.attr in NAMES]  # fmt: skip
+
+
+def test_no_numpy_step_uses_numpys_own_simd_functions() -> None:
+    """A NumPy step with np.exp & co. would give other doubles on an AVX-512 CPU."""
+    assert _numpy_calls(ast.parse("y = np.exp(x) + numpy.arctan2(a, b) + np.sin(x)")) == [
+        "exp", "arctan2"]
+    found = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        calls = _numpy_calls(ast.parse(path.read_text()))
+        if calls and rel not in NUMPY_KEPT:
+            found[rel] = calls
+    assert found == {}

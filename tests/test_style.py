@@ -12,14 +12,15 @@ ROOT = Path(__file__).resolve().parents[1] / "grdf"
 
 # What each part of grdf may import from the others (the guide's arrows: sim -> risk/pdi/game
 # -> planning/control -> rl -> baselines -> eval/viz -> commands/cli; the helpers errors,
-# lazy, jit, run_files, figures and config_dict sit below everything).  Imports inside a function
+# lazy, jit, jit_rules, libm, run_files, figures and config_dict sit below everything).  Imports inside a function
 # are counted too: a lazy import upward is still an arrow upward.
-HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict", "jit", "jit_rules"}
+HELPERS = {"errors", "lazy", "run_files", "figures", "config_dict", "jit", "jit_rules", "libm"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "lazy": set(),
     "jit": set(),
     "jit_rules": {"jit"},
+    "libm": {"jit"},
     "run_files": {"errors"},
     "config_dict": {"errors"},
     "figures": {"run_files"},
@@ -56,7 +57,9 @@ def _grdf_imports(tree: ast.AST) -> set[str]:
     out = set()
     for node in ast.walk(tree):
         names = []
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+        if isinstance(node, ast.ImportFrom) and node.module == "grdf" and node.level == 0:
+            names = [f"grdf.{a.name}" for a in node.names]  # from grdf import jit, libm
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names = [node.module]
         elif isinstance(node, ast.Import):
             names = [a.name for a in node.names]
@@ -83,8 +86,9 @@ def test_imports_point_down_the_layers(part: str) -> None:
 
 
 def test_the_layer_check_sees_an_upward_import() -> None:
-    tree = ast.parse("def f():\n    from grdf.eval.runner import EvalJob\nimport grdf.sim.idm\n")
-    assert _grdf_imports(tree) == {"eval", "sim"}
+    tree = ast.parse("def f():\n    from grdf.eval.runner import EvalJob\nimport grdf.sim.idm\n"
+                     "from grdf import viz, jit\n")
+    assert _grdf_imports(tree) == {"eval", "sim", "viz", "jit"}
 
 
 def _functions(tree: ast.AST) -> list[ast.FunctionDef | ast.AsyncFunctionDef]:

@@ -11,8 +11,8 @@ included: ``np.maximum(a, b)`` and ``np.minimum(a, b)`` return ``b`` when the tw
 (and NaN when either is), ``np.clip`` with scalar bounds returns ``x`` at a bound, with
 array bounds ``min(max(x, lo), hi)`` in the maximum's and minimum's sense
 (``tests/control/test_tracking_kernel.py`` checks these rules on NumPy itself).  ``sin``,
-``cos``, ``atan`` and ``atan2`` are the C library's, as NumPy's are here (checked on
-2,000,000 arguments), and ``%`` is Python's float remainder, which is NumPy's.  There is no
+``cos``, ``atan`` and ``atan2`` are the C library's in both (the NumPy steps take ``atan``
+and ``atan2`` from :mod:`grdf.libm`), and ``%`` is Python's float remainder, which is NumPy's.  There is no
 sum, so every result is the same double (``benchmarks/loop_digest.py`` on whole episodes).
 """
 

@@ -6,8 +6,8 @@ time that lane change takes, held after it; :func:`others_loop` is
 ``predict_others_numpy``: constant speed for the sensed vehicles, braking ones braking to a
 stop, lateral motion ending at the indicated lane's centre.  Every value is the same IEEE
 operation on the same operands in the same order: ``T ** 2`` is ``T * T`` (NumPy's
-square), ``T ** 3`` .. ``T ** 5`` are the C library's ``pow`` in both (checked on 1,000,000
-arguments), ``np.maximum`` / ``np.minimum`` return their second operand on ties, and
+square), ``T ** 3`` .. ``T ** 5`` are the C library's ``pow`` in both (the NumPy steps'
+:func:`grdf.libm.array_power`), ``np.maximum`` / ``np.minimum`` return their second operand on ties, and
 nothing is summed, so the paths are the same doubles (``tests/game/test_paths_kernel.py``;
 ``benchmarks/game_digest.py`` and ``loop_digest.py`` on whole episodes).
 """

@@ -4,7 +4,7 @@
 snapshot as ``eq2_states_numpy`` does: the kinematic bicycle's yaw rate v tan(delta) / L,
 the velocity along the heading and the acceleration with its centripetal part.  The same
 IEEE operations on the same operands in the same order (``sin``, ``cos``, ``tan`` are the C
-library's, as NumPy's are here), so the messages are the same doubles
+library's in both; the NumPy steps' ``tan`` is :mod:`grdf.libm`'s), so the messages are the same doubles
 (``tests/game/test_view_kernel.py``; ``benchmarks/game_digest.py`` on whole episodes).
 """
 

@@ -21,8 +21,9 @@ missing or ``grdf.jit.JIT`` is off):
 Every value is the same IEEE operation on the same operands in the same order as the
 NumPy steps: ``np.maximum(a, b)`` and ``np.minimum(a, b)`` return ``b`` when the two are
 equal, Python's ``min`` / ``max`` where the reference uses them, ``np.square`` is ``x * x``,
-``np.power``, ``sqrt``, ``cos``, ``sin``, ``tan``, ``asin`` and ``atan`` are the C library's
-as NumPy's are here (checked on 2,000,000 arguments each), and nothing is summed, so the
+``pow``, ``sqrt``, ``cos``, ``sin``, ``tan``, ``asin`` and ``atan`` are the C library's in both
+(the NumPy steps take ``pow``, ``tan``, ``asin`` and ``atan`` from :mod:`grdf.libm`; NumPy's
+``sqrt``, ``cos`` and ``sin`` are the C library's), and nothing is summed, so the
 results are the same doubles (``tests/sim/test_driving_kernel.py``;
 ``benchmarks/loop_digest.py`` on whole episodes).
 """
