@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bits import same_doubles
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -50,10 +51,10 @@ def test_compiled_paths_equal_numpy(seed: int, n: int, n_others: int, change: fl
     v, others = _view(seed, n, n_others)
     acts = action_set(v.y, v.target_lane, 3, 4.0, 1.0)
     for a, b in zip(lateral_paths(v, acts.target, p), lateral_paths_numpy(v, acts.target, p)):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        assert same_doubles(a, b)
     got, want = predict_others(others, 4.0, p), predict_others_numpy(others, 4.0, p)
     for name, a, b in zip(want._fields, got, want):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+        assert same_doubles(a, b), name
 
 
 def test_the_scenes_change_lanes_and_brake_to_a_stop() -> None:

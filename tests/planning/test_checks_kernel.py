@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bits import same_doubles
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_plan_batch import PARAMS, _request
@@ -14,11 +15,6 @@ from test_plan_batch import PARAMS, _request
 import grdf.planning.checks as checks
 from grdf import jit
 from grdf.planning import plan_batch
-
-
-def _same(a: np.ndarray, b: np.ndarray) -> bool:
-    a, b = np.asarray(a), np.asarray(b)
-    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
 def _compare_calls(monkeypatch: pytest.MonkeyPatch) -> list[int]:
@@ -31,7 +27,7 @@ def _compare_calls(monkeypatch: pytest.MonkeyPatch) -> list[int]:
         want = checks._terms_flat_numpy(items, p, stacked)
         assert len(got) == len(want)
         for g, w in zip(got, want):
-            assert all(_same(a, b) for a, b in zip(g, w))
+            assert all(same_doubles(a, b) for a, b in zip(g, w))
         flagged.append(int(sum(g[0].sum() for g in got)))
         return got
 

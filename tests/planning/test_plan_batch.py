@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bits import same_doubles
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -237,12 +238,12 @@ def test_collision_terms_batch_equals_collision_terms_per_check() -> None:
     stacked = Stacked((e0, e1, e2, e3), np.concatenate([it[1] for it in items]), flags)
     for a_res, b_res in zip(collision_terms_batch(items, p, stacked), got):
         for a, b in zip(a_res, b_res):
-            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+            assert same_doubles(a, b)
     for item, res in zip(items, got):
         want = collision_terms(*item, p)
         n_hits += int(want[0].sum())
         for a, b in zip(res, want):
-            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+            assert same_doubles(a, b)
     assert 0 < n_hits < sum(it[1].shape[0] for it in items)  # some collide, not all
 
 

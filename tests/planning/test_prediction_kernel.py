@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bits import same_doubles
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -29,7 +30,7 @@ def test_compiled_prediction_equals_numpy(seed: int, n: int) -> None:
     assert jit.JIT
     args = _inputs(seed, n)
     for a, b in zip(predict_constant_accel(*args), predict_constant_accel_numpy(*args)):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        assert same_doubles(a, b)
 
 
 def test_braking_vehicles_stop_and_stay() -> None:

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bits import same_doubles
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -373,7 +374,7 @@ def test_compiled_driver_table_equals_numpy(n: int, groups: int, seed: int,
     idx = None if everyone else np.flatnonzero(rng.random(n) < 0.6)
     got, want = driver_table(v, occ, c, idx), driver_table_numpy(v, occ, c, idx)
     for name, a, b in zip(DriverTable._fields, got, want):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+        assert same_doubles(a, b), name
 
 
 @settings(max_examples=60, deadline=None)
@@ -388,7 +389,7 @@ def test_compiled_lane_following_equals_numpy(n: int, groups: int, seed: int) ->
         mp.setattr(jit, "JIT", False)
         want = lane_following(v, occ, c, me, lane)
     for a, b in zip(got, want):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        assert same_doubles(a, b)
 
 
 @settings(max_examples=60, deadline=None)
@@ -436,4 +437,4 @@ def test_compiled_occupancy_equals_numpy(n: int, groups: int, seed: int,
     got, want = lane_occupancy(*args), lane_occupancy_numpy(*args)
     for name in ("keys", "vehicle", "lane", "member"):
         a, b = getattr(got, name), getattr(want, name)
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+        assert same_doubles(a, b), name
